@@ -1,1 +1,22 @@
-fn main() {}
+//! The `ccdrl` command line: one subcommand per file in `ccdrl::cli`.
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(name = "ccdrl", version, about = "cc-DRL flight control for a morphing quadrotor")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Open-loop flight from rest at the origin; writes a trajectory CSV.
+    Sim(ccdrl::cli::sim::Args),
+}
+
+fn main() -> anyhow::Result<()> {
+    ccdrl::cli::init_tracing();
+    match Cli::parse().cmd {
+        Cmd::Sim(a) => ccdrl::cli::sim::run(a),
+    }
+}
