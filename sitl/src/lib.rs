@@ -1,1 +1,39 @@
-//! placeholder
+//! ccdrl-sitl: the morphing-quadrotor model, training environment, mission world and the SITL
+//! vehicle. Pure and synchronous; nothing here touches sockets or the wall clock.
+//!
+//! - [`params`]: vehicle parameters and `config/vehicle.toml` profiles (MODEL.md, Table I)
+//! - [`frames`]: ENU/FLU, ZYX Euler, NED/FRD conversions (MAVROS conventions)
+//! - [`state`], [`mass`], [`dynamics`], [`vehicle`]: rigid body, arm-dependent mass model, RK4
+//! - [`mixer`]: control allocation from the current geometry
+//! - [`trajectory`]: figure-8 (eq. 26), hover, circle
+//! - [`observation`]: THE 12-dim observation builder (eq. 6)
+//! - [`reward`]: eq. 20b with Table II
+//! - [`env`], [`batch`]: the training environment and its rayon batch
+//! - [`world`], [`metrics`], [`mission`]: channels, flight metrics, mission files
+//! - [`controller`], [`pid`]: the one `Controller` interface and the geometry-aware baseline
+//! - [`wire`]: f32 quantisation exactly as on MAVLink
+pub mod batch;
+pub mod controller;
+pub mod dynamics;
+pub mod env;
+pub mod error;
+pub mod frames;
+pub mod mass;
+pub mod metrics;
+pub mod mission;
+pub mod mixer;
+pub mod observation;
+pub mod params;
+pub mod pid;
+pub mod reward;
+pub mod state;
+pub mod trajectory;
+pub mod vehicle;
+pub mod wire;
+pub mod world;
+
+pub use controller::{Controller, Measurement};
+pub use error::ConfigError;
+pub use params::VehicleParams;
+pub use state::State;
+pub use vehicle::{hover_speeds, Command, Vehicle};

@@ -1,0 +1,39 @@
+//! The one `Controller` interface, used by the in-process flight and by the MAVLink service.
+use crate::state::State;
+use crate::trajectory::RefPoint;
+
+/// What a controller sees at a control tick: time, measured state and actuator feedback.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measurement {
+    /// Time since mission start, s.
+    pub t: f64,
+    /// Measured rigid-body state (world ENU, body FLU).
+    pub state: State,
+    /// Measured arm lengths, m.
+    pub arms: [f64; 4],
+    /// Measured rotor speeds, rad/s.
+    pub rotors: [f64; 4],
+}
+
+/// A flight controller: maps a measurement and the reference to rotor-speed commands.
+/// Implementations are pure and synchronous; they never touch sockets or the wall clock.
+pub trait Controller: Send {
+    /// A short name for tables and logs (`pid`, `single:1`, `ccdrl`, ...).
+    fn name(&self) -> String;
+    /// Forgets internal state (integrators, filters) before a new flight.
+    fn reset(&mut self) {}
+    /// Rotor speed commands (rad/s, each in [0, n_max]) for this control interval.
+    fn update(&mut self, m: &Measurement, r: &RefPoint) -> [f64; 4];
+}
+
+impl Controller for Box<dyn Controller> {
+    fn name(&self) -> String {
+        (**self).name()
+    }
+    fn reset(&mut self) {
+        (**self).reset()
+    }
+    fn update(&mut self, m: &Measurement, r: &RefPoint) -> [f64; 4] {
+        (**self).update(m, r)
+    }
+}

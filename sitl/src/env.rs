@@ -1,0 +1,208 @@
+//! The training environment of the paper's Section III as MODEL.md states it: 12-dim error-state
+//! observation, Beta-space actions scaled to rotor speeds, the reward of eq. 20b, crash versus
+//! time-limit endings, seeded nominal or randomised starts.
+use crate::frames::quat_from_euler;
+use crate::observation::{observe, OBS_DIM};
+use crate::params::VehicleParams;
+use crate::reward::{RewardParams, StepKind};
+use crate::state::State;
+use crate::trajectory::Reference;
+use crate::vehicle::{Command, Vehicle};
+use nalgebra::Vector3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// How an episode stands after a step. `Crashed` is terminal (no bootstrap); `TimeLimit` is a
+/// truncation (bootstrap from the final observation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Done {
+    Running,
+    Crashed,
+    TimeLimit,
+}
+
+impl Done {
+    /// True for either ending.
+    pub fn is_done(self) -> bool {
+        self != Done::Running
+    }
+}
+
+/// The result of one environment step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Step {
+    pub obs: [f64; OBS_DIM],
+    pub reward: f64,
+    pub done: Done,
+}
+
+/// Where episodes start. `Nominal` is p_ref(0), level, at rest (MODEL.md); `Random` adds uniform
+/// offsets of at most the given half-widths to position (m), velocity (m/s), Euler angles (rad)
+/// and body rates (rad/s).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum StartDist {
+    Nominal,
+    Random {
+        pos: f64,
+        vel: f64,
+        att: f64,
+        rate: f64,
+    },
+}
+
+impl StartDist {
+    /// The randomised start used for training and for seeded evaluation starts.
+    pub const fn default_random() -> Self {
+        StartDist::Random {
+            pos: 0.2,
+            vel: 0.2,
+            att: 0.1,
+            rate: 0.1,
+        }
+    }
+}
+
+/// Everything that defines an environment.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EnvConfig {
+    pub params: VehicleParams,
+    /// Fixed arm lengths of the mode being trained, m.
+    pub arms: [f64; 4],
+    pub reference: Reference,
+    pub reward: RewardParams,
+    pub start: StartDist,
+    /// T_e, steps per episode (Table II: 200, i.e. 20 s).
+    pub max_steps: usize,
+}
+
+impl EnvConfig {
+    /// The paper's training setup for mode `k` (1..=16): figure-8, Table II, nominal start, 200 steps.
+    pub fn for_mode(params: VehicleParams, k: usize) -> Self {
+        EnvConfig {
+            arms: params.mode_arms(k),
+            params,
+            reference: Reference::figure8(),
+            reward: RewardParams::default(),
+            start: StartDist::Nominal,
+            max_steps: 200,
+        }
+    }
+}
+
+/// One environment. Deterministic for a given seed.
+#[derive(Debug, Clone)]
+pub struct Env {
+    pub cfg: EnvConfig,
+    pub vehicle: Vehicle,
+    rng: ChaCha8Rng,
+    k: usize,
+}
+
+impl Env {
+    /// A new environment whose random starts come from `seed`; call [`Env::reset`] before stepping.
+    pub fn new(cfg: EnvConfig, seed: u64) -> Self {
+        Self::with_rng(cfg, ChaCha8Rng::seed_from_u64(seed))
+    }
+
+    /// A new environment drawing its starts from `rng`.
+    pub fn with_rng(cfg: EnvConfig, rng: ChaCha8Rng) -> Self {
+        let start = cfg.reference.sample(0.0).p;
+        Env {
+            vehicle: Vehicle::new(cfg.params, State::at_rest(start), cfg.arms),
+            cfg,
+            rng,
+            k: 0,
+        }
+    }
+
+    /// Steps taken in the current episode.
+    pub fn steps(&self) -> usize {
+        self.k
+    }
+
+    /// Starts a new episode and returns its first observation.
+    pub fn reset(&mut self) -> [f64; OBS_DIM] {
+        let r0 = self.cfg.reference.sample(0.0);
+        let mut s = State::at_rest(r0.p);
+        if let StartDist::Random {
+            pos,
+            vel,
+            att,
+            rate,
+        } = self.cfg.start
+        {
+            let rng = &mut self.rng;
+            let mut u = |a: f64| if a > 0.0 { rng.gen_range(-a..=a) } else { 0.0 };
+            s.p += Vector3::new(u(pos), u(pos), u(pos));
+            s.v = Vector3::new(u(vel), u(vel), u(vel));
+            s.q = quat_from_euler(u(att), u(att), u(att));
+            s.w = Vector3::new(u(rate), u(rate), u(rate));
+        }
+        self.vehicle = Vehicle::new(self.cfg.params, s, self.cfg.arms);
+        self.k = 0;
+        observe(&self.vehicle.state, &r0)
+    }
+
+    /// Applies a0 in (0,1)^4 (u = a0 n_max, clipped to [0, n_max]) for one control interval.
+    pub fn step(&mut self, a0: &[f64; 4]) -> Step {
+        let n_max = self.cfg.params.n_max;
+        let u = a0.map(|a| {
+            if a.is_finite() {
+                (a * n_max).clamp(0.0, n_max)
+            } else {
+                0.0
+            }
+        });
+        self.vehicle.step(&Command {
+            rotors: u,
+            arm_setpoints: self.cfg.arms,
+        });
+        self.k += 1;
+        let t = self.k as f64 * self.cfg.params.control_dt;
+        let mut obs = observe(&self.vehicle.state, &self.cfg.reference.sample(t));
+        let rw = &self.cfg.reward;
+        if obs.iter().any(|x| !x.is_finite()) {
+            obs = [0.0; OBS_DIM];
+            let reward = rw.survival + rw.crash_penalty - rw.c_pos * rw.crash_distance;
+            return Step {
+                obs,
+                reward,
+                done: Done::Crashed,
+            };
+        }
+        let (kind, done) = if rw.is_crash(&obs) {
+            (StepKind::Crash, Done::Crashed)
+        } else if self.k >= self.cfg.max_steps {
+            (StepKind::Final, Done::TimeLimit)
+        } else {
+            (StepKind::Running, Done::Running)
+        };
+        Step {
+            obs,
+            reward: rw.reward(&obs, &u, kind),
+            done,
+        }
+    }
+}
+
+/// Runs one episode with `policy` (observation -> a0) from the env's next start; returns the
+/// undiscounted return and whether it crashed.
+pub fn run_episode(
+    env: &mut Env,
+    mut policy: impl FnMut(&[f64; OBS_DIM]) -> [f64; 4],
+) -> (f64, bool) {
+    let mut obs = env.reset();
+    let mut total = 0.0;
+    loop {
+        let s = env.step(&policy(&obs));
+        total += s.reward;
+        obs = s.obs;
+        match s.done {
+            Done::Running => {}
+            Done::Crashed => return (total, true),
+            Done::TimeLimit => return (total, false),
+        }
+    }
+}

@@ -1,0 +1,51 @@
+//! The one error type of the simulator crate: configuration and input files.
+use std::path::PathBuf;
+
+/// Anything that can go wrong while reading a vehicle profile or a mission.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("{file}: cannot read: {source}")]
+    Io {
+        file: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file is not valid TOML or has an unknown or mistyped key (the message names it).
+    #[error("{file}: {message}")]
+    Parse { file: PathBuf, message: String },
+    /// A key parsed but its value is out of range or inconsistent.
+    #[error("{file}: key `{key}`: {reason}")]
+    Invalid {
+        file: PathBuf,
+        key: String,
+        reason: String,
+    },
+}
+
+impl ConfigError {
+    /// Builds an [`ConfigError::Invalid`] for `key` in `file`.
+    pub fn invalid(
+        file: &std::path::Path,
+        key: impl Into<String>,
+        reason: impl Into<String>,
+    ) -> Self {
+        ConfigError::Invalid {
+            file: file.to_path_buf(),
+            key: key.into(),
+            reason: reason.into(),
+        }
+    }
+}
+
+/// Reads and parses a TOML file into `T`, naming the file in every error.
+pub fn read_toml<T: serde::de::DeserializeOwned>(file: &std::path::Path) -> Result<T, ConfigError> {
+    let text = std::fs::read_to_string(file).map_err(|source| ConfigError::Io {
+        file: file.to_path_buf(),
+        source,
+    })?;
+    toml::from_str(&text).map_err(|e| ConfigError::Parse {
+        file: file.to_path_buf(),
+        message: e.to_string(),
+    })
+}

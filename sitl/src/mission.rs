@@ -1,0 +1,261 @@
+//! Missions in TOML (`config/missions/*.toml`): reference, duration, channels and the arm plan.
+use crate::error::{read_toml, ConfigError};
+use crate::params::VehicleParams;
+use crate::trajectory::Reference;
+use crate::world::{Channel, World};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// One arm moving to a new setpoint at time `t` (s). `arm` is 1..=4.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmEvent {
+    pub t: f64,
+    pub arm: usize,
+    /// New setpoint, m.
+    pub to: f64,
+}
+
+/// Settings for the arm-length scheduler (planned by `ccdrl::scheduler`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ScheduleSpec {
+    /// Clearance to keep from the walls at every channel entry and exit, m.
+    pub margin: f64,
+    /// Delay between consecutive arms starting to move, s (asymmetric motion; 0 = all at once).
+    pub stagger: f64,
+    /// Arm length used in free flight, m.
+    pub cruise: f64,
+    /// Extra time to be fully retracted before the footprint reaches a wall, s.
+    pub lead: f64,
+    /// Order in which the arms move (1..=4).
+    pub order: [usize; 4],
+}
+
+impl Default for ScheduleSpec {
+    fn default() -> Self {
+        ScheduleSpec {
+            margin: 0.01,
+            stagger: 0.15,
+            cruise: 0.25,
+            lead: 0.2,
+            order: [1, 2, 3, 4],
+        }
+    }
+}
+
+/// How the arm setpoints evolve during a mission.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum ArmPlan {
+    /// All arms held at `lengths`.
+    Fixed { lengths: [f64; 4] },
+    /// Start at `initial`; each event moves one arm's setpoint.
+    Timeline {
+        initial: [f64; 4],
+        events: Vec<ArmEvent>,
+    },
+    /// Arm i follows mean_i + amplitude_i sin(2 pi t / period_i + phase_i).
+    Sinusoid {
+        mean: [f64; 4],
+        amplitude: [f64; 4],
+        period: [f64; 4],
+        phase: [f64; 4],
+    },
+    /// Planned by the scheduler from the channels (see `ccdrl::scheduler`).
+    Scheduled(ScheduleSpec),
+}
+
+impl ArmPlan {
+    /// Arm setpoints (m) at time `t`. A `Scheduled` plan must be planned first; it holds l_min here.
+    pub fn setpoints(&self, t: f64, l_min: f64) -> [f64; 4] {
+        match self {
+            ArmPlan::Fixed { lengths } => *lengths,
+            ArmPlan::Timeline { initial, events } => {
+                let mut sp = *initial;
+                for e in events.iter().filter(|e| e.t <= t + 1e-9) {
+                    sp[e.arm - 1] = e.to;
+                }
+                sp
+            }
+            ArmPlan::Sinusoid {
+                mean,
+                amplitude,
+                period,
+                phase,
+            } => std::array::from_fn(|i| {
+                mean[i] + amplitude[i] * (std::f64::consts::TAU * t / period[i] + phase[i]).sin()
+            }),
+            ArmPlan::Scheduled(_) => [l_min; 4],
+        }
+    }
+
+    /// Arm lengths at take-off.
+    pub fn initial(&self, l_min: f64) -> [f64; 4] {
+        self.setpoints(0.0, l_min)
+    }
+
+    fn validate(&self, file: &Path, p: &VehicleParams) -> Result<(), ConfigError> {
+        let in_box = |key: &str, v: f64| {
+            if v.is_finite() && v >= p.l_min - 1e-12 && v <= p.l_max + 1e-12 {
+                Ok(())
+            } else {
+                Err(ConfigError::invalid(
+                    file,
+                    key,
+                    format!("arm length {v} m is outside [{}, {}]", p.l_min, p.l_max),
+                ))
+            }
+        };
+        match self {
+            ArmPlan::Fixed { lengths } => {
+                lengths.iter().try_for_each(|v| in_box("arms.lengths", *v))
+            }
+            ArmPlan::Timeline { initial, events } => {
+                initial
+                    .iter()
+                    .try_for_each(|v| in_box("arms.initial", *v))?;
+                let mut last = 0.0;
+                for (i, e) in events.iter().enumerate() {
+                    let key = format!("arms.events[{i}]");
+                    if !(1..=4).contains(&e.arm) {
+                        return Err(ConfigError::invalid(
+                            file,
+                            format!("{key}.arm"),
+                            format!("must be 1..=4, got {}", e.arm),
+                        ));
+                    }
+                    if !(e.t.is_finite() && e.t >= last) {
+                        return Err(ConfigError::invalid(
+                            file,
+                            format!("{key}.t"),
+                            "events must be in time order, t >= 0".to_string(),
+                        ));
+                    }
+                    last = e.t;
+                    in_box(&format!("{key}.to"), e.to)?;
+                }
+                Ok(())
+            }
+            ArmPlan::Sinusoid {
+                mean,
+                amplitude,
+                period,
+                ..
+            } => {
+                for i in 0..4 {
+                    in_box("arms.mean", mean[i] - amplitude[i].abs())?;
+                    in_box("arms.mean", mean[i] + amplitude[i].abs())?;
+                    if !(period[i].is_finite() && period[i] > 0.0) {
+                        return Err(ConfigError::invalid(
+                            file,
+                            "arms.period",
+                            format!("must be > 0, got {}", period[i]),
+                        ));
+                    }
+                    let rate = amplitude[i].abs() * std::f64::consts::TAU / period[i];
+                    if rate > p.arm_rate + 1e-12 {
+                        return Err(ConfigError::invalid(
+                            file,
+                            "arms.amplitude",
+                            format!(
+                                "arm {} would need {rate:.3} m/s, above the {} m/s actuator limit",
+                                i + 1,
+                                p.arm_rate
+                            ),
+                        ));
+                    }
+                }
+                Ok(())
+            }
+            ArmPlan::Scheduled(s) => {
+                in_box("arms.cruise", s.cruise)?;
+                if !(s.margin.is_finite() && s.margin >= 0.0) {
+                    return Err(ConfigError::invalid(file, "arms.margin", "must be >= 0"));
+                }
+                if !(s.stagger.is_finite()
+                    && s.stagger >= 0.0
+                    && s.lead.is_finite()
+                    && s.lead >= 0.0)
+                {
+                    return Err(ConfigError::invalid(
+                        file,
+                        "arms.stagger",
+                        "stagger and lead must be >= 0",
+                    ));
+                }
+                let mut seen = [false; 4];
+                for a in s.order {
+                    if !(1..=4).contains(&a) || seen[a - 1] {
+                        return Err(ConfigError::invalid(
+                            file,
+                            "arms.order",
+                            "must be a permutation of 1, 2, 3, 4",
+                        ));
+                    }
+                    seen[a - 1] = true;
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+/// A mission: what to fly, for how long, through which channels, with which arm plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Mission {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    /// Flight time, s (the paper: 20).
+    pub duration: f64,
+    #[serde(default)]
+    pub reference: Reference,
+    #[serde(default)]
+    pub channels: Vec<Channel>,
+    pub arms: ArmPlan,
+}
+
+impl Mission {
+    /// Reads and validates a mission file against the vehicle's limits.
+    ///
+    /// # Errors
+    /// Unreadable file, bad TOML, unknown keys, or out-of-range values (named in the error).
+    pub fn load(file: &Path, p: &VehicleParams) -> Result<Mission, ConfigError> {
+        let m: Mission = read_toml(file)?;
+        m.validate(file, p)?;
+        Ok(m)
+    }
+
+    /// Checks the mission against the vehicle; `file` labels errors.
+    pub fn validate(&self, file: &Path, p: &VehicleParams) -> Result<(), ConfigError> {
+        if !(self.duration.is_finite() && self.duration > 0.0 && self.duration <= 3600.0) {
+            return Err(ConfigError::invalid(
+                file,
+                "duration",
+                format!("must be in (0, 3600] s, got {}", self.duration),
+            ));
+        }
+        self.reference
+            .validate()
+            .map_err(|r| ConfigError::invalid(file, "reference", r))?;
+        for (i, c) in self.channels.iter().enumerate() {
+            c.validate()
+                .map_err(|(k, r)| ConfigError::invalid(file, format!("channels[{i}].{k}"), r))?;
+        }
+        self.arms.validate(file, p)
+    }
+
+    /// The mission's world.
+    pub fn world(&self) -> World {
+        World {
+            channels: self.channels.clone(),
+        }
+    }
+
+    /// Number of control steps in the mission.
+    pub fn steps(&self, p: &VehicleParams) -> usize {
+        (self.duration / p.control_dt).round() as usize
+    }
+}
