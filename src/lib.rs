@@ -1,3 +1,12 @@
-//! ccdrl: cc-DRL flight control for a morphing quadrotor.
+//! ccdrl: cc-DRL flight control for a morphing quadrotor (Yang, Wu and Wang), shipped as a
+//! MAVLink companion service. The pure core lives in `ccdrl_sitl` (re-exported as [`sitl`]).
+//!
+//! - [`flight`]: the per-tick `Pilot` (shared with the service) and the in-process flight
+//! - [`controllers`]: controllers by name (`pid`, ...)
+//! - [`missions`]: loading missions and planning their arm motion
+//! - [`cli`]: the `ccdrl` subcommands
 pub mod cli;
+pub mod controllers;
+pub mod flight;
+pub mod missions;
 pub use ccdrl_sitl as sitl;

@@ -33,8 +33,13 @@ impl ArmMotion {
         for i in 0..4 {
             let gap = self.sp[i] - self.l0[i];
             let reach = self.rate * s;
-            if gap.abs() > reach {
-                l[i] = self.l0[i] + reach.copysign(gap);
+            if gap == 0.0 {
+                continue;
+            }
+            if reach <= gap.abs() * (1.0 + 1e-9) {
+                // Still moving, or arriving exactly now: the rate is the left limit, so an RK4
+                // step that ends at the arrival instant (see `Vehicle::substep`) sees no kink.
+                l[i] = self.l0[i] + reach.min(gap.abs()).copysign(gap);
                 ld[i] = self.rate.copysign(gap);
             } else {
                 l[i] = self.sp[i];

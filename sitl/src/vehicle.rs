@@ -101,19 +101,35 @@ impl Vehicle {
                 self.arms[i]
             }
         });
-        let motion = ArmMotion {
-            l0: self.arms,
-            sp,
-            rate: p.arm_rate,
-        };
-        let x = Integrand {
-            state: self.state,
-            rotors: self.rotors,
-        };
-        let next = rk4_step(p, &self.j_hub, &mut self.cache, &x, &n_cmd, &motion, h);
-        self.state = next.state;
-        self.rotors = next.rotors;
-        self.arms = motion.at(h).0;
+        // An arm reaching its setpoint is a kink in l(t); the RK4 step is split there so the
+        // moving-mass terms stay 4th-order accurate (event location).
+        let snap = 1e-9 * p.arm_rate * h;
+        let mut left = h;
+        while left > 0.0 {
+            for i in 0..4 {
+                if (self.arms[i] - sp[i]).abs() <= snap {
+                    self.arms[i] = sp[i];
+                }
+            }
+            let motion = ArmMotion {
+                l0: self.arms,
+                sp,
+                rate: p.arm_rate,
+            };
+            let step = (0..4)
+                .map(|i| (sp[i] - self.arms[i]).abs() / p.arm_rate)
+                .filter(|s| *s > 0.0 && *s < left)
+                .fold(left, f64::min);
+            let x = Integrand {
+                state: self.state,
+                rotors: self.rotors,
+            };
+            let next = rk4_step(p, &self.j_hub, &mut self.cache, &x, &n_cmd, &motion, step);
+            self.state = next.state;
+            self.rotors = next.rotors;
+            self.arms = motion.at(step).0;
+            left = if step < left { left - step } else { 0.0 };
+        }
         self.t += h;
     }
 

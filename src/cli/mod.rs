@@ -1,4 +1,6 @@
 //! Subcommands of the `ccdrl` binary, one per file. Each has a clap `Args` and a `run`.
+pub mod common;
+pub mod fly;
 pub mod sim;
 
 /// Logs go to stderr, filtered by `RUST_LOG` (default `info`).

@@ -1,0 +1,35 @@
+//! Arguments shared by several subcommands.
+use std::path::PathBuf;
+
+/// Which vehicle profile to use.
+#[derive(clap::Args, Debug, Clone)]
+pub struct VehicleArgs {
+    /// Vehicle profiles file.
+    #[arg(long, default_value = "config/vehicle.toml")]
+    pub vehicle: PathBuf,
+    /// Profile name (default: the file's `default`).
+    #[arg(long)]
+    pub profile: Option<String>,
+}
+
+impl VehicleArgs {
+    /// Loads the selected profile.
+    pub fn load(&self) -> anyhow::Result<ccdrl_sitl::VehicleParams> {
+        crate::missions::load_vehicle(&self.vehicle, self.profile.as_deref())
+    }
+}
+
+/// Parses "a,b,c,d" into four numbers.
+pub fn parse_four(s: &str) -> Result<[f64; 4], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>().map_err(|e| format!("`{x}`: {e}")))
+        .collect::<Result<_, _>>()?;
+    let arr: [f64; 4] = v
+        .try_into()
+        .map_err(|v: Vec<f64>| format!("need 4 comma-separated numbers, got {}", v.len()))?;
+    if arr.iter().any(|x| !x.is_finite()) {
+        return Err("values must be finite".into());
+    }
+    Ok(arr)
+}
