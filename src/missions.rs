@@ -18,10 +18,7 @@ pub fn load_mission(file: &Path, params: &VehicleParams) -> Result<Mission> {
 /// plan is planned from the channels.
 pub fn plan_arms(mission: &Mission, _params: &VehicleParams) -> Result<ArmPlan> {
     match &mission.arms {
-        ArmPlan::Scheduled(_) => bail!(
-            "mission `{}`: the arm scheduler is not available in this build",
-            mission.name
-        ),
+        ArmPlan::Scheduled(_) => bail!("mission `{}`: the arm scheduler is not available in this build", mission.name),
         other => Ok(other.clone()),
     }
 }

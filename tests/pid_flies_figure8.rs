@@ -20,12 +20,7 @@ fn mission(arms: ArmPlan) -> Mission {
 fn fly_pid(arms: ArmPlan) -> ccdrl::sitl::metrics::FlightReport {
     let p = VehicleParams::paper();
     let m = mission(arms);
-    let mut pilot = Pilot::new(
-        p,
-        m.reference,
-        m.arms.clone(),
-        Box::new(GeometricPid::new(p, PidGains::default())),
-    );
+    let mut pilot = Pilot::new(p, m.reference, m.arms.clone(), Box::new(GeometricPid::new(p, PidGains::default())));
     fly(&m, &p, &mut pilot, FlyOptions::default()).report
 }
 
@@ -33,13 +28,8 @@ fn fly_pid(arms: ArmPlan) -> ccdrl::sitl::metrics::FlightReport {
 fn pid_flies_the_figure8_in_every_mode() {
     let p = VehicleParams::paper();
     for k in 1..=16 {
-        let r = fly_pid(ArmPlan::Fixed {
-            lengths: p.mode_arms(k),
-        });
-        eprintln!(
-            "mode {k:2}: reward {:.2} rmse {:.4} max {:.4}",
-            r.reward, r.rmse, r.max_error
-        );
+        let r = fly_pid(ArmPlan::Fixed { lengths: p.mode_arms(k) });
+        eprintln!("mode {k:2}: reward {:.2} rmse {:.4} max {:.4}", r.reward, r.rmse, r.max_error);
         assert!(!r.crashed, "mode {k} crashed");
         assert_eq!(r.steps, 200);
         assert!(r.rmse < 0.1, "mode {k}: rmse {}", r.rmse);
@@ -54,10 +44,7 @@ fn pid_flies_the_figure8_while_every_arm_moves() {
         period: [4.0, 5.0, 6.0, 7.0],
         phase: [0.0, 1.0, 2.0, 3.0],
     });
-    eprintln!(
-        "moving arms: reward {:.2} rmse {:.4} max {:.4}",
-        r.reward, r.rmse, r.max_error
-    );
+    eprintln!("moving arms: reward {:.2} rmse {:.4} max {:.4}", r.reward, r.rmse, r.max_error);
     assert!(!r.crashed);
     assert!(r.rmse < 0.1);
 }

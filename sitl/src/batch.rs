@@ -66,30 +66,19 @@ impl BatchEnv {
 
     /// Resets every copy, writing first observations into `obs` (length `len()`).
     pub fn reset_all(&mut self, obs: &mut [[f64; OBS_DIM]]) {
-        assert_eq!(
-            obs.len(),
-            self.envs.len(),
-            "obs buffer length must equal the batch size"
-        );
-        self.envs
-            .par_iter_mut()
-            .zip(obs.par_iter_mut())
-            .for_each(|((e, ret), o)| {
-                *o = e.reset();
-                *ret = 0.0;
-            });
+        assert_eq!(obs.len(), self.envs.len(), "obs buffer length must equal the batch size");
+        self.envs.par_iter_mut().zip(obs.par_iter_mut()).for_each(|((e, ret), o)| {
+            *o = e.reset();
+            *ret = 0.0;
+        });
     }
 
     /// Steps every copy with its action (length `len()`), auto-resetting finished episodes.
     pub fn step_all(&mut self, actions: &[[f64; 4]], out: &mut [BatchStep]) {
         assert_eq!(actions.len(), self.envs.len(), "one action per environment");
         assert_eq!(out.len(), self.envs.len(), "one output per environment");
-        self.envs
-            .par_iter_mut()
-            .zip(actions.par_iter())
-            .zip(out.par_iter_mut())
-            .with_min_len(4)
-            .for_each(|(((e, ret), a), o)| {
+        self.envs.par_iter_mut().zip(actions.par_iter()).zip(out.par_iter_mut()).with_min_len(4).for_each(
+            |(((e, ret), a), o)| {
                 let s = e.step(a);
                 *ret += s.reward;
                 o.reward = s.reward;
@@ -104,6 +93,7 @@ impl BatchEnv {
                     o.obs = s.obs;
                     o.episode_return = None;
                 }
-            });
+            },
+        );
     }
 }

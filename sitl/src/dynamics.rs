@@ -66,24 +66,12 @@ impl MassCache {
     /// Mass properties and inverse inertia at `arms`.
     pub fn new(p: &VehicleParams, j_hub: &Matrix3<f64>, arms: &[f64; 4]) -> Self {
         let props = mass_props(p, j_hub, arms);
-        let inv = props
-            .inertia
-            .try_inverse()
-            .unwrap_or_else(Matrix3::identity);
-        MassCache {
-            arms: *arms,
-            props,
-            inv,
-        }
+        let inv = props.inertia.try_inverse().unwrap_or_else(Matrix3::identity);
+        MassCache { arms: *arms, props, inv }
     }
 
     /// The cached properties, recomputed if `arms` changed.
-    pub fn get(
-        &mut self,
-        p: &VehicleParams,
-        j_hub: &Matrix3<f64>,
-        arms: &[f64; 4],
-    ) -> (&MassProps, &Matrix3<f64>) {
+    pub fn get(&mut self, p: &VehicleParams, j_hub: &Matrix3<f64>, arms: &[f64; 4]) -> (&MassProps, &Matrix3<f64>) {
         if self.arms != *arms {
             *self = MassCache::new(p, j_hub, arms);
         }
@@ -98,6 +86,22 @@ pub struct Integrand {
     pub rotors: [f64; 4],
 }
 
+/// Collective thrust (N) and body torque (N m) of rotor speeds `n` with levers `props`:
+/// tau = sum (r_i - c) x (0, 0, T_i) + (0, 0, sum sigma_i k_m n_i^2).
+fn wrench(p: &VehicleParams, n: &[f64; 4], props: &MassProps) -> (f64, Vector3<f64>) {
+    let mut t_sum = 0.0;
+    let mut tau = Vector3::zeros();
+    for i in 0..4 {
+        let n2 = n[i] * n[i];
+        let t = p.k_f * n2;
+        t_sum += t;
+        tau.x += props.levers[i].y * t;
+        tau.y -= props.levers[i].x * t;
+        tau.z += YAW_SIGN[i] * p.k_m * n2;
+    }
+    (t_sum, tau)
+}
+
 #[allow(clippy::too_many_arguments)]
 fn deriv(
     p: &VehicleParams,
@@ -107,22 +111,9 @@ fn deriv(
     props: &MassProps,
     j_inv: &Matrix3<f64>,
     jdot: Option<&Matrix3<f64>>,
+    fixed_wrench: Option<(f64, Vector3<f64>)>,
 ) -> Deriv {
-    let mut thrust = [0.0; 4];
-    let mut t_sum = 0.0;
-    let mut yaw = 0.0;
-    for i in 0..4 {
-        let n2 = n[i] * n[i];
-        thrust[i] = p.k_f * n2;
-        t_sum += thrust[i];
-        yaw += YAW_SIGN[i] * p.k_m * n2;
-    }
-    // tau = sum (r_i - c) x (0, 0, T_i) + (0, 0, sum sigma_i Q_i)
-    let mut tau = Vector3::new(0.0, 0.0, yaw);
-    for (lever, t) in props.levers.iter().zip(thrust) {
-        tau.x += lever.y * t;
-        tau.y -= lever.x * t;
-    }
+    let (t_sum, tau) = fixed_wrench.unwrap_or_else(|| wrench(p, n, props));
     let w = x.w;
     let jw = props.inertia * w;
     let mut rhs = tau - w.cross(&jw);
@@ -133,18 +124,8 @@ fn deriv(
     let body_z = x.q * Vector3::z();
     let dv = body_z * (t_sum / p.mass) - Vector3::new(0.0, 0.0, p.gravity);
     let dq = x.q.quaternion() * Quaternion::from_parts(0.0, w) * 0.5;
-    let dn = if p.motor_tau > 0.0 {
-        std::array::from_fn(|i| (n_cmd[i] - n[i]) / p.motor_tau)
-    } else {
-        [0.0; 4]
-    };
-    Deriv {
-        dp: x.v,
-        dv,
-        dq,
-        dw: j_inv * rhs,
-        dn,
-    }
+    let dn = if p.motor_tau > 0.0 { std::array::from_fn(|i| (n_cmd[i] - n[i]) / p.motor_tau) } else { [0.0; 4] };
+    Deriv { dp: x.v, dv, dq, dw: j_inv * rhs, dn }
 }
 
 fn add(x: &Integrand, d: &Deriv, h: f64) -> Integrand {
@@ -176,29 +157,27 @@ pub fn rk4_step(
     if p.motor_tau <= 0.0 {
         x0.rotors = *n_cmd;
     }
-    let d = |xs: &Integrand, s: f64, cache: &mut MassCache| -> Deriv {
-        if arms.is_still() {
-            let (props, inv) = cache.get(p, j_hub, &arms.l0);
-            deriv(p, &xs.state, &xs.rotors, n_cmd, props, inv, None)
+    let still = arms.is_still();
+    if still {
+        cache.get(p, j_hub, &arms.l0);
+    }
+    let cache = &*cache;
+    // With fixed arms and ideal motors the wrench is constant over the step: compute it once.
+    let fixed = (still && p.motor_tau <= 0.0).then(|| wrench(p, n_cmd, &cache.props));
+    let d = |xs: &Integrand, s: f64| -> Deriv {
+        if still {
+            deriv(p, &xs.state, &xs.rotors, n_cmd, &cache.props, &cache.inv, None, fixed)
         } else {
             let (l, ld) = arms.at(s);
             let mc = MassCache::new(p, j_hub, &l);
             let jd = inertia_rate(p, &l, &ld);
-            deriv(
-                p,
-                &xs.state,
-                &xs.rotors,
-                n_cmd,
-                &mc.props,
-                &mc.inv,
-                Some(&jd),
-            )
+            deriv(p, &xs.state, &xs.rotors, n_cmd, &mc.props, &mc.inv, Some(&jd), None)
         }
     };
-    let k1 = d(&x0, 0.0, cache);
-    let k2 = d(&add(&x0, &k1, h / 2.0), h / 2.0, cache);
-    let k3 = d(&add(&x0, &k2, h / 2.0), h / 2.0, cache);
-    let k4 = d(&add(&x0, &k3, h), h, cache);
+    let k1 = d(&x0, 0.0);
+    let k2 = d(&add(&x0, &k1, h / 2.0), h / 2.0);
+    let k3 = d(&add(&x0, &k2, h / 2.0), h / 2.0);
+    let k4 = d(&add(&x0, &k3, h), h);
     let c = h / 6.0;
     let q = x0.state.q.quaternion() + (k1.dq + (k2.dq + k3.dq) * 2.0 + k4.dq) * c;
     Integrand {
@@ -208,8 +187,6 @@ pub fn rk4_step(
             q: UnitQuaternion::from_quaternion(q),
             w: x0.state.w + (k1.dw + (k2.dw + k3.dw) * 2.0 + k4.dw) * c,
         },
-        rotors: std::array::from_fn(|i| {
-            x0.rotors[i] + (k1.dn[i] + 2.0 * (k2.dn[i] + k3.dn[i]) + k4.dn[i]) * c
-        }),
+        rotors: std::array::from_fn(|i| x0.rotors[i] + (k1.dn[i] + 2.0 * (k2.dn[i] + k3.dn[i]) + k4.dn[i]) * c),
     }
 }

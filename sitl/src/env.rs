@@ -44,23 +44,13 @@ pub struct Step {
 #[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
 pub enum StartDist {
     Nominal,
-    Random {
-        pos: f64,
-        vel: f64,
-        att: f64,
-        rate: f64,
-    },
+    Random { pos: f64, vel: f64, att: f64, rate: f64 },
 }
 
 impl StartDist {
     /// The randomised start used for training and for seeded evaluation starts.
     pub const fn default_random() -> Self {
-        StartDist::Random {
-            pos: 0.2,
-            vel: 0.2,
-            att: 0.1,
-            rate: 0.1,
-        }
+        StartDist::Random { pos: 0.2, vel: 0.2, att: 0.1, rate: 0.1 }
     }
 }
 
@@ -109,12 +99,7 @@ impl Env {
     /// A new environment drawing its starts from `rng`.
     pub fn with_rng(cfg: EnvConfig, rng: ChaCha8Rng) -> Self {
         let start = cfg.reference.sample(0.0).p;
-        Env {
-            vehicle: Vehicle::new(cfg.params, State::at_rest(start), cfg.arms),
-            cfg,
-            rng,
-            k: 0,
-        }
+        Env { vehicle: Vehicle::new(cfg.params, State::at_rest(start), cfg.arms), cfg, rng, k: 0 }
     }
 
     /// Steps taken in the current episode.
@@ -126,13 +111,7 @@ impl Env {
     pub fn reset(&mut self) -> [f64; OBS_DIM] {
         let r0 = self.cfg.reference.sample(0.0);
         let mut s = State::at_rest(r0.p);
-        if let StartDist::Random {
-            pos,
-            vel,
-            att,
-            rate,
-        } = self.cfg.start
-        {
+        if let StartDist::Random { pos, vel, att, rate } = self.cfg.start {
             let rng = &mut self.rng;
             let mut u = |a: f64| if a > 0.0 { rng.gen_range(-a..=a) } else { 0.0 };
             s.p += Vector3::new(u(pos), u(pos), u(pos));
@@ -148,17 +127,8 @@ impl Env {
     /// Applies a0 in (0,1)^4 (u = a0 n_max, clipped to [0, n_max]) for one control interval.
     pub fn step(&mut self, a0: &[f64; 4]) -> Step {
         let n_max = self.cfg.params.n_max;
-        let u = a0.map(|a| {
-            if a.is_finite() {
-                (a * n_max).clamp(0.0, n_max)
-            } else {
-                0.0
-            }
-        });
-        self.vehicle.step(&Command {
-            rotors: u,
-            arm_setpoints: self.cfg.arms,
-        });
+        let u = a0.map(|a| if a.is_finite() { (a * n_max).clamp(0.0, n_max) } else { 0.0 });
+        self.vehicle.step(&Command { rotors: u, arm_setpoints: self.cfg.arms });
         self.k += 1;
         let t = self.k as f64 * self.cfg.params.control_dt;
         let mut obs = observe(&self.vehicle.state, &self.cfg.reference.sample(t));
@@ -166,11 +136,7 @@ impl Env {
         if obs.iter().any(|x| !x.is_finite()) {
             obs = [0.0; OBS_DIM];
             let reward = rw.survival + rw.crash_penalty - rw.c_pos * rw.crash_distance;
-            return Step {
-                obs,
-                reward,
-                done: Done::Crashed,
-            };
+            return Step { obs, reward, done: Done::Crashed };
         }
         let (kind, done) = if rw.is_crash(&obs) {
             (StepKind::Crash, Done::Crashed)
@@ -179,20 +145,13 @@ impl Env {
         } else {
             (StepKind::Running, Done::Running)
         };
-        Step {
-            obs,
-            reward: rw.reward(&obs, &u, kind),
-            done,
-        }
+        Step { obs, reward: rw.reward(&obs, &u, kind), done }
     }
 }
 
 /// Runs one episode with `policy` (observation -> a0) from the env's next start; returns the
 /// undiscounted return and whether it crashed.
-pub fn run_episode(
-    env: &mut Env,
-    mut policy: impl FnMut(&[f64; OBS_DIM]) -> [f64; 4],
-) -> (f64, bool) {
+pub fn run_episode(env: &mut Env, mut policy: impl FnMut(&[f64; OBS_DIM]) -> [f64; 4]) -> (f64, bool) {
     let mut obs = env.reset();
     let mut total = 0.0;
     loop {

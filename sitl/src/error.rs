@@ -16,36 +16,18 @@ pub enum ConfigError {
     Parse { file: PathBuf, message: String },
     /// A key parsed but its value is out of range or inconsistent.
     #[error("{file}: key `{key}`: {reason}")]
-    Invalid {
-        file: PathBuf,
-        key: String,
-        reason: String,
-    },
+    Invalid { file: PathBuf, key: String, reason: String },
 }
 
 impl ConfigError {
     /// Builds an [`ConfigError::Invalid`] for `key` in `file`.
-    pub fn invalid(
-        file: &std::path::Path,
-        key: impl Into<String>,
-        reason: impl Into<String>,
-    ) -> Self {
-        ConfigError::Invalid {
-            file: file.to_path_buf(),
-            key: key.into(),
-            reason: reason.into(),
-        }
+    pub fn invalid(file: &std::path::Path, key: impl Into<String>, reason: impl Into<String>) -> Self {
+        ConfigError::Invalid { file: file.to_path_buf(), key: key.into(), reason: reason.into() }
     }
 }
 
 /// Reads and parses a TOML file into `T`, naming the file in every error.
 pub fn read_toml<T: serde::de::DeserializeOwned>(file: &std::path::Path) -> Result<T, ConfigError> {
-    let text = std::fs::read_to_string(file).map_err(|source| ConfigError::Io {
-        file: file.to_path_buf(),
-        source,
-    })?;
-    toml::from_str(&text).map_err(|e| ConfigError::Parse {
-        file: file.to_path_buf(),
-        message: e.to_string(),
-    })
+    let text = std::fs::read_to_string(file).map_err(|source| ConfigError::Io { file: file.to_path_buf(), source })?;
+    toml::from_str(&text).map_err(|e| ConfigError::Parse { file: file.to_path_buf(), message: e.to_string() })
 }

@@ -22,17 +22,9 @@ pub fn quat_from_euler(phi: f64, theta: f64, psi: f64) -> UnitQuaternion<f64> {
 pub fn euler_rates(euler: &[f64; 3], w: &Vector3<f64>) -> [f64; 3] {
     let (sp, cp) = euler[0].sin_cos();
     let (st, ct) = euler[1].sin_cos();
-    let ct = if ct.abs() < 1e-6 {
-        1e-6f64.copysign(ct)
-    } else {
-        ct
-    };
+    let ct = if ct.abs() < 1e-6 { 1e-6f64.copysign(ct) } else { ct };
     let tt = st / ct;
-    [
-        w.x + sp * tt * w.y + cp * tt * w.z,
-        cp * w.y - sp * w.z,
-        (sp * w.y + cp * w.z) / ct,
-    ]
+    [w.x + sp * tt * w.y + cp * tt * w.z, cp * w.y - sp * w.z, (sp * w.y + cp * w.z) / ct]
 }
 
 /// Wraps an angle to [-pi, pi].
@@ -105,9 +97,7 @@ mod tests {
     fn euler_round_trips_through_the_quaternion() {
         for &(p, t, y) in &[(0.1, -0.2, 0.3), (-1.0, 0.5, 3.0), (0.0, 0.0, -2.5)] {
             let e = euler_zyx(&quat_from_euler(p, t, y));
-            assert!(
-                (e[0] - p).abs() < 1e-12 && (e[1] - t).abs() < 1e-12 && (e[2] - y).abs() < 1e-12
-            );
+            assert!((e[0] - p).abs() < 1e-12 && (e[1] - t).abs() < 1e-12 && (e[2] - y).abs() < 1e-12);
         }
     }
 

@@ -12,6 +12,9 @@
 //! - [`world`], [`metrics`], [`mission`]: channels, flight metrics, mission files
 //! - [`controller`], [`pid`]: the one `Controller` interface and the geometry-aware baseline
 //! - [`wire`]: f32 quantisation exactly as on MAVLink
+// Index loops over the four rotors read like the equations they implement.
+#![allow(clippy::needless_range_loop)]
+
 pub mod batch;
 pub mod controller;
 pub mod dynamics;

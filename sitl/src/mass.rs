@@ -49,11 +49,7 @@ pub fn mass_props(p: &VehicleParams, j_hub: &Matrix3<f64>, l: &[f64; 4]) -> Mass
         j0 += point(ri) * p.m_tip;
     }
     let inertia = j0 - point(&com) * p.mass;
-    MassProps {
-        com,
-        inertia,
-        levers: std::array::from_fn(|i| r[i] - com),
-    }
+    MassProps { com, inertia, levers: std::array::from_fn(|i| r[i] - com) }
 }
 
 /// dJ/dt for arm lengths `l` moving at rates `ldot` (the J' of MODEL.md's rotational dynamics).

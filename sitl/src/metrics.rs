@@ -129,9 +129,7 @@ impl MetricsRecorder {
         };
         self.reward += r;
         self.sq_err += if e.is_finite() { e * e } else { 0.0 };
-        self.max_error = self
-            .max_error
-            .max(if e.is_finite() { e } else { f64::INFINITY });
+        self.max_error = self.max_error.max(if e.is_finite() { e } else { f64::INFINITY });
         self.crashed |= crash;
         (r, crash)
     }

@@ -34,13 +34,7 @@ pub struct ScheduleSpec {
 
 impl Default for ScheduleSpec {
     fn default() -> Self {
-        ScheduleSpec {
-            margin: 0.01,
-            stagger: 0.15,
-            cruise: 0.25,
-            lead: 0.2,
-            order: [1, 2, 3, 4],
-        }
+        ScheduleSpec { margin: 0.01, stagger: 0.15, cruise: 0.25, lead: 0.2, order: [1, 2, 3, 4] }
     }
 }
 
@@ -51,17 +45,9 @@ pub enum ArmPlan {
     /// All arms held at `lengths`.
     Fixed { lengths: [f64; 4] },
     /// Start at `initial`; each event moves one arm's setpoint.
-    Timeline {
-        initial: [f64; 4],
-        events: Vec<ArmEvent>,
-    },
+    Timeline { initial: [f64; 4], events: Vec<ArmEvent> },
     /// Arm i follows mean_i + amplitude_i sin(2 pi t / period_i + phase_i).
-    Sinusoid {
-        mean: [f64; 4],
-        amplitude: [f64; 4],
-        period: [f64; 4],
-        phase: [f64; 4],
-    },
+    Sinusoid { mean: [f64; 4], amplitude: [f64; 4], period: [f64; 4], phase: [f64; 4] },
     /// Planned by the scheduler from the channels (see `ccdrl::scheduler`).
     Scheduled(ScheduleSpec),
 }
@@ -78,12 +64,7 @@ impl ArmPlan {
                 }
                 sp
             }
-            ArmPlan::Sinusoid {
-                mean,
-                amplitude,
-                period,
-                phase,
-            } => std::array::from_fn(|i| {
+            ArmPlan::Sinusoid { mean, amplitude, period, phase } => std::array::from_fn(|i| {
                 mean[i] + amplitude[i] * (std::f64::consts::TAU * t / period[i] + phase[i]).sin()
             }),
             ArmPlan::Scheduled(_) => [l_min; 4],
@@ -100,21 +81,13 @@ impl ArmPlan {
             if v.is_finite() && v >= p.l_min - 1e-12 && v <= p.l_max + 1e-12 {
                 Ok(())
             } else {
-                Err(ConfigError::invalid(
-                    file,
-                    key,
-                    format!("arm length {v} m is outside [{}, {}]", p.l_min, p.l_max),
-                ))
+                Err(ConfigError::invalid(file, key, format!("arm length {v} m is outside [{}, {}]", p.l_min, p.l_max)))
             }
         };
         match self {
-            ArmPlan::Fixed { lengths } => {
-                lengths.iter().try_for_each(|v| in_box("arms.lengths", *v))
-            }
+            ArmPlan::Fixed { lengths } => lengths.iter().try_for_each(|v| in_box("arms.lengths", *v)),
             ArmPlan::Timeline { initial, events } => {
-                initial
-                    .iter()
-                    .try_for_each(|v| in_box("arms.initial", *v))?;
+                initial.iter().try_for_each(|v| in_box("arms.initial", *v))?;
                 let mut last = 0.0;
                 for (i, e) in events.iter().enumerate() {
                     let key = format!("arms.events[{i}]");
@@ -137,12 +110,7 @@ impl ArmPlan {
                 }
                 Ok(())
             }
-            ArmPlan::Sinusoid {
-                mean,
-                amplitude,
-                period,
-                ..
-            } => {
+            ArmPlan::Sinusoid { mean, amplitude, period, .. } => {
                 for i in 0..4 {
                     in_box("arms.mean", mean[i] - amplitude[i].abs())?;
                     in_box("arms.mean", mean[i] + amplitude[i].abs())?;
@@ -173,25 +141,13 @@ impl ArmPlan {
                 if !(s.margin.is_finite() && s.margin >= 0.0) {
                     return Err(ConfigError::invalid(file, "arms.margin", "must be >= 0"));
                 }
-                if !(s.stagger.is_finite()
-                    && s.stagger >= 0.0
-                    && s.lead.is_finite()
-                    && s.lead >= 0.0)
-                {
-                    return Err(ConfigError::invalid(
-                        file,
-                        "arms.stagger",
-                        "stagger and lead must be >= 0",
-                    ));
+                if !(s.stagger.is_finite() && s.stagger >= 0.0 && s.lead.is_finite() && s.lead >= 0.0) {
+                    return Err(ConfigError::invalid(file, "arms.stagger", "stagger and lead must be >= 0"));
                 }
                 let mut seen = [false; 4];
                 for a in s.order {
                     if !(1..=4).contains(&a) || seen[a - 1] {
-                        return Err(ConfigError::invalid(
-                            file,
-                            "arms.order",
-                            "must be a permutation of 1, 2, 3, 4",
-                        ));
+                        return Err(ConfigError::invalid(file, "arms.order", "must be a permutation of 1, 2, 3, 4"));
                     }
                     seen[a - 1] = true;
                 }
@@ -237,21 +193,16 @@ impl Mission {
                 format!("must be in (0, 3600] s, got {}", self.duration),
             ));
         }
-        self.reference
-            .validate()
-            .map_err(|r| ConfigError::invalid(file, "reference", r))?;
+        self.reference.validate().map_err(|r| ConfigError::invalid(file, "reference", r))?;
         for (i, c) in self.channels.iter().enumerate() {
-            c.validate()
-                .map_err(|(k, r)| ConfigError::invalid(file, format!("channels[{i}].{k}"), r))?;
+            c.validate().map_err(|(k, r)| ConfigError::invalid(file, format!("channels[{i}].{k}"), r))?;
         }
         self.arms.validate(file, p)
     }
 
     /// The mission's world.
     pub fn world(&self) -> World {
-        World {
-            channels: self.channels.clone(),
-        }
+        World { channels: self.channels.clone() }
     }
 
     /// Number of control steps in the mission.

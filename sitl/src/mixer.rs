@@ -39,11 +39,7 @@ impl Mixer {
         // A is invertible for every arm set in the box: the quad-X levers span roll and pitch and
         // the yaw signs split the rotors two against two.
         let inv = a.try_inverse().unwrap_or_else(Matrix4::identity);
-        Mixer {
-            inv,
-            k_f: p.k_f,
-            n_max: p.n_max,
-        }
+        Mixer { inv, k_f: p.k_f, n_max: p.n_max }
     }
 
     /// Rotor thrusts (N, unclipped) for collective thrust `t` (N) and body torque `tau` (N m).
@@ -54,7 +50,6 @@ impl Mixer {
 
     /// Rotor speeds (rad/s) in [0, n_max] for thrust `t` and torque `tau`; negative thrusts clip to 0.
     pub fn speeds(&self, t: f64, tau: &Vector3<f64>) -> [f64; 4] {
-        self.thrusts(t, tau)
-            .map(|f| (f.max(0.0) / self.k_f).sqrt().min(self.n_max))
+        self.thrusts(t, tau).map(|f| (f.max(0.0) / self.k_f).sqrt().min(self.n_max))
     }
 }

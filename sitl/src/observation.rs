@@ -14,7 +14,5 @@ pub fn observe(state: &State, r: &RefPoint) -> [f64; OBS_DIM] {
     let er = euler_rates(&e, &state.w);
     let dp = state.p - r.p;
     let dv = state.v - r.v;
-    [
-        dp.x, dp.y, dp.z, e[0], e[1], e[2], dv.x, dv.y, dv.z, er[0], er[1], er[2],
-    ]
+    [dp.x, dp.y, dp.z, e[0], e[1], e[2], dv.x, dv.y, dv.z, er[0], er[1], er[2]]
 }

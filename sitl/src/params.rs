@@ -77,13 +77,7 @@ impl VehicleParams {
     pub fn mode_arms(&self, k: usize) -> [f64; 4] {
         assert!((1..=16).contains(&k), "mode must be in 1..=16, got {k}");
         let bits = k - 1;
-        std::array::from_fn(|i| {
-            if bits >> (3 - i) & 1 == 1 {
-                self.l_max
-            } else {
-                self.l_min
-            }
-        })
+        std::array::from_fn(|i| if bits >> (3 - i) & 1 == 1 { self.l_max } else { self.l_min })
     }
 
     /// Checks every range; `file` only labels the error.
@@ -92,11 +86,7 @@ impl VehicleParams {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(ConfigError::invalid(
-                    file,
-                    key,
-                    format!("must be a finite number > 0, got {v}"),
-                ))
+                Err(ConfigError::invalid(file, key, format!("must be a finite number > 0, got {v}")))
             }
         };
         pos("mass", self.mass)?;
@@ -122,11 +112,7 @@ impl VehicleParams {
             ));
         }
         if !(self.motor_tau.is_finite() && self.motor_tau >= 0.0) {
-            return Err(ConfigError::invalid(
-                file,
-                "motor_tau",
-                format!("must be >= 0, got {}", self.motor_tau),
-            ));
+            return Err(ConfigError::invalid(file, "motor_tau", format!("must be >= 0, got {}", self.motor_tau)));
         }
         if self.l_max <= self.l_min {
             return Err(ConfigError::invalid(
@@ -147,19 +133,11 @@ impl VehicleParams {
             ));
         }
         if 4.0 * self.k_f * self.n_max * self.n_max <= self.mass * self.gravity {
-            return Err(ConfigError::invalid(
-                file,
-                "n_max",
-                "the rotors cannot lift the vehicle at n_max".to_string(),
-            ));
+            return Err(ConfigError::invalid(file, "n_max", "the rotors cannot lift the vehicle at n_max".to_string()));
         }
         // The hub's own inertia must stay positive after removing the tips (MODEL.md mass model).
         let tips = 4.0 * self.m_tip * self.l_min * self.l_min;
-        let hub = [
-            self.inertia_min[0] - tips / 2.0,
-            self.inertia_min[1] - tips / 2.0,
-            self.inertia_min[2] - tips,
-        ];
+        let hub = [self.inertia_min[0] - tips / 2.0, self.inertia_min[1] - tips / 2.0, self.inertia_min[2] - tips];
         if hub.iter().any(|v| *v <= 0.0) {
             return Err(ConfigError::invalid(
                 file,
@@ -191,18 +169,13 @@ pub fn load_profile(file: &Path, name: Option<&str>) -> Result<VehicleParams, Co
         ConfigError::invalid(
             file,
             format!("profiles.{name}"),
-            format!(
-                "no such profile; have {:?}",
-                pf.profiles.keys().collect::<Vec<_>>()
-            ),
+            format!("no such profile; have {:?}", pf.profiles.keys().collect::<Vec<_>>()),
         )
     })?;
     p.validate(file).map_err(|e| match e {
-        ConfigError::Invalid { file, key, reason } => ConfigError::Invalid {
-            file,
-            key: format!("profiles.{name}.{key}"),
-            reason,
-        },
+        ConfigError::Invalid { file, key, reason } => {
+            ConfigError::Invalid { file, key: format!("profiles.{name}.{key}"), reason }
+        }
         other => other,
     })?;
     Ok(p)

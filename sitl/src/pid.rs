@@ -39,13 +39,7 @@ pub struct PidGains {
 
 impl Default for PidGains {
     fn default() -> Self {
-        PidGains {
-            pos_pole: 0.82,
-            pos_ki: 0.3,
-            pos_i_limit: 1.0,
-            att_pole: 0.45,
-            max_tilt: 0.6,
-        }
+        PidGains { pos_pole: 0.82, pos_ki: 0.3, pos_i_limit: 1.0, att_pole: 0.45, max_tilt: 0.6 }
     }
 }
 

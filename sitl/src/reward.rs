@@ -72,7 +72,7 @@ impl RewardParams {
     /// True when the position error exceeds the crash distance D (eq. 12), or is not finite.
     pub fn is_crash(&self, s: &[f64; OBS_DIM]) -> bool {
         let e = norm3(&s[0..3]);
-        !(e <= self.crash_distance)
+        e.is_nan() || e > self.crash_distance
     }
 
     /// The reward of one step (eq. 20b).

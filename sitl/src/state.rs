@@ -18,21 +18,12 @@ pub struct State {
 impl State {
     /// At rest at `p`, level, zero yaw.
     pub fn at_rest(p: Vector3<f64>) -> Self {
-        State {
-            p,
-            v: Vector3::zeros(),
-            q: UnitQuaternion::identity(),
-            w: Vector3::zeros(),
-        }
+        State { p, v: Vector3::zeros(), q: UnitQuaternion::identity(), w: Vector3::zeros() }
     }
 
     /// True if every component is finite.
     pub fn is_finite(&self) -> bool {
-        self.p
-            .iter()
-            .chain(self.v.iter())
-            .chain(self.w.iter())
-            .all(|x| x.is_finite())
+        self.p.iter().chain(self.v.iter()).chain(self.w.iter()).all(|x| x.is_finite())
             && self.q.coords.iter().all(|x| x.is_finite())
     }
 }

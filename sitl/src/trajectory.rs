@@ -58,23 +58,13 @@ impl Default for Reference {
 impl Reference {
     /// The paper's figure-8 (eq. 26).
     pub const fn figure8() -> Self {
-        Reference::Figure8 {
-            amplitude_x: 1.0,
-            amplitude_z: 0.5,
-            period: 10.0,
-            center: [0.0; 3],
-        }
+        Reference::Figure8 { amplitude_x: 1.0, amplitude_z: 0.5, period: 10.0, center: [0.0; 3] }
     }
 
     /// The reference at time `t`, s.
     pub fn sample(&self, t: f64) -> RefPoint {
         match *self {
-            Reference::Figure8 {
-                amplitude_x: ax,
-                amplitude_z: az,
-                period,
-                center,
-            } => {
+            Reference::Figure8 { amplitude_x: ax, amplitude_z: az, period, center } => {
                 let w = 2.0 * PI / period;
                 let (s1, c1) = (w * t).sin_cos();
                 let (s2, c2) = (2.0 * w * t).sin_cos();
@@ -84,16 +74,10 @@ impl Reference {
                     a: Vector3::new(-ax * w * w * c1, 0.0, -4.0 * az * w * w * s2),
                 }
             }
-            Reference::Hover { position } => RefPoint {
-                p: Vector3::from(position),
-                v: Vector3::zeros(),
-                a: Vector3::zeros(),
-            },
-            Reference::Circle {
-                radius: r,
-                period,
-                center,
-            } => {
+            Reference::Hover { position } => {
+                RefPoint { p: Vector3::from(position), v: Vector3::zeros(), a: Vector3::zeros() }
+            }
+            Reference::Circle { radius: r, period, center } => {
                 let w = 2.0 * PI / period;
                 let (s, c) = (w * t).sin_cos();
                 RefPoint {
@@ -109,12 +93,7 @@ impl Reference {
     pub fn validate(&self) -> Result<(), String> {
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
         match self {
-            Reference::Figure8 {
-                amplitude_x,
-                amplitude_z,
-                period,
-                center,
-            } => {
+            Reference::Figure8 { amplitude_x, amplitude_z, period, center } => {
                 if !(finite(&[*amplitude_x, *amplitude_z]) && finite(center)) {
                     return Err("figure8 values must be finite".into());
                 }
@@ -127,20 +106,9 @@ impl Reference {
                     return Err("hover position must be finite".into());
                 }
             }
-            Reference::Circle {
-                radius,
-                period,
-                center,
-            } => {
-                if !(radius.is_finite()
-                    && *radius > 0.0
-                    && period.is_finite()
-                    && *period > 0.0
-                    && finite(center))
-                {
-                    return Err(format!(
-                        "circle needs radius > 0 and period > 0, got {radius}, {period}"
-                    ));
+            Reference::Circle { radius, period, center } => {
+                if !(radius.is_finite() && *radius > 0.0 && period.is_finite() && *period > 0.0 && finite(center)) {
+                    return Err(format!("circle needs radius > 0 and period > 0, got {radius}, {period}"));
                 }
             }
         }
@@ -154,14 +122,7 @@ mod tests {
 
     #[test]
     fn velocity_and_acceleration_are_the_derivatives_of_position() {
-        for r in [
-            Reference::figure8(),
-            Reference::Circle {
-                radius: 0.7,
-                period: 6.0,
-                center: [0.1, 0.2, 0.3],
-            },
-        ] {
+        for r in [Reference::figure8(), Reference::Circle { radius: 0.7, period: 6.0, center: [0.1, 0.2, 0.3] }] {
             for &t in &[0.0, 1.3, 7.7] {
                 let h = 1e-5;
                 let (a, b, c) = (r.sample(t - h), r.sample(t), r.sample(t + h));

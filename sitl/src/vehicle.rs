@@ -75,7 +75,7 @@ impl Vehicle {
 
     /// Advances by an arbitrary `dt` (real-time simulation) in equal steps no longer than physics_dt.
     pub fn advance(&mut self, cmd: &Command, dt: f64) {
-        if !(dt > 0.0) {
+        if dt.is_nan() || dt <= 0.0 {
             return;
         }
         let n = (dt / self.params.physics_dt).ceil().max(1.0) as usize;
@@ -86,13 +86,7 @@ impl Vehicle {
 
     fn substep(&mut self, cmd: &Command, h: f64) {
         let p = &self.params;
-        let n_cmd = cmd.rotors.map(|n| {
-            if n.is_finite() {
-                n.clamp(0.0, p.n_max)
-            } else {
-                0.0
-            }
-        });
+        let n_cmd = cmd.rotors.map(|n| if n.is_finite() { n.clamp(0.0, p.n_max) } else { 0.0 });
         let sp: [f64; 4] = std::array::from_fn(|i| {
             let s = cmd.arm_setpoints[i];
             if s.is_finite() {
@@ -111,19 +105,12 @@ impl Vehicle {
                     self.arms[i] = sp[i];
                 }
             }
-            let motion = ArmMotion {
-                l0: self.arms,
-                sp,
-                rate: p.arm_rate,
-            };
+            let motion = ArmMotion { l0: self.arms, sp, rate: p.arm_rate };
             let step = (0..4)
                 .map(|i| (sp[i] - self.arms[i]).abs() / p.arm_rate)
                 .filter(|s| *s > 0.0 && *s < left)
                 .fold(left, f64::min);
-            let x = Integrand {
-                state: self.state,
-                rotors: self.rotors,
-            };
+            let x = Integrand { state: self.state, rotors: self.rotors };
             let next = rk4_step(p, &self.j_hub, &mut self.cache, &x, &n_cmd, &motion, step);
             self.state = next.state;
             self.rotors = next.rotors;

@@ -3,10 +3,7 @@
 //! encoder, the service decoder and the in-process flight all go through these functions, so a
 //! flight over MAVLink and an in-process flight with quantisation are the same computation.
 use crate::controller::Measurement;
-use crate::frames::{
-    enu_to_ned, flu_to_frd, frd_to_flu, ned_to_enu, quat_enu_to_ned, quat_from_wxyz,
-    quat_ned_to_enu,
-};
+use crate::frames::{enu_to_ned, flu_to_frd, frd_to_flu, ned_to_enu, quat_enu_to_ned, quat_from_wxyz, quat_ned_to_enu};
 use crate::params::VehicleParams;
 use crate::state::State;
 use crate::vehicle::Command;
@@ -63,14 +60,7 @@ pub fn encode_state(m: &Measurement) -> WireState {
 /// Decodes a wire state back to a measurement. `None` if a value is not finite or the
 /// quaternion has (near) zero norm.
 pub fn decode_state(w: &WireState) -> Option<Measurement> {
-    let all = w
-        .pos_ned
-        .iter()
-        .chain(&w.q_ned)
-        .chain(&w.vel_frd)
-        .chain(&w.rates_frd)
-        .chain(&w.rotors)
-        .chain(&w.arms);
+    let all = w.pos_ned.iter().chain(&w.q_ned).chain(&w.vel_frd).chain(&w.rates_frd).chain(&w.rotors).chain(&w.arms);
     if all.clone().any(|x| !x.is_finite()) {
         return None;
     }
@@ -80,12 +70,7 @@ pub fn decode_state(w: &WireState) -> Option<Measurement> {
     let v_body = frd_to_flu(&f64x3(&w.vel_frd));
     Some(Measurement {
         t: w.time_usec as f64 * 1e-6,
-        state: State {
-            p: ned_to_enu(&f64x3(&w.pos_ned)),
-            v: q * v_body,
-            q,
-            w: frd_to_flu(&f64x3(&w.rates_frd)),
-        },
+        state: State { p: ned_to_enu(&f64x3(&w.pos_ned)), v: q * v_body, q, w: frd_to_flu(&f64x3(&w.rates_frd)) },
         rotors: w.rotors.map(|x| x as f64),
         arms: w.arms.map(|x| x as f64),
     })
@@ -103,17 +88,9 @@ pub fn encode_command(c: &Command, p: &VehicleParams) -> [f32; 8] {
     let mut out = [0.0f32; 8];
     for i in 0..4 {
         let n = c.rotors[i] / p.n_max;
-        out[i] = if n.is_finite() {
-            n.clamp(0.0, 1.0) as f32
-        } else {
-            0.0
-        };
+        out[i] = if n.is_finite() { n.clamp(0.0, 1.0) as f32 } else { 0.0 };
         let a = 2.0 * (c.arm_setpoints[i] - p.l_min) / (p.l_max - p.l_min) - 1.0;
-        out[4 + i] = if a.is_finite() {
-            a.clamp(-1.0, 1.0) as f32
-        } else {
-            -1.0
-        };
+        out[4 + i] = if a.is_finite() { a.clamp(-1.0, 1.0) as f32 } else { -1.0 };
     }
     out
 }
@@ -129,20 +106,13 @@ pub fn decode_command(controls: &[f32], p: &VehicleParams) -> Option<Command> {
     for i in 0..4 {
         let n = controls[i] as f64;
         let a = controls[4 + i] as f64;
-        if !(n.is_finite()
-            && (0.0..=1.0).contains(&n)
-            && a.is_finite()
-            && (-1.0..=1.0).contains(&a))
-        {
+        if !(n.is_finite() && (0.0..=1.0).contains(&n) && a.is_finite() && (-1.0..=1.0).contains(&a)) {
             return None;
         }
         rotors[i] = n * p.n_max;
         arms[i] = p.l_min + (a + 1.0) / 2.0 * (p.l_max - p.l_min);
     }
-    Some(Command {
-        rotors,
-        arm_setpoints: arms,
-    })
+    Some(Command { rotors, arm_setpoints: arms })
 }
 
 /// A command after a round trip through the wire encoding.

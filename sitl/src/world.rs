@@ -21,12 +21,7 @@ pub struct Channel {
 impl Channel {
     /// The paper's channel at (x, z) = (x_c, -0.5): L = 0.3, h = 0.4, w = 0.40 (MODEL.md).
     pub fn paper(x_c: f64) -> Self {
-        Channel {
-            center: [x_c, 0.0, -0.5],
-            length: 0.3,
-            height: 0.4,
-            width: 0.40,
-        }
+        Channel { center: [x_c, 0.0, -0.5], length: 0.3, height: 0.4, width: 0.40 }
     }
 
     /// Distance from point `q` to the wall region (0 inside it).
@@ -52,11 +47,7 @@ impl Channel {
         if !self.center.iter().all(|x| x.is_finite()) {
             return Err(("center".into(), "must be finite".into()));
         }
-        for (k, v) in [
-            ("length", self.length),
-            ("height", self.height),
-            ("width", self.width),
-        ] {
+        for (k, v) in [("length", self.length), ("height", self.height), ("width", self.width)] {
             if !(v.is_finite() && v > 0.0) {
                 return Err((k.into(), format!("must be > 0, got {v}")));
             }
@@ -104,10 +95,7 @@ pub struct PassCounter {
 impl PassCounter {
     /// A counter for `n` channels.
     pub fn new(n: usize) -> Self {
-        PassCounter {
-            entered_from: vec![None; n],
-            passes: vec![0; n],
-        }
+        PassCounter { entered_from: vec![None; n], passes: vec![0; n] }
     }
 
     /// Feeds one CoM sample; returns the index of a channel whose pass completed now.

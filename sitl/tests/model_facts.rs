@@ -7,14 +7,8 @@ use nalgebra::Vector3;
 const CASES: [([f64; 4], [f64; 4]); 4] = [
     ([0.15; 4], [374.418; 4]),
     ([0.25; 4], [374.418; 4]),
-    (
-        [0.25, 0.15, 0.15, 0.15],
-        [342.466, 403.851, 374.418, 374.418],
-    ),
-    (
-        [0.15, 0.25, 0.20, 0.18],
-        [403.851, 342.466, 367.922, 380.804],
-    ),
+    ([0.25, 0.15, 0.15, 0.15], [342.466, 403.851, 374.418, 374.418]),
+    ([0.15, 0.25, 0.20, 0.18], [403.851, 342.466, 367.922, 380.804]),
 ];
 
 #[test]
@@ -23,13 +17,7 @@ fn hold_still_rotor_speeds_match_model_md() {
     for (arms, want) in CASES {
         let got = hover_speeds(&p, &arms);
         for i in 0..4 {
-            assert!(
-                (got[i] - want[i]).abs() < 1e-3,
-                "arms {arms:?}: n{} = {} want {}",
-                i + 1,
-                got[i],
-                want[i]
-            );
+            assert!((got[i] - want[i]).abs() < 1e-3, "arms {arms:?}: n{} = {} want {}", i + 1, got[i], want[i]);
         }
     }
 }
@@ -44,24 +32,14 @@ fn inertia_and_com_match_model_md() {
     }
     let at_max = mass_props(&p, &jh, &[0.25; 4]);
     for (i, want) in [0.0495, 0.0495, 0.0989].iter().enumerate() {
-        assert!(
-            (at_max.inertia[(i, i)] - want).abs() < 1e-3 * want,
-            "J{i}{i} = {}",
-            at_max.inertia[(i, i)]
-        );
+        assert!((at_max.inertia[(i, i)] - want).abs() < 1e-3 * want, "J{i}{i} = {}", at_max.inertia[(i, i)]);
     }
     assert!(at_max.com.norm() < 1e-15);
     let one_long = mass_props(&p, &jh, &[0.25, 0.15, 0.15, 0.15]);
     assert!(
-        (one_long.com.x - 0.006124).abs() < 1e-6
-            && (one_long.com.y + 0.006124).abs() < 1e-6
-            && one_long.com.z == 0.0
+        (one_long.com.x - 0.006124).abs() < 1e-6 && (one_long.com.y + 0.006124).abs() < 1e-6 && one_long.com.z == 0.0
     );
-    assert!(
-        (one_long.inertia[(0, 1)] - 0.002935).abs() < 1e-3 * 0.002935,
-        "J_xy = {}",
-        one_long.inertia[(0, 1)]
-    );
+    assert!((one_long.inertia[(0, 1)] - 0.002935).abs() < 1e-3 * 0.002935, "J_xy = {}", one_long.inertia[(0, 1)]);
     assert_eq!(one_long.inertia[(0, 1)], one_long.inertia[(1, 0)]);
 }
 
@@ -71,10 +49,7 @@ fn the_vehicle_holds_still_at_trim_for_two_seconds() {
     for (arms, _) in CASES {
         let start = Vector3::new(1.0, 0.0, 0.0);
         let mut v = Vehicle::new(p, State::at_rest(start), arms);
-        let cmd = Command {
-            rotors: hover_speeds(&p, &arms),
-            arm_setpoints: arms,
-        };
+        let cmd = Command { rotors: hover_speeds(&p, &arms), arm_setpoints: arms };
         for _ in 0..20 {
             v.step(&cmd);
         }

@@ -2,11 +2,7 @@
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(
-    name = "ccdrl",
-    version,
-    about = "cc-DRL flight control for a morphing quadrotor"
-)]
+#[command(name = "ccdrl", version, about = "cc-DRL flight control for a morphing quadrotor")]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -18,6 +14,8 @@ enum Cmd {
     Sim(ccdrl::cli::sim::Args),
     /// Fly a mission in-process and print its flight metrics.
     Fly(ccdrl::cli::fly::Args),
+    /// Measure performance and print the figures.
+    Bench(ccdrl::cli::bench::Args),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -25,5 +23,6 @@ fn main() -> anyhow::Result<()> {
     match Cli::parse().cmd {
         Cmd::Sim(a) => ccdrl::cli::sim::run(a),
         Cmd::Fly(a) => ccdrl::cli::fly::run(a),
+        Cmd::Bench(a) => ccdrl::cli::bench::run(a),
     }
 }

@@ -21,13 +21,10 @@ impl VehicleArgs {
 
 /// Parses "a,b,c,d" into four numbers.
 pub fn parse_four(s: &str) -> Result<[f64; 4], String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|x| x.trim().parse::<f64>().map_err(|e| format!("`{x}`: {e}")))
-        .collect::<Result<_, _>>()?;
-    let arr: [f64; 4] = v
-        .try_into()
-        .map_err(|v: Vec<f64>| format!("need 4 comma-separated numbers, got {}", v.len()))?;
+    let v: Vec<f64> =
+        s.split(',').map(|x| x.trim().parse::<f64>().map_err(|e| format!("`{x}`: {e}"))).collect::<Result<_, _>>()?;
+    let arr: [f64; 4] =
+        v.try_into().map_err(|v: Vec<f64>| format!("need 4 comma-separated numbers, got {}", v.len()))?;
     if arr.iter().any(|x| !x.is_finite()) {
         return Err("values must be finite".into());
     }

@@ -32,22 +32,12 @@ pub fn metrics_table(name: &str, r: &FlightReport) -> String {
     s += &format!("reward              {:.2}\n", r.reward);
     s += &format!("position RMSE (m)   {:.4}\n", r.rmse);
     s += &format!("max error (m)       {:.4}\n", r.max_error);
-    s += &format!(
-        "power P1..P4        {:.2} {:.2} {:.2} {:.2}\n",
-        r.power[0], r.power[1], r.power[2], r.power[3]
-    );
+    s += &format!("power P1..P4        {:.2} {:.2} {:.2} {:.2}\n", r.power[0], r.power[1], r.power[2], r.power[3]);
     s += &format!("crashed             {}\n", r.crashed);
     s += &format!("channel passes      {}\n", r.channel_passes);
     s += &format!("collisions          {}\n", r.collisions);
-    s += &format!(
-        "min clearance (m)   {}\n",
-        r.min_clearance
-            .map_or("-".to_string(), |c| format!("{c:.4}"))
-    );
-    s += &format!(
-        "flown (s)           {:.1} ({} steps)\n",
-        r.duration, r.steps
-    );
+    s += &format!("min clearance (m)   {}\n", r.min_clearance.map_or("-".to_string(), |c| format!("{c:.4}")));
+    s += &format!("flown (s)           {:.1} ({} steps)\n", r.duration, r.steps);
     s
 }
 
@@ -58,18 +48,9 @@ pub fn run(a: Args) -> Result<()> {
     let controller = crate::controllers::build(&a.controller, &params)?;
     let name = controller.name();
     let mut pilot = Pilot::new(params, mission.reference, plan, controller);
-    let res = fly(
-        &mission,
-        &params,
-        &mut pilot,
-        FlyOptions {
-            quantise: a.quantise,
-        },
-    );
+    let res = fly(&mission, &params, &mut pilot, FlyOptions { quantise: a.quantise });
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    let csv = a
-        .out
-        .join(format!("{}_{}.csv", mission.name, name.replace(':', "")));
+    let csv = a.out.join(format!("{}_{}.csv", mission.name, name.replace(':', "")));
     write_csv(&csv, &res.log).with_context(|| format!("writing {}", csv.display()))?;
     if a.json {
         println!("{}", serde_json::to_string(&res.report)?);

@@ -1,4 +1,5 @@
 //! Subcommands of the `ccdrl` binary, one per file. Each has a clap `Args` and a `run`.
+pub mod bench;
 pub mod common;
 pub mod fly;
 pub mod sim;
@@ -7,8 +8,5 @@ pub mod sim;
 pub fn init_tracing() {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .try_init();
+    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).try_init();
 }

@@ -32,33 +32,20 @@ pub fn run(a: Args) -> Result<()> {
     }
     for (i, l) in a.arms.iter().enumerate() {
         if *l < p.l_min || *l > p.l_max {
-            bail!(
-                "--arms: L{} = {l} m is outside [{}, {}]",
-                i + 1,
-                p.l_min,
-                p.l_max
-            );
+            bail!("--arms: L{} = {l} m is outside [{}, {}]", i + 1, p.l_min, p.l_max);
         }
     }
     for (i, n) in a.rotors.iter().enumerate() {
         if *n < 0.0 || *n > p.n_max {
-            bail!(
-                "--rotors: n{} = {n} rad/s is outside [0, {}]",
-                i + 1,
-                p.n_max
-            );
+            bail!("--rotors: n{} = {n} rad/s is outside [0, {}]", i + 1, p.n_max);
         }
     }
     let mut v = Vehicle::new(p, State::at_rest(Vector3::zeros()), a.arms);
     v.rotors = a.rotors;
-    let cmd = Command {
-        rotors: a.rotors,
-        arm_setpoints: a.arms,
-    };
+    let cmd = Command { rotors: a.rotors, arm_setpoints: a.arms };
     let per_row = (0.01 / p.physics_dt).round().max(1.0) as usize;
     let steps = (a.duration / p.physics_dt).round() as usize;
-    let file =
-        std::fs::File::create(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let file = std::fs::File::create(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let mut w = std::io::BufWriter::new(file);
     writeln!(w, "t,x,y,z,vx,vy,vz,qw,qx,qy,qz,p,q,r,l1,l2,l3,l4")?;
     let mut row = |v: &Vehicle, k: usize| -> std::io::Result<()> {
@@ -93,14 +80,7 @@ pub fn run(a: Args) -> Result<()> {
             row(&v, k)?;
         }
     }
-    drop(row);
-    w.flush()
-        .with_context(|| format!("writing {}", a.out.display()))?;
-    eprintln!(
-        "wrote {} ({} s, {} rows)",
-        a.out.display(),
-        a.duration,
-        steps / per_row + 1
-    );
+    w.flush().with_context(|| format!("writing {}", a.out.display()))?;
+    eprintln!("wrote {} ({} s, {} rows)", a.out.display(), a.duration, steps / per_row + 1);
     Ok(())
 }

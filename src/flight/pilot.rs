@@ -23,18 +23,8 @@ pub struct Pilot {
 
 impl Pilot {
     /// A pilot flying `reference` with `controller` and arm `plan`.
-    pub fn new(
-        params: VehicleParams,
-        reference: Reference,
-        plan: ArmPlan,
-        controller: Box<dyn Controller>,
-    ) -> Self {
-        Pilot {
-            params,
-            reference,
-            plan,
-            controller,
-        }
+    pub fn new(params: VehicleParams, reference: Reference, plan: ArmPlan, controller: Box<dyn Controller>) -> Self {
+        Pilot { params, reference, plan, controller }
     }
 
     /// Commands for the interval starting at `m.t`. Rotor commands are always finite and in
@@ -44,24 +34,10 @@ impl Pilot {
         let reference = self.reference.sample(m.t);
         let raw = self.controller.update(m, &reference);
         let n_max = self.params.n_max;
-        let rotors = raw.map(|n| {
-            if n.is_finite() {
-                n.clamp(0.0, n_max)
-            } else {
-                0.0
-            }
-        });
-        let arm_setpoints = self
-            .plan
-            .setpoints(m.t, self.params.l_min)
-            .map(|l| l.clamp(self.params.l_min, self.params.l_max));
-        Tick {
-            cmd: Command {
-                rotors,
-                arm_setpoints,
-            },
-            reference,
-        }
+        let rotors = raw.map(|n| if n.is_finite() { n.clamp(0.0, n_max) } else { 0.0 });
+        let arm_setpoints =
+            self.plan.setpoints(m.t, self.params.l_min).map(|l| l.clamp(self.params.l_min, self.params.l_max));
+        Tick { cmd: Command { rotors, arm_setpoints }, reference }
     }
 
     /// Resets the controller before a new flight.

@@ -29,12 +29,7 @@ pub struct FlightResult {
 
 /// The measurement the pilot sees of `v` at control step `k`.
 pub fn measure(v: &Vehicle, k: usize, quantise: bool) -> Measurement {
-    let m = Measurement {
-        t: k as f64 * v.params.control_dt,
-        state: v.state,
-        arms: v.arms,
-        rotors: v.rotors,
-    };
+    let m = Measurement { t: k as f64 * v.params.control_dt, state: v.state, arms: v.arms, rotors: v.rotors };
     if quantise {
         wire::quantise_state(&m)
     } else {
@@ -46,37 +41,21 @@ pub fn measure(v: &Vehicle, k: usize, quantise: bool) -> Measurement {
 /// plan's initial lengths.
 pub fn start_vehicle(mission: &Mission, pilot: &Pilot, params: &VehicleParams) -> Vehicle {
     let arms = pilot.plan.initial(params.l_min);
-    Vehicle::new(
-        *params,
-        State::at_rest(mission.reference.sample(0.0).p),
-        arms,
-    )
+    Vehicle::new(*params, State::at_rest(mission.reference.sample(0.0).p), arms)
 }
 
 /// Flies `mission` with `pilot` on the bundled model. Stops early on a crash (eq. 12).
-pub fn fly(
-    mission: &Mission,
-    params: &VehicleParams,
-    pilot: &mut Pilot,
-    opts: FlyOptions,
-) -> FlightResult {
+pub fn fly(mission: &Mission, params: &VehicleParams, pilot: &mut Pilot, opts: FlyOptions) -> FlightResult {
     pilot.reset();
     let mut v = start_vehicle(mission, pilot, params);
-    let fp = Footprint {
-        r_prop: params.r_prop,
-        hub_radius: params.hub_radius,
-    };
+    let fp = Footprint { r_prop: params.r_prop, hub_radius: params.hub_radius };
     let mut rec = MetricsRecorder::new(RewardParams::default(), mission.world(), fp, v.t);
     let steps = mission.steps(params);
     let mut log = Vec::with_capacity(steps);
     for k in 0..steps {
         let m = measure(&v, k, opts.quantise);
         let tick = pilot.tick(&m);
-        let cmd = if opts.quantise {
-            wire::quantise_command(&tick.cmd, params)
-        } else {
-            tick.cmd
-        };
+        let cmd = if opts.quantise { wire::quantise_command(&tick.cmd, params) } else { tick.cmd };
         let (s0, arms0) = (v.state, v.arms);
         v.step_with(&cmd, |veh| {
             rec.physics_step(veh);
@@ -102,9 +81,5 @@ pub fn fly(
             break;
         }
     }
-    FlightResult {
-        report: rec.report(),
-        log,
-        final_state: v.state,
-    }
+    FlightResult { report: rec.report(), log, final_state: v.state }
 }

@@ -1,0 +1,67 @@
+//! The reward of eq. 20b with Table II on hand-computed steps, and the environment's two
+//! episode endings: a crash (|x~| > 5 m, terminal, -150) and the time limit (200 steps, -10|x~|).
+use ccdrl_sitl::env::{Done, Env, EnvConfig};
+use ccdrl_sitl::reward::{RewardParams, StepKind};
+use ccdrl_sitl::{hover_speeds, VehicleParams};
+
+// |x~| = 0.3, |varpi| = 0.05, |x~'| = 1.0, |varpi'| = 0.2, |u| = 500:
+// r_{s,u} = 0.4*0.3 + 0.02*0.05 + 0.03*1.0 + 0.05*0.2 + 1e-4*500 = 0.211.
+const S: [f64; 12] = [0.1, -0.2, 0.2, 0.03, 0.04, 0.0, 0.0, 0.6, 0.8, 0.0, 0.0, 0.2];
+const U: [f64; 4] = [300.0, 400.0, 0.0, 0.0];
+
+#[test]
+fn a_running_step_earns_survival_minus_the_weighted_norms() {
+    let r = RewardParams::default();
+    assert!((r.running_cost(&S, &U) - 0.211).abs() < 1e-12);
+    assert!((r.reward(&S, &U, StepKind::Running) - 0.789).abs() < 1e-12);
+}
+
+#[test]
+fn the_final_step_subtracts_ten_times_the_position_error() {
+    let r = RewardParams::default();
+    assert!((r.reward(&S, &U, StepKind::Final) - (0.789 - 3.0)).abs() < 1e-12);
+}
+
+#[test]
+fn a_crash_step_adds_the_crash_penalty() {
+    let r = RewardParams::default();
+    assert!((r.reward(&S, &U, StepKind::Crash) - (0.789 - 150.0)).abs() < 1e-12);
+    let mut far = S;
+    far[0] = 5.01;
+    assert!(r.is_crash(&far) && !r.is_crash(&S));
+}
+
+#[test]
+fn an_unpowered_vehicle_crashes_and_the_episode_is_terminal() {
+    let mut env = Env::new(EnvConfig::for_mode(VehicleParams::paper(), 1), 0);
+    env.reset();
+    let mut steps = 0;
+    let last = loop {
+        let s = env.step(&[0.0; 4]);
+        steps += 1;
+        if s.done.is_done() {
+            break s;
+        }
+    };
+    assert_eq!(last.done, Done::Crashed);
+    assert!(last.reward < -140.0);
+    // Free fall to 5 m of error takes about sqrt(2*5/9.81) = 1.01 s (the reference moves too).
+    assert!((8..=14).contains(&steps), "crashed after {steps} steps");
+}
+
+#[test]
+fn hovering_reaches_the_time_limit_as_a_truncation() {
+    let p = VehicleParams::paper();
+    let mut env = Env::new(EnvConfig::for_mode(p, 1), 0);
+    env.reset();
+    let a = hover_speeds(&p, &[0.15; 4]).map(|n| n / p.n_max);
+    let mut n = 0;
+    let last = loop {
+        let s = env.step(&a);
+        n += 1;
+        if s.done.is_done() {
+            break s;
+        }
+    };
+    assert_eq!((last.done, n), (Done::TimeLimit, 200));
+}

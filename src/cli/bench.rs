@@ -1,0 +1,70 @@
+//! `ccdrl bench <what>`: prints measured figures. `sim`: environment steps per second
+//! (0.1 s control steps at the default 2 ms physics step), on one thread and batched.
+use anyhow::{bail, Result};
+use ccdrl_sitl::batch::{BatchEnv, BatchStep};
+use ccdrl_sitl::env::{Env, EnvConfig, StartDist};
+use ccdrl_sitl::{hover_speeds, VehicleParams};
+use std::time::Instant;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// What to measure: sim.
+    pub what: String,
+    /// Environment steps per measurement.
+    #[arg(long, default_value_t = 200_000)]
+    pub steps: usize,
+    /// Batch size for the batched measurement.
+    #[arg(long, default_value_t = 64)]
+    pub batch: usize,
+}
+
+pub fn run(a: Args) -> Result<()> {
+    match a.what.as_str() {
+        "sim" => bench_sim(a.steps, a.batch),
+        other => bail!("unknown benchmark `{other}`; known: sim"),
+    }
+}
+
+/// Steps/s of one environment on this thread and of a batch on all rayon threads.
+pub fn bench_sim(steps: usize, batch: usize) -> Result<()> {
+    let p = VehicleParams::paper();
+    let cfg = EnvConfig { start: StartDist::default_random(), ..EnvConfig::for_mode(p, 6) };
+    // Hover speeds with a small deterministic wobble: episodes run to the time limit.
+    let hover = hover_speeds(&p, &cfg.arms).map(|n| n / p.n_max);
+    let act = |k: usize| -> [f64; 4] {
+        std::array::from_fn(|i| hover[i] + 0.002 * (((k * 7 + i * 3) % 11) as f64 - 5.0) / 5.0)
+    };
+    let mut env = Env::new(cfg, 1);
+    env.reset();
+    let t0 = Instant::now();
+    let mut sink = 0.0;
+    for k in 0..steps {
+        let s = env.step(&act(k));
+        sink += s.reward;
+        if s.done.is_done() {
+            env.reset();
+        }
+    }
+    let single = steps as f64 / t0.elapsed().as_secs_f64();
+    let mut b = BatchEnv::new(cfg, batch, 1);
+    let mut obs = vec![[0.0; 12]; batch];
+    b.reset_all(&mut obs);
+    let mut out = vec![BatchStep::default(); batch];
+    let rounds = (steps / batch).max(1);
+    let t0 = Instant::now();
+    for k in 0..rounds {
+        let acts: Vec<[f64; 4]> = (0..batch).map(|i| act(k + i)).collect();
+        b.step_all(&acts, &mut out);
+        sink += out[0].reward;
+    }
+    let batched = (rounds * batch) as f64 / t0.elapsed().as_secs_f64();
+    let threads = rayon::current_num_threads();
+    println!("env steps/s, one thread:           {single:>12.0}  (real-time factor {:.0})", single * p.control_dt);
+    println!("env steps/s, batch of {batch} on {threads} threads: {batched:>10.0}  ({:.0} per thread, real-time factor {:.0})", batched / threads as f64, batched * p.control_dt);
+    println!(
+        "physics: RK4 at {} ms, {} substeps per 0.1 s step (checksum {sink:.3})",
+        p.physics_dt * 1e3,
+        p.substeps()
+    );
+    Ok(())
+}
