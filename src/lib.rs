@@ -4,9 +4,11 @@
 //! - [`flight`]: the per-tick `Pilot` (shared with the service) and the in-process flight
 //! - [`controllers`]: controllers by name (`pid`, ...)
 //! - [`missions`]: loading missions and planning their arm motion
+//! - [`scheduler`]: the arm-length scheduler for narrow-channel missions
 //! - [`cli`]: the `ccdrl` subcommands
 pub mod cli;
 pub mod controllers;
 pub mod flight;
 pub mod missions;
+pub mod scheduler;
 pub use ccdrl_sitl as sitl;

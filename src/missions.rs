@@ -1,5 +1,5 @@
 //! Loading a mission and turning its arm plan into setpoints the pilot can follow.
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use ccdrl_sitl::mission::{ArmPlan, Mission};
 use ccdrl_sitl::VehicleParams;
 use std::path::Path;
@@ -16,9 +16,19 @@ pub fn load_mission(file: &Path, params: &VehicleParams) -> Result<Mission> {
 
 /// The arm plan the pilot follows: fixed, timeline and sinusoid plans as written; a scheduled
 /// plan is planned from the channels.
-pub fn plan_arms(mission: &Mission, _params: &VehicleParams) -> Result<ArmPlan> {
+///
+/// # Errors
+/// A scheduled mission that cannot be flown (names the channel and why).
+pub fn plan_arms(mission: &Mission, params: &VehicleParams) -> Result<ArmPlan> {
+    Ok(schedule(mission, params)?.map_or_else(|| mission.arms.clone(), |s| s.plan))
+}
+
+/// The scheduler's full output for a scheduled mission, `None` for other arm plans.
+pub fn schedule(mission: &Mission, params: &VehicleParams) -> Result<Option<crate::scheduler::Schedule>> {
     match &mission.arms {
-        ArmPlan::Scheduled(_) => bail!("mission `{}`: the arm scheduler is not available in this build", mission.name),
-        other => Ok(other.clone()),
+        ArmPlan::Scheduled(spec) => crate::scheduler::plan(mission, spec, params)
+            .map(Some)
+            .with_context(|| format!("mission `{}` cannot be flown", mission.name)),
+        _ => Ok(None),
     }
 }

@@ -26,6 +26,10 @@ pub struct ScheduleSpec {
     pub stagger: f64,
     /// Arm length used in free flight, m.
     pub cruise: f64,
+    /// Arm length at take-off, m (the paper takes off short).
+    pub takeoff: f64,
+    /// Arm length while passing a channel, m (the paper retracts fully).
+    pub retract_to: f64,
     /// Extra time to be fully retracted before the footprint reaches a wall, s.
     pub lead: f64,
     /// Order in which the arms move (1..=4).
@@ -34,7 +38,15 @@ pub struct ScheduleSpec {
 
 impl Default for ScheduleSpec {
     fn default() -> Self {
-        ScheduleSpec { margin: 0.01, stagger: 0.15, cruise: 0.25, lead: 0.2, order: [1, 2, 3, 4] }
+        ScheduleSpec {
+            margin: 0.01,
+            stagger: 0.15,
+            cruise: 0.25,
+            takeoff: 0.15,
+            retract_to: 0.15,
+            lead: 0.2,
+            order: [1, 2, 3, 4],
+        }
     }
 }
 
@@ -53,7 +65,8 @@ pub enum ArmPlan {
 }
 
 impl ArmPlan {
-    /// Arm setpoints (m) at time `t`. A `Scheduled` plan must be planned first; it holds l_min here.
+    /// Arm setpoints (m) at time `t`. A `Scheduled` plan must be planned first; it holds the
+    /// take-off length here.
     pub fn setpoints(&self, t: f64, l_min: f64) -> [f64; 4] {
         match self {
             ArmPlan::Fixed { lengths } => *lengths,
@@ -67,7 +80,7 @@ impl ArmPlan {
             ArmPlan::Sinusoid { mean, amplitude, period, phase } => std::array::from_fn(|i| {
                 mean[i] + amplitude[i] * (std::f64::consts::TAU * t / period[i] + phase[i]).sin()
             }),
-            ArmPlan::Scheduled(_) => [l_min; 4],
+            ArmPlan::Scheduled(s) => [s.takeoff.max(l_min); 4],
         }
     }
 
@@ -138,6 +151,11 @@ impl ArmPlan {
             }
             ArmPlan::Scheduled(s) => {
                 in_box("arms.cruise", s.cruise)?;
+                in_box("arms.takeoff", s.takeoff)?;
+                in_box("arms.retract_to", s.retract_to)?;
+                if s.retract_to > s.cruise {
+                    return Err(ConfigError::invalid(file, "arms.retract_to", "must not exceed arms.cruise"));
+                }
                 if !(s.margin.is_finite() && s.margin >= 0.0) {
                     return Err(ConfigError::invalid(file, "arms.margin", "must be >= 0"));
                 }

@@ -16,6 +16,8 @@ enum Cmd {
     Fly(ccdrl::cli::fly::Args),
     /// Measure performance and print the figures.
     Bench(ccdrl::cli::bench::Args),
+    /// Plan the arms of a scheduled mission and print the plan and its checks.
+    Schedule(ccdrl::cli::schedule::Args),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -24,5 +26,6 @@ fn main() -> anyhow::Result<()> {
         Cmd::Sim(a) => ccdrl::cli::sim::run(a),
         Cmd::Fly(a) => ccdrl::cli::fly::run(a),
         Cmd::Bench(a) => ccdrl::cli::bench::run(a),
+        Cmd::Schedule(a) => ccdrl::cli::schedule::run(a),
     }
 }

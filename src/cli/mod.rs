@@ -2,6 +2,7 @@
 pub mod bench;
 pub mod common;
 pub mod fly;
+pub mod schedule;
 pub mod sim;
 
 /// Logs go to stderr, filtered by `RUST_LOG` (default `info`).

@@ -1,0 +1,282 @@
+//! The arm-length scheduler: from a mission (reference, channels, vehicle limits, margins,
+//! stagger) it plans each arm's setpoints over time — take off short, expand for flight,
+//! retract before each channel pass in time under the arm rate limit, expand after it — and
+//! checks its own plan against the predicted footprint before anything flies.
+//!
+//! The prediction flies the reference exactly: position p_ref(t), body z along a_ref + g e_z,
+//! zero yaw (what a tracking controller converges to). `margin` absorbs the tracking error.
+use ccdrl_sitl::mass::{hub_inertia, mass_props};
+use ccdrl_sitl::mission::{ArmEvent, ArmPlan, Mission, ScheduleSpec};
+use ccdrl_sitl::world::Channel;
+use ccdrl_sitl::VehicleParams;
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+
+/// Sampling step of the prediction, s.
+pub const SAMPLE_DT: f64 = 0.01;
+
+/// Why a mission cannot be flown. Every variant names the channel (1-based, file order).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ScheduleError {
+    #[error("channel {channel}: slot too narrow even with the arms at {length:.3} m: clearance {clearance:.4} m < margin {margin:.4} m at t = {t:.2} s (slot width {width:.3} m)")]
+    TooNarrow { channel: usize, length: f64, clearance: f64, margin: f64, t: f64, width: f64 },
+    #[error("channel {channel}: too little time to retract: the footprint reaches the wall at t = {t_in:.2} s, but retracting from {from:.3} m to {to:.3} m (with stagger and lead) needs {needed:.2} s and only {available:.2} s are left")]
+    NoTimeToRetract { channel: usize, t_in: f64, from: f64, to: f64, needed: f64, available: f64 },
+    #[error("channel {channel}: the plan's own check failed: clearance {clearance:.4} m < margin {margin:.4} m at t = {t:.2} s")]
+    CheckFailed { channel: usize, t: f64, clearance: f64, margin: f64 },
+}
+
+/// A time span in which the cruise-length footprint would come closer than the margin.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Window {
+    /// 0-based channel indices involved.
+    pub channels: Vec<usize>,
+    pub t_in: f64,
+    pub t_out: f64,
+}
+
+/// The plan's check at one channel pass: predicted clearance at entry and exit and the minimum.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PassCheck {
+    /// 0-based channel index.
+    pub channel: usize,
+    pub t_entry: f64,
+    pub t_exit: f64,
+    pub clearance_entry: f64,
+    pub clearance_exit: f64,
+    pub min_clearance: f64,
+}
+
+/// A planned mission event, for STATUSTEXT and logs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Note {
+    pub t: f64,
+    pub text: String,
+}
+
+/// The scheduler's output: a timeline plan plus what it checked.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Schedule {
+    pub plan: ArmPlan,
+    pub windows: Vec<Window>,
+    pub checks: Vec<PassCheck>,
+    pub notes: Vec<Note>,
+}
+
+/// The attitude that tracks acceleration `a` with zero yaw: body z along a + g e_z.
+pub fn predicted_attitude(a: &Vector3<f64>, g: f64) -> UnitQuaternion<f64> {
+    let f = a + Vector3::new(0.0, 0.0, g);
+    if f.norm() < 1e-9 {
+        return UnitQuaternion::identity();
+    }
+    let b3 = f.normalize();
+    let b2 = b3.cross(&Vector3::x()).normalize();
+    let b1 = b2.cross(&b3);
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[b1, b2, b3])))
+}
+
+/// Clearance (m) of the rotor disks and hub to `c`'s walls with the vehicle's CoM at `p`,
+/// attitude `q` and arm lengths `arms` (MODEL.md collision geometry).
+pub fn footprint_clearance(
+    prm: &VehicleParams,
+    j_hub: &Matrix3<f64>,
+    c: &Channel,
+    p: &Vector3<f64>,
+    q: &UnitQuaternion<f64>,
+    arms: &[f64; 4],
+) -> f64 {
+    let props = mass_props(prm, j_hub, arms);
+    let hub = p - q * props.com;
+    let mut best = c.wall_distance(&hub) - prm.hub_radius;
+    for lever in &props.levers {
+        best = best.min(c.wall_distance(&(p + q * lever)) - prm.r_prop);
+    }
+    best
+}
+
+struct Predictor<'a> {
+    prm: &'a VehicleParams,
+    j_hub: Matrix3<f64>,
+    mission: &'a Mission,
+}
+
+impl Predictor<'_> {
+    fn clearance(&self, ch: usize, t: f64, arms: &[f64; 4]) -> f64 {
+        let r = self.mission.reference.sample(t);
+        let q = predicted_attitude(&r.a, self.prm.gravity);
+        footprint_clearance(self.prm, &self.j_hub, &self.mission.channels[ch], &r.p, &q, arms)
+    }
+}
+
+/// Plans the arms of `mission` with `spec` for vehicle `prm`.
+///
+/// # Errors
+/// A slot too narrow even retracted, too little time to retract, or a plan that fails its own
+/// clearance check; each names the channel and the reason.
+pub fn plan(mission: &Mission, spec: &ScheduleSpec, prm: &VehicleParams) -> Result<Schedule, ScheduleError> {
+    let pred = Predictor { prm, j_hub: hub_inertia(prm), mission };
+    let n = (mission.duration / SAMPLE_DT).round() as usize;
+    let times: Vec<f64> = (0..=n).map(|j| j as f64 * SAMPLE_DT).collect();
+    let cruise = [spec.cruise; 4];
+    let short = [spec.retract_to; 4];
+
+    // 1. Windows where the cruise footprint violates the margin, per channel, and the
+    //    retracted footprint's fit inside them.
+    let mut raw: Vec<Window> = vec![];
+    for ch in 0..mission.channels.len() {
+        let mut start: Option<usize> = None;
+        for (j, &t) in times.iter().enumerate() {
+            let bad = pred.clearance(ch, t, &cruise) < spec.margin;
+            match (bad, start) {
+                (true, None) => start = Some(j),
+                (false, Some(s)) => {
+                    raw.push(Window { channels: vec![ch], t_in: times[s], t_out: times[j - 1] });
+                    start = None;
+                }
+                _ => {}
+            }
+        }
+        if let Some(s) = start {
+            raw.push(Window { channels: vec![ch], t_in: times[s], t_out: mission.duration });
+        }
+    }
+    for w in &raw {
+        let ch = w.channels[0];
+        let (mut worst, mut at) = (f64::INFINITY, w.t_in);
+        for &t in times.iter().filter(|t| **t >= w.t_in && **t <= w.t_out) {
+            let c = pred.clearance(ch, t, &short);
+            if c < worst {
+                (worst, at) = (c, t);
+            }
+        }
+        if worst < spec.margin {
+            return Err(ScheduleError::TooNarrow {
+                channel: ch + 1,
+                length: spec.retract_to,
+                clearance: worst,
+                margin: spec.margin,
+                t: at,
+                width: mission.channels[ch].width,
+            });
+        }
+    }
+    raw.sort_by(|a, b| a.t_in.total_cmp(&b.t_in));
+
+    // 2. Merge windows too close to expand and retract in between.
+    let rate = prm.arm_rate;
+    let move_time = |from: f64, to: f64| (from - to).abs() / rate + 3.0 * spec.stagger;
+    let cycle = move_time(spec.retract_to, spec.cruise) * 2.0 + 2.0 * spec.lead;
+    let mut windows: Vec<Window> = vec![];
+    for w in raw {
+        match windows.last_mut() {
+            Some(last) if w.t_in - last.t_out < cycle => {
+                last.t_out = last.t_out.max(w.t_out);
+                if !last.channels.contains(&w.channels[0]) {
+                    last.channels.push(w.channels[0]);
+                }
+            }
+            _ => windows.push(w),
+        }
+    }
+
+    // 3. Events: stagger the arms in `order`; every arm is at retract_to by t_in - lead and
+    //    starts expanding at t_out + lead.
+    let mut events: Vec<ArmEvent> = vec![];
+    let mut notes: Vec<Note> = vec![];
+    let names = |w: &Window| w.channels.iter().map(|c| (c + 1).to_string()).collect::<Vec<_>>().join(" and ");
+    let mut length = spec.takeoff;
+    let mut free_from = 0.0;
+    let push_move = |events: &mut Vec<ArmEvent>, t0: f64, to: f64| {
+        for (j, arm) in spec.order.iter().enumerate() {
+            events.push(ArmEvent { t: round_ms(t0 + spec.stagger * j as f64), arm: *arm, to });
+        }
+    };
+    for w in &windows {
+        let ch = w.channels[0];
+        // Expand first, as far as there is time to expand and still retract before this window
+        // (fully to cruise when the gap allows, else partly; not at all for less than 1 cm).
+        if length < spec.cruise {
+            let room = w.t_in - spec.lead - free_from;
+            let target = (spec.retract_to + rate * (room / 2.0 - 3.0 * spec.stagger)).min(spec.cruise);
+            if target >= length + 0.01 && room >= move_time(length, target) + move_time(target, spec.retract_to) - 1e-9
+            {
+                push_move(&mut events, free_from, target);
+                notes.push(Note { t: free_from, text: format!("arms expanding to {target:.3} m") });
+                length = target;
+            }
+        }
+        if length > spec.retract_to {
+            let needed = move_time(length, spec.retract_to) + spec.lead;
+            let start = w.t_in - needed;
+            if start < free_from - 1e-9 {
+                return Err(ScheduleError::NoTimeToRetract {
+                    channel: ch + 1,
+                    t_in: w.t_in,
+                    from: length,
+                    to: spec.retract_to,
+                    needed,
+                    available: (w.t_in - free_from).max(0.0),
+                });
+            }
+            push_move(&mut events, start, spec.retract_to);
+            notes.push(Note { t: start, text: format!("arms retracting for channel {}", names(w)) });
+            length = spec.retract_to;
+        }
+        free_from = w.t_out + spec.lead;
+        if free_from < mission.duration {
+            push_move(&mut events, free_from, spec.cruise);
+            notes.push(Note { t: free_from, text: format!("channel {} passed, arms expanding", names(w)) });
+            length = spec.cruise;
+            free_from += move_time(spec.retract_to, spec.cruise);
+        }
+    }
+    if windows.is_empty() && length < spec.cruise {
+        push_move(&mut events, 0.0, spec.cruise);
+        notes.push(Note { t: 0.0, text: "arms expanding for flight".into() });
+    }
+    events.retain(|e| e.t < mission.duration);
+    notes.retain(|n| n.t < mission.duration);
+    events.sort_by(|a, b| a.t.total_cmp(&b.t));
+    let plan = ArmPlan::Timeline { initial: [spec.takeoff; 4], events };
+
+    // 4. Check the plan: follow the setpoints under the rate limit and require the predicted
+    //    footprint to clear every wall by the margin at every sample, entries and exits included.
+    let mut arms = [spec.takeoff; 4];
+    let mut checks: Vec<PassCheck> = vec![];
+    let mut clear_log: Vec<Vec<f64>> = vec![vec![]; mission.channels.len()];
+    for &t in &times {
+        for (ch, log) in clear_log.iter_mut().enumerate() {
+            let c = pred.clearance(ch, t, &arms);
+            log.push(c);
+            if c < spec.margin {
+                return Err(ScheduleError::CheckFailed { channel: ch + 1, t, clearance: c, margin: spec.margin });
+            }
+        }
+        // The pilot reads the setpoints at control ticks and holds them for the interval.
+        let tick = (t / prm.control_dt + 1e-9).floor() * prm.control_dt;
+        let sp = plan.setpoints(tick, prm.l_min);
+        for i in 0..4 {
+            let step = rate * SAMPLE_DT;
+            arms[i] += (sp[i] - arms[i]).clamp(-step, step);
+        }
+    }
+    for w in &windows {
+        for &ch in &w.channels {
+            let (a, b) = ((w.t_in / SAMPLE_DT).round() as usize, (w.t_out / SAMPLE_DT).round() as usize);
+            let log = &clear_log[ch];
+            let b = b.min(log.len() - 1);
+            checks.push(PassCheck {
+                channel: ch,
+                t_entry: w.t_in,
+                t_exit: w.t_out,
+                clearance_entry: log[a],
+                clearance_exit: log[b],
+                min_clearance: log[a..=b].iter().copied().fold(f64::INFINITY, f64::min),
+            });
+        }
+    }
+    Ok(Schedule { plan, windows, checks, notes })
+}
+
+fn round_ms(t: f64) -> f64 {
+    (t * 1000.0).round() / 1000.0
+}
