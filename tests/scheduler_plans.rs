@@ -34,7 +34,7 @@ fn the_paper_mission_is_planned_with_every_pass_checked() {
     // Every window is preceded by a full retraction of all four arms and followed by an expansion.
     for w in &s.windows {
         for arm in 1..=4 {
-            let last_before = events.iter().filter(|e| e.arm == arm && e.t <= w.t_in).last().unwrap();
+            let last_before = events.iter().rfind(|e| e.arm == arm && e.t <= w.t_in).unwrap();
             assert_eq!(last_before.to, 0.15, "arm {arm} retracted before t = {}", w.t_in);
             // Fully retracted in time under the 0.1 m/s limit: 0.1 m takes 1 s, plus a 0.1 s tick.
             assert!(last_before.t + 1.0 + 0.1 <= w.t_in, "arm {arm} retracts too late for t = {}", w.t_in);
