@@ -36,6 +36,7 @@
 use std::sync::OnceLock;
 
 use super::basis::{all_bases, scatter, Basis, Incumbent};
+use super::cells::{cell_of, CellTable, STOP_SLACK};
 use super::vertex::{mode_bits, mode_index};
 use super::{clean, normalise, Weights, WeightsError, N_MODES};
 
@@ -79,6 +80,12 @@ fn meets_fundamental_simplex(b: &Basis) -> bool {
 pub fn candidates() -> &'static [Basis] {
     static TABLE: OnceLock<Vec<Basis>> = OnceLock::new();
     TABLE.get_or_init(|| all_bases().into_iter().filter(meets_fundamental_simplex).collect())
+}
+
+/// The per-cell candidate lists (step 4), built once on first use.
+pub fn table() -> &'static CellTable {
+    static TABLE: OnceLock<CellTable> = OnceLock::new();
+    TABLE.get_or_init(CellTable::build)
 }
 
 /// The symmetry that maps `u` into `R`: reduced coordinate `j` is original arm `perm[j]`,
@@ -129,8 +136,14 @@ impl Reduction {
 pub fn solve_normalised(u: &[f64; 4]) -> Weights {
     let red = Reduction::of(u);
     let map = red.mode_map();
+    let table = table();
+    let bases = candidates();
     let mut best = Incumbent::default();
-    for b in candidates() {
+    for e in table.list(cell_of(&red.z)) {
+        if e.ub < best.objective - STOP_SLACK {
+            break;
+        }
+        let b = &bases[e.basis as usize];
         if let Some(c) = b.feasible_weights(&red.z) {
             let f = c.iter().map(|x| x * x).sum::<f64>();
             if best.could_take(f) {
@@ -176,7 +189,9 @@ mod tests {
     fn the_candidate_table_is_smaller_than_all_bases() {
         let n = candidates().len();
         let all = all_bases().len();
-        eprintln!("candidates {n} of {all} nonsingular bases");
+        let t = table();
+        let lens: Vec<usize> = (0..t.offsets.len() - 1).map(|c| t.list(c).len()).filter(|&l| l > 0).collect();
+        eprintln!("candidates {n} of {all} nonsingular bases; cells {} total entries {} max {}", lens.len(), t.entries.len(), lens.iter().max().unwrap());
         assert!(n < all);
     }
 }

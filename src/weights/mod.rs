@@ -19,6 +19,7 @@
 pub mod basis;
 pub mod bench;
 pub mod brute;
+pub mod cells;
 pub mod error;
 pub mod maxnorm;
 pub mod method;

@@ -7,7 +7,9 @@
 //! other 11, `chi_B0 = A_B0^{-1} (1, u) - A_B0^{-1} A_N chi_N`, the 11 free weights are the
 //! variables with bounds `[0, 1]`, and `chi_B0 >= 0` are 5 linear inequality constraints. The
 //! objective is `-sum chi^2` over all 16. Each restart draws 16 uniform numbers, normalises them
-//! to sum 1 (Algorithm 2, line 2) and starts from their free components.
+//! to sum 1 (Algorithm 2, line 2) and starts from their free components. A run that ends with at
+//! most 5 weights above [`NONZERO_TOL`] is accepted and polished onto its exact vertex (see
+//! `polish`).
 //!
 //! Weights below [`NONZERO_TOL`] count as zero (they are then set to zero and the rest
 //! renormalised, Algorithm 2's "normalize the solution"). The RNG is ChaCha8 seeded from the
@@ -15,10 +17,11 @@
 //! whatever was solved before. This reference allocates (inside the crate); it is not a hot path.
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use slsqp::{minimize, StopTols};
+use slsqp::{minimize, FailStatus, StopTols};
 
-use super::basis::Basis;
-use super::{normalise, Weights, WeightsError, N_MODES};
+use super::basis::{scatter, Basis, IDENTITY_MAP};
+use super::brute;
+use super::{clean, normalise, Weights, WeightsError, N_MODES};
 
 /// SLSQP weights at or above this count as nonzero.
 pub const NONZERO_TOL: f64 = 1e-9;
@@ -69,6 +72,29 @@ fn mix(seed: u64, u: &[f64; 4]) -> u64 {
     h
 }
 
+/// Replaces SLSQP's iterate (accurate to its stopping tolerance, ~1e-9) by the exact basic
+/// solution of a basis containing its support, when one is feasible: the same vertex of the
+/// polytope, to machine precision, so eq. 25a holds to 1e-9 as for the other methods. A support
+/// that is not a vertex (SLSQP stopped elsewhere) keeps the normalised iterate.
+fn polish(w: &mut Weights, u: &[f64; 4]) {
+    let support: u32 = (0..N_MODES).filter(|&k| w[k] > 0.0).map(|k| 1u32 << k).sum();
+    for b in brute::bases() {
+        let mask: u32 = b.modes.iter().map(|&m| 1u32 << m).sum();
+        if support & !mask != 0 {
+            continue;
+        }
+        if let Some(c) = b.feasible_weights(u) {
+            let mut exact = scatter(&b.modes, &c, &IDENTITY_MAP);
+            clean(&mut exact);
+            let drift: f64 = (0..N_MODES).map(|k| (exact[k] - w[k]).abs()).sum();
+            if drift < 1e-6 {
+                *w = exact;
+                return;
+            }
+        }
+    }
+}
+
 /// Algorithm 2 at `u` in `[0, 1]^4`.
 ///
 /// # Errors
@@ -113,8 +139,10 @@ pub fn solve_normalised(u: &[f64; 4], cfg: &SlsqpConfig) -> Result<SlsqpOutcome,
         }
         let s: f64 = chi0.iter().sum();
         let x0: [f64; 11] = std::array::from_fn(|k| chi0[FREE[k] as usize] / s);
+        // A roundoff-limited stop still returns the last iterate, which is usually a converged
+        // vertex; it is checked for feasibility below like any other result.
         let x = match minimize(objective, &x0, &bounds, &cons, (), cfg.max_eval, Some(tols.clone())) {
-            Ok((_, x, _)) => x,
+            Ok((_, x, _)) | Err((FailStatus::RoundoffLimited, x, _)) => x,
             Err(_) => continue,
         };
         let mut w = [0.0; N_MODES];
@@ -139,6 +167,7 @@ pub fn solve_normalised(u: &[f64; 4], cfg: &SlsqpConfig) -> Result<SlsqpOutcome,
             for c in w.iter_mut() {
                 *c /= s;
             }
+            polish(&mut w, u);
             return Ok(SlsqpOutcome { weights: w, runs: run });
         }
     }
