@@ -24,7 +24,7 @@ use super::basis::{Basis, TIE_TOL};
 use super::maxnorm::candidates;
 
 /// Cells per axis over `[0, 1/2]`.
-pub const GRID: usize = 8;
+pub const GRID: usize = 12;
 /// Cell side in `z` units.
 pub const H: f64 = 0.5 / GRID as f64;
 /// Widening of each cell on every side.
@@ -32,15 +32,17 @@ pub const MARGIN: f64 = 1e-9;
 /// Bases whose upper bound is this far below the cell's lower bound are dropped.
 pub const PRUNE_TOL: f64 = 1e-9;
 
-const KUHN: [u8; 5] = [0, 8, 12, 14, 15];
+/// The Kuhn chain `0000, 1000, 1100, 1110, 1111` of the identity order.
+pub const KUHN: [u8; 5] = [0, 8, 12, 14, 15];
 
 /// A kept basis and its upper bound on the cell.
 #[derive(Debug, Clone, Copy)]
 pub struct Entry {
-    /// Upper bound of `sum chi^2` for this basis on the cell.
-    pub ub: f64,
+    /// Upper bound of `sum chi^2` for this basis on the cell (rounded up to f32, to keep the
+    /// table small).
+    pub ub: f32,
     /// Index of the basis in [`candidates`].
-    pub basis: u32,
+    pub basis: u16,
 }
 
 /// The candidate lists of all cells.
@@ -76,6 +78,15 @@ fn corners(lo: &[f64; 4], hi: &[f64; 4]) -> [[f64; 4]; 16] {
     std::array::from_fn(|m| std::array::from_fn(|i| if (m >> i) & 1 == 1 { hi[i] } else { lo[i] }))
 }
 
+fn round_up_f32(x: f64) -> f32 {
+    let y = x as f32;
+    if f64::from(y) < x {
+        y.next_up()
+    } else {
+        y
+    }
+}
+
 fn cell_list(k: [usize; 4], bases: &[Basis]) -> Vec<Entry> {
     let lo = k.map(|x| x as f64 * H - MARGIN);
     let hi = k.map(|x| (x + 1) as f64 * H + MARGIN);
@@ -97,9 +108,9 @@ fn cell_list(k: [usize; 4], bases: &[Basis]) -> Vec<Entry> {
             lb = lb.max(tangent_lb(b));
         }
         let ub = w.iter().map(|wc| wc.iter().map(|x| x * x).sum::<f64>()).fold(0.0, f64::max);
-        kept.push(Entry { ub, basis: n as u32 });
+        kept.push(Entry { ub: round_up_f32(ub), basis: n as u16 });
     }
-    kept.retain(|e| e.ub >= lb - PRUNE_TOL);
+    kept.retain(|e| f64::from(e.ub) >= lb - PRUNE_TOL);
     kept.sort_by(|a, b| b.ub.total_cmp(&a.ub));
     kept
 }

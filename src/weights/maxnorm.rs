@@ -24,9 +24,19 @@
 //!    margin of `1e-9`, so rounding can only keep a basis, never drop a needed one. The table is
 //!    therefore a superset of the bases that can be feasible anywhere in `R`, and the maximum over
 //!    it equals the maximum of step 1. It is built once (from exact 0/1 data) on first use.
+//! 4. **Cells and bounds.** [`super::cells`] grids `R` into cubes and keeps, per cube, only the
+//!    bases that neither an infeasibility certificate nor a bound comparison rules out: a lower
+//!    bound on the optimum over the cube (tangent planes of convex `f` for bases feasible on all
+//!    of it) against an upper bound for the basis (the maximum of convex `f` over the cube's
+//!    corners). A basis whose upper bound is below the lower bound by more than the tie
+//!    tolerance is strictly beaten everywhere in the cube. Each list is sorted by decreasing
+//!    upper bound, and the scan stops at the first entry whose bound is below the incumbent:
+//!    every later entry is bounded lower still, so none can win or tie.
 //!
-//! The solve itself is a loop over the table (one 5x5 affine map each, stopping at the first
-//! negative weight), with no allocation.
+//! The solve itself is the Kuhn chain (feasible on all of `R`, it seeds the incumbent) and a
+//! scan of one cube's list (one 5x5 affine map each, stopping at the first negative weight),
+//! with no allocation. Call [`table`] once at start-up to build the tables (~0.4 s) outside the
+//! control loop.
 //!
 //! # Ties
 //! Ties are common (at the centre all 8 antipodal pairs of corners reach 1/2). They are broken by
@@ -36,7 +46,7 @@
 use std::sync::OnceLock;
 
 use super::basis::{all_bases, scatter, Basis, Incumbent};
-use super::cells::{cell_of, CellTable, STOP_SLACK};
+use super::cells::{cell_of, CellTable, KUHN, STOP_SLACK};
 use super::vertex::{mode_bits, mode_index};
 use super::{clean, normalise, Weights, WeightsError, N_MODES};
 
@@ -139,8 +149,13 @@ pub fn solve_normalised(u: &[f64; 4]) -> Weights {
     let table = table();
     let bases = candidates();
     let mut best = Incumbent::default();
+    // Seed with the Kuhn chain of the identity order, feasible on all of R (its weights are
+    // 1 - z_1, z_1 - z_2, ..., z_4), so the bound test below can stop the scan early.
+    let z = &red.z;
+    let kuhn = [1.0 - z[0], z[0] - z[1], z[1] - z[2], z[2] - z[3], z[3]];
+    best.offer(kuhn.iter().map(|x| x * x).sum(), &scatter(&KUHN, &kuhn, &map));
     for e in table.list(cell_of(&red.z)) {
-        if e.ub < best.objective - STOP_SLACK {
+        if f64::from(e.ub) < best.objective - STOP_SLACK {
             break;
         }
         let b = &bases[e.basis as usize];
