@@ -12,11 +12,14 @@ struct Cli {
 enum Cmd {
     /// Open-loop flight from rest at the origin; writes a trajectory CSV.
     Sim(ccdrl::cli::sim::Args),
+    /// Prints the 16 convex-combination weights of given arm lengths (eq. 25a/25b).
+    Weights(ccdrl::cli::weights::Args),
 }
 
 fn main() -> anyhow::Result<()> {
     ccdrl::cli::init_tracing();
     match Cli::parse().cmd {
         Cmd::Sim(a) => ccdrl::cli::sim::run(a),
+        Cmd::Weights(a) => ccdrl::cli::weights::run(a),
     }
 }
