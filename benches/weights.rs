@@ -12,7 +12,8 @@ fn weights(c: &mut Criterion) {
     let _ = brute::bases();
     let pts = bench::points(512);
     let mut g = c.benchmark_group("weights");
-    g.measurement_time(Duration::from_secs(3)).warm_up_time(Duration::from_millis(500));
+    g.measurement_time(Duration::from_secs(3))
+        .warm_up_time(Duration::from_millis(500));
     for m in BlendMethod::ALL {
         if m == BlendMethod::Slsqp {
             g.sample_size(20);

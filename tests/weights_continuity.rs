@@ -17,7 +17,10 @@ fn path(t: f64) -> [f64; 4] {
 }
 
 fn max_abs_diff(a: &Weights, b: &Weights) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
 }
 
 /// Largest weight change between consecutive points and the largest path step (m).
@@ -29,7 +32,12 @@ fn largest_jump(m: BlendMethod, n: usize) -> (f64, f64) {
         let l = path(k as f64 / n as f64);
         let w = m.weights(&l, L_MIN, L_MAX).unwrap();
         jump = jump.max(max_abs_diff(&w, &prev));
-        step = step.max(l.iter().zip(&pl).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max));
+        step = step.max(
+            l.iter()
+                .zip(&pl)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max),
+        );
         prev = w;
         pl = l;
     }
@@ -61,10 +69,18 @@ fn maxnorm_weights_jump_along_a_smooth_path_while_the_objective_stays_continuous
     assert!(jump <= 1.0);
     // The optimal value itself is continuous (a maximum of continuous functions over a
     // continuously moving polytope): consecutive objectives differ in proportion to the step.
-    let mut prev = objective(&BlendMethod::Maxnorm.weights(&path(0.0), L_MIN, L_MAX).unwrap());
+    let mut prev = objective(
+        &BlendMethod::Maxnorm
+            .weights(&path(0.0), L_MIN, L_MAX)
+            .unwrap(),
+    );
     let mut worst = 0.0f64;
     for k in 1..=n {
-        let f = objective(&BlendMethod::Maxnorm.weights(&path(k as f64 / n as f64), L_MIN, L_MAX).unwrap());
+        let f = objective(
+            &BlendMethod::Maxnorm
+                .weights(&path(k as f64 / n as f64), L_MIN, L_MAX)
+                .unwrap(),
+        );
         worst = worst.max((f - prev).abs());
         prev = f;
     }

@@ -27,10 +27,17 @@ fn assert_matches_brute(u: &[f64; 4]) {
     let w = maxnorm::solve_normalised(u);
     let (wb, fb) = brute::solve_normalised(u);
     let f = objective(&w);
-    assert!((f - fb).abs() < 1e-10, "u = {u:?}: maxnorm {f} vs brute force {fb}");
+    assert!(
+        (f - fb).abs() < 1e-10,
+        "u = {u:?}: maxnorm {f} vs brute force {fb}"
+    );
     assert!((f - objective(&wb)).abs() < 1e-10);
     for k in 0..16 {
-        assert!((w[k] - wb[k]).abs() < 1e-9, "u = {u:?}: weights differ at mode {}: {w:?} vs {wb:?}", k + 1);
+        assert!(
+            (w[k] - wb[k]).abs() < 1e-9,
+            "u = {u:?}: weights differ at mode {}: {w:?} vs {wb:?}",
+            k + 1
+        );
     }
 }
 
@@ -68,6 +75,26 @@ fn maxnorm_equals_brute_force_on_points_with_equal_or_mirrored_coordinates() {
 }
 
 #[test]
+fn maxnorm_equals_brute_force_on_and_beside_the_cell_faces_of_its_lookup_grid() {
+    // The grid has cells of side 1/(2 GRID) in the reduced coordinates; put coordinates on the
+    // faces, a rounding error to either side, and mirrored (u -> 1 - u).
+    let h = 0.5 / ccdrl::weights::cells::GRID as f64;
+    let mut rng = ChaCha8Rng::seed_from_u64(6);
+    for _ in 0..4000 {
+        let u: [f64; 4] = std::array::from_fn(|_| {
+            let k = rng.gen_range(0..=ccdrl::weights::cells::GRID) as f64;
+            let x = (k * h + [0.0, 1e-13, -1e-13][rng.gen_range(0..3)]).clamp(0.0, 0.5);
+            if rng.gen() {
+                1.0 - x
+            } else {
+                x
+            }
+        });
+        assert_matches_brute(&u);
+    }
+}
+
+#[test]
 fn maxnorm_is_never_worse_than_the_slsqp_reference() {
     let mut rng = ChaCha8Rng::seed_from_u64(4);
     let cfg = slsqp::SlsqpConfig::default();
@@ -88,7 +115,10 @@ fn maxnorm_is_never_worse_than_the_slsqp_reference() {
 #[test]
 fn the_centre_tie_goes_to_modes_1_and_16() {
     let w = BlendMethod::Maxnorm.weights(&[0.2; 4], 0.15, 0.25).unwrap();
-    assert!((w[0] - 0.5).abs() < 1e-12 && (w[15] - 0.5).abs() < 1e-12, "{w:?}");
+    assert!(
+        (w[0] - 0.5).abs() < 1e-12 && (w[15] - 0.5).abs() < 1e-12,
+        "{w:?}"
+    );
     assert!((objective(&w) - 0.5).abs() < 1e-12);
 }
 

@@ -19,16 +19,26 @@ fn check_convex_combination(m: BlendMethod, l: &[f64; 4]) {
     let w = m.weights(l, L_MIN, L_MAX).unwrap();
     let s: f64 = w.iter().sum();
     assert!((s - 1.0).abs() < 1e-9, "{m} at {l:?}: sum {s}");
-    assert!(w.iter().all(|&c| c >= 0.0), "{m} at {l:?}: negative weight in {w:?}");
+    assert!(
+        w.iter().all(|&c| c >= 0.0),
+        "{m} at {l:?}: negative weight in {w:?}"
+    );
     if m.reconstructs() {
         let r = reconstruct(&w, L_MIN, L_MAX);
         for i in 0..4 {
             // 1e-9 in normalised units = 1e-10 m
-            assert!((r[i] - l[i]).abs() < 1e-9 * (L_MAX - L_MIN), "{m} at {l:?}: reconstructs {r:?}");
+            assert!(
+                (r[i] - l[i]).abs() < 1e-9 * (L_MAX - L_MIN),
+                "{m} at {l:?}: reconstructs {r:?}"
+            );
         }
     }
     if m != BlendMethod::Multilinear {
-        assert!(nonzero_count(&w) <= 5, "{m} at {l:?}: {} nonzero", nonzero_count(&w));
+        assert!(
+            nonzero_count(&w) <= 5,
+            "{m} at {l:?}: {} nonzero",
+            nonzero_count(&w)
+        );
     }
 }
 
@@ -82,9 +92,17 @@ fn table_iv_mode_order_has_l1_as_the_most_significant_bit() {
 #[test]
 fn an_edge_midpoint_splits_evenly_between_its_two_modes() {
     // L1 halfway, others short: modes 1 (0000) and 9 (1000).
-    for m in [BlendMethod::Maxnorm, BlendMethod::Simplex, BlendMethod::Multilinear, BlendMethod::Slsqp] {
+    for m in [
+        BlendMethod::Maxnorm,
+        BlendMethod::Simplex,
+        BlendMethod::Multilinear,
+        BlendMethod::Slsqp,
+    ] {
         let w = m.weights(&[0.2, 0.15, 0.15, 0.15], L_MIN, L_MAX).unwrap();
-        assert!((w[0] - 0.5).abs() < 1e-9 && (w[8] - 0.5).abs() < 1e-9, "{m}: {w:?}");
+        assert!(
+            (w[0] - 0.5).abs() < 1e-9 && (w[8] - 0.5).abs() < 1e-9,
+            "{m}: {w:?}"
+        );
     }
 }
 
@@ -128,12 +146,16 @@ fn lengths_outside_the_box_are_errors_naming_the_arm() {
             Err(WeightsError::NotFinite { arm: 3, .. })
         ));
     }
-    let e = BlendMethod::Maxnorm.weights(&[0.3, 0.2, 0.2, 0.2], L_MIN, L_MAX).unwrap_err();
+    let e = BlendMethod::Maxnorm
+        .weights(&[0.3, 0.2, 0.2, 0.2], L_MIN, L_MAX)
+        .unwrap_err();
     assert!(e.to_string().contains("L1 = 0.3"), "{e}");
 }
 
 #[test]
 fn lengths_a_hair_outside_the_box_are_clamped_onto_it() {
-    let w = BlendMethod::Maxnorm.weights(&[0.25 + 1e-12, 0.15 - 1e-12, 0.15, 0.15], L_MIN, L_MAX).unwrap();
+    let w = BlendMethod::Maxnorm
+        .weights(&[0.25 + 1e-12, 0.15 - 1e-12, 0.15, 0.15], L_MIN, L_MAX)
+        .unwrap();
     assert!((w[8] - 1.0).abs() < 1e-12, "{w:?}");
 }

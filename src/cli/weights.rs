@@ -2,13 +2,20 @@
 use anyhow::Context;
 use serde::Serialize;
 
-use crate::weights::{mode_bits, nonzero_count, objective, reconstruct, vertex_lengths, BlendMethod};
+use crate::weights::{
+    mode_bits, nonzero_count, objective, reconstruct, vertex_lengths, BlendMethod,
+};
 
 /// Arguments of `ccdrl weights`.
 #[derive(clap::Args)]
 pub struct Args {
     /// Arm lengths L1,L2,L3,L4 (m), each in [l_min, l_max].
-    #[arg(long, value_delimiter = ',', required = true, value_name = "L1,L2,L3,L4")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        required_unless_present = "bench",
+        value_name = "L1,L2,L3,L4"
+    )]
     pub lengths: Vec<f64>,
     /// Blend method: maxnorm, simplex, multilinear, nearest or slsqp.
     #[arg(long, default_value = "maxnorm")]
@@ -22,6 +29,32 @@ pub struct Args {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Instead: time every method on N seeded random lengths and print µs per solve.
+    #[arg(long, value_name = "N", conflicts_with = "lengths")]
+    pub bench: Option<usize>,
+}
+
+fn run_bench(n: usize, json: bool) -> anyhow::Result<()> {
+    anyhow::ensure!(n > 0, "--bench needs at least 1 point");
+    let figs = crate::weights::bench::run(n);
+    if json {
+        println!("{}", serde_json::to_string_pretty(&figs)?);
+        return Ok(());
+    }
+    println!(
+        "{:<12} {:>12} {:>12} {:>12}  ({n} seeded points, one solve each)",
+        "method", "median µs", "p90 µs", "max µs"
+    );
+    for f in figs {
+        println!(
+            "{:<12} {:>12.3} {:>12.3} {:>12.3}",
+            f.method.name(),
+            f.median_us,
+            f.p90_us,
+            f.max_us
+        );
+    }
+    Ok(())
 }
 
 #[derive(Serialize)]
@@ -44,11 +77,12 @@ struct Report {
 /// # Errors
 /// Lengths outside `[l_min, l_max]`, a bad range, or the SLSQP reference failing.
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let lengths: [f64; 4] = a
-        .lengths
-        .as_slice()
-        .try_into()
-        .map_err(|_| anyhow::anyhow!("--lengths needs exactly 4 values, got {}", a.lengths.len()))?;
+    if let Some(n) = a.bench {
+        return run_bench(n, a.json);
+    }
+    let lengths: [f64; 4] = a.lengths.as_slice().try_into().map_err(|_| {
+        anyhow::anyhow!("--lengths needs exactly 4 values, got {}", a.lengths.len())
+    })?;
     let w = a
         .method
         .weights(&lengths, a.l_min, a.l_max)
@@ -67,8 +101,14 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&r)?);
         return Ok(());
     }
-    println!("method {}  lengths {:?} m  range [{}, {}] m", r.method, lengths, a.l_min, a.l_max);
-    println!("{:>4}  {:>4}  {:<27}  {:>14}", "mode", "bits", "lengths (m)", "weight");
+    println!(
+        "method {}  lengths {:?} m  range [{}, {}] m",
+        r.method, lengths, a.l_min, a.l_max
+    );
+    println!(
+        "{:>4}  {:>4}  {:<27}  {:>14}",
+        "mode", "bits", "lengths (m)", "weight"
+    );
     for (k, wk) in w.iter().enumerate() {
         let b = mode_bits(k);
         let l = vertex_lengths(k, a.l_min, a.l_max);
@@ -83,7 +123,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             wk
         );
     }
-    println!("objective sum chi^2 = {:.12}  nonzero = {}", r.objective, r.nonzero);
+    println!(
+        "objective sum chi^2 = {:.12}  nonzero = {}",
+        r.objective, r.nonzero
+    );
     println!("reconstructed lengths = {:?} m", r.reconstructed);
     Ok(())
 }

@@ -131,7 +131,10 @@ pub struct Incumbent {
 
 impl Default for Incumbent {
     fn default() -> Self {
-        Self { objective: f64::NEG_INFINITY, weights: [0.0; N_MODES] }
+        Self {
+            objective: f64::NEG_INFINITY,
+            weights: [0.0; N_MODES],
+        }
     }
 }
 

@@ -26,7 +26,9 @@ pub struct Figure {
 /// The fixed benchmark inputs: `n` normalised points, uniform in `[0, 1]^4`, seed 7.
 pub fn points(n: usize) -> Vec<[f64; 4]> {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
-    (0..n).map(|_| std::array::from_fn(|_| rng.gen::<f64>())).collect()
+    (0..n)
+        .map(|_| std::array::from_fn(|_| rng.gen::<f64>()))
+        .collect()
 }
 
 /// Times every method on [`points`]`(n)` (one solve per timing; lookup tables are built first,
@@ -49,7 +51,13 @@ pub fn run(n: usize) -> Vec<Figure> {
                 .collect();
             t.sort_by(f64::total_cmp);
             let q = |p: f64| t[((t.len() - 1) as f64 * p).round() as usize];
-            Figure { method: m, median_us: q(0.5), p90_us: q(0.9), max_us: q(1.0), n }
+            Figure {
+                method: m,
+                median_us: q(0.5),
+                p90_us: q(0.9),
+                max_us: q(1.0),
+                n,
+            }
         })
         .collect()
 }

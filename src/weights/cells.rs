@@ -107,8 +107,14 @@ fn cell_list(k: [usize; 4], bases: &[Basis]) -> Vec<Entry> {
         if w.iter().all(|wc| wc.iter().all(|&x| x >= 0.0)) {
             lb = lb.max(tangent_lb(b));
         }
-        let ub = w.iter().map(|wc| wc.iter().map(|x| x * x).sum::<f64>()).fold(0.0, f64::max);
-        kept.push(Entry { ub: round_up_f32(ub), basis: n as u16 });
+        let ub = w
+            .iter()
+            .map(|wc| wc.iter().map(|x| x * x).sum::<f64>())
+            .fold(0.0, f64::max);
+        kept.push(Entry {
+            ub: round_up_f32(ub),
+            basis: n as u16,
+        });
     }
     kept.retain(|e| f64::from(e.ub) >= lb - PRUNE_TOL);
     kept.sort_by(|a, b| b.ub.total_cmp(&a.ub));
@@ -123,7 +129,12 @@ impl CellTable {
         let mut entries = Vec::new();
         offsets.push(0);
         for c in 0..GRID.pow(4) {
-            let k = [c / GRID.pow(3), (c / GRID.pow(2)) % GRID, (c / GRID) % GRID, c % GRID];
+            let k = [
+                c / GRID.pow(3),
+                (c / GRID.pow(2)) % GRID,
+                (c / GRID) % GRID,
+                c % GRID,
+            ];
             if k[0] >= k[1] && k[1] >= k[2] && k[2] >= k[3] {
                 entries.extend(cell_list(k, bases));
             }

@@ -89,7 +89,12 @@ fn meets_fundamental_simplex(b: &Basis) -> bool {
 /// The candidate bases for `z` in `R` (step 3 of the module doc).
 pub fn candidates() -> &'static [Basis] {
     static TABLE: OnceLock<Vec<Basis>> = OnceLock::new();
-    TABLE.get_or_init(|| all_bases().into_iter().filter(meets_fundamental_simplex).collect())
+    TABLE.get_or_init(|| {
+        all_bases()
+            .into_iter()
+            .filter(meets_fundamental_simplex)
+            .collect()
+    })
 }
 
 /// The per-cell candidate lists (step 4), built once on first use.
@@ -125,7 +130,11 @@ impl Reduction {
                 b -= 1;
             }
         }
-        Self { z: perm.map(|i| w[i]), perm, flip }
+        Self {
+            z: perm.map(|i| w[i]),
+            perm,
+            flip,
+        }
     }
 
     /// `map[r]` = original mode index of reduced corner `r`.
@@ -133,9 +142,8 @@ impl Reduction {
         std::array::from_fn(|r| {
             let bits = mode_bits(r);
             let mut orig = [0u8; 4];
-            for j in 0..4 {
-                let i = self.perm[j];
-                orig[i] = bits[j] ^ u8::from(self.flip[i]);
+            for (&i, &bit) in self.perm.iter().zip(&bits) {
+                orig[i] = bit ^ u8::from(self.flip[i]);
             }
             mode_index(orig) as u8
         })
@@ -153,7 +161,10 @@ pub fn solve_normalised(u: &[f64; 4]) -> Weights {
     // 1 - z_1, z_1 - z_2, ..., z_4), so the bound test below can stop the scan early.
     let z = &red.z;
     let kuhn = [1.0 - z[0], z[0] - z[1], z[1] - z[2], z[2] - z[3], z[3]];
-    best.offer(kuhn.iter().map(|x| x * x).sum(), &scatter(&KUHN, &kuhn, &map));
+    best.offer(
+        kuhn.iter().map(|x| x * x).sum(),
+        &scatter(&KUHN, &kuhn, &map),
+    );
     for e in table.list(cell_of(&red.z)) {
         if f64::from(e.ub) < best.objective - STOP_SLACK {
             break;
@@ -205,8 +216,16 @@ mod tests {
         let n = candidates().len();
         let all = all_bases().len();
         let t = table();
-        let lens: Vec<usize> = (0..t.offsets.len() - 1).map(|c| t.list(c).len()).filter(|&l| l > 0).collect();
-        eprintln!("candidates {n} of {all} nonsingular bases; cells {} total entries {} max {}", lens.len(), t.entries.len(), lens.iter().max().unwrap());
+        let lens: Vec<usize> = (0..t.offsets.len() - 1)
+            .map(|c| t.list(c).len())
+            .filter(|&l| l > 0)
+            .collect();
+        eprintln!(
+            "candidates {n} of {all} nonsingular bases; cells {} total entries {} max {}",
+            lens.len(),
+            t.entries.len(),
+            lens.iter().max().unwrap()
+        );
         assert!(n < all);
     }
 }

@@ -25,8 +25,13 @@ pub enum BlendMethod {
 
 impl BlendMethod {
     /// Every method, in the order the CLI and benchmark list them.
-    pub const ALL: [BlendMethod; 5] =
-        [Self::Maxnorm, Self::Simplex, Self::Multilinear, Self::Nearest, Self::Slsqp];
+    pub const ALL: [BlendMethod; 5] = [
+        Self::Maxnorm,
+        Self::Simplex,
+        Self::Multilinear,
+        Self::Nearest,
+        Self::Slsqp,
+    ];
 
     /// The lowercase name (as in TOML).
     pub const fn name(self) -> &'static str {
@@ -97,6 +102,9 @@ mod tests {
             assert_eq!(j, format!("\"{}\"", m.name()));
             assert_eq!(serde_json::from_str::<BlendMethod>(&j).unwrap(), m);
         }
-        assert!(matches!("bogus".parse::<BlendMethod>(), Err(WeightsError::UnknownMethod(_))));
+        assert!(matches!(
+            "bogus".parse::<BlendMethod>(),
+            Err(WeightsError::UnknownMethod(_))
+        ));
     }
 }

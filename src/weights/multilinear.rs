@@ -9,7 +9,9 @@ use super::{normalise, vertex::mode_bits, Weights, WeightsError};
 pub fn solve_normalised(u: &[f64; 4]) -> Weights {
     std::array::from_fn(|k| {
         let b = mode_bits(k);
-        (0..4).map(|i| if b[i] == 1 { u[i] } else { 1.0 - u[i] }).product()
+        (0..4)
+            .map(|i| if b[i] == 1 { u[i] } else { 1.0 - u[i] })
+            .product()
     })
 }
 

@@ -46,7 +46,12 @@ pub struct SlsqpConfig {
 
 impl Default for SlsqpConfig {
     fn default() -> Self {
-        Self { seed: 0x00c0_ffee, max_restarts: 100, max_eval: 200, ftol_rel: 1e-12 }
+        Self {
+            seed: 0x00c0_ffee,
+            max_restarts: 100,
+            max_eval: 200,
+            ftol_rel: 1e-12,
+        }
     }
 }
 
@@ -77,7 +82,10 @@ fn mix(seed: u64, u: &[f64; 4]) -> u64 {
 /// polytope, to machine precision, so eq. 25a holds to 1e-9 as for the other methods. A support
 /// that is not a vertex (SLSQP stopped elsewhere) keeps the normalised iterate.
 fn polish(w: &mut Weights, u: &[f64; 4]) {
-    let support: u32 = (0..N_MODES).filter(|&k| w[k] > 0.0).map(|k| 1u32 << k).sum();
+    let support: u32 = (0..N_MODES)
+        .filter(|&k| w[k] > 0.0)
+        .map(|k| 1u32 << k)
+        .sum();
     for b in brute::bases() {
         let mask: u32 = b.modes.iter().map(|&m| 1u32 << m).sum();
         if support & !mask != 0 {
@@ -130,7 +138,10 @@ pub fn solve_normalised(u: &[f64; 4], cfg: &SlsqpConfig) -> Result<SlsqpOutcome,
         }
     });
     let bounds = [(0.0, 1.0); 11];
-    let tols = StopTols { ftol_rel: cfg.ftol_rel, ..StopTols::default() };
+    let tols = StopTols {
+        ftol_rel: cfg.ftol_rel,
+        ..StopTols::default()
+    };
     let mut rng = ChaCha8Rng::seed_from_u64(mix(cfg.seed, u));
     for run in 1..=cfg.max_restarts {
         let mut chi0 = [0.0; N_MODES];
@@ -141,7 +152,15 @@ pub fn solve_normalised(u: &[f64; 4], cfg: &SlsqpConfig) -> Result<SlsqpOutcome,
         let x0: [f64; 11] = std::array::from_fn(|k| chi0[FREE[k] as usize] / s);
         // A roundoff-limited stop still returns the last iterate, which is usually a converged
         // vertex; it is checked for feasibility below like any other result.
-        let x = match minimize(objective, &x0, &bounds, &cons, (), cfg.max_eval, Some(tols.clone())) {
+        let x = match minimize(
+            objective,
+            &x0,
+            &bounds,
+            &cons,
+            (),
+            cfg.max_eval,
+            Some(tols.clone()),
+        ) {
             Ok((_, x, _)) | Err((FailStatus::RoundoffLimited, x, _)) => x,
             Err(_) => continue,
         };
@@ -168,10 +187,15 @@ pub fn solve_normalised(u: &[f64; 4], cfg: &SlsqpConfig) -> Result<SlsqpOutcome,
                 *c /= s;
             }
             polish(&mut w, u);
-            return Ok(SlsqpOutcome { weights: w, runs: run });
+            return Ok(SlsqpOutcome {
+                weights: w,
+                runs: run,
+            });
         }
     }
-    Err(WeightsError::SlsqpFailed { restarts: cfg.max_restarts })
+    Err(WeightsError::SlsqpFailed {
+        restarts: cfg.max_restarts,
+    })
 }
 
 /// Algorithm 2 for arm lengths `l` (m), default settings.

@@ -36,7 +36,10 @@ pub const VERTICES: [[f64; 4]; N_MODES] = vertices();
 
 /// Mode index (0-based) of a corner given as bits (`bits[0]` = arm 1).
 pub const fn mode_index(bits: [u8; 4]) -> usize {
-    ((bits[0] as usize) << 3) | ((bits[1] as usize) << 2) | ((bits[2] as usize) << 1) | bits[3] as usize
+    ((bits[0] as usize) << 3)
+        | ((bits[1] as usize) << 2)
+        | ((bits[2] as usize) << 1)
+        | bits[3] as usize
 }
 
 /// Arm lengths (m) of mode `index + 1`.
@@ -58,11 +61,19 @@ pub fn normalise(l: &[f64; 4], l_min: f64, l_max: f64) -> Result<[f64; 4], Weigh
     let mut u = [0.0; 4];
     for (i, (&li, ui)) in l.iter().zip(u.iter_mut()).enumerate() {
         if !li.is_finite() {
-            return Err(WeightsError::NotFinite { arm: i + 1, value: li });
+            return Err(WeightsError::NotFinite {
+                arm: i + 1,
+                value: li,
+            });
         }
         let x = (li - l_min) / span;
         if !(-RANGE_TOL..=1.0 + RANGE_TOL).contains(&x) {
-            return Err(WeightsError::OutOfRange { arm: i + 1, value: li, l_min, l_max });
+            return Err(WeightsError::OutOfRange {
+                arm: i + 1,
+                value: li,
+                l_min,
+                l_max,
+            });
         }
         *ui = x.clamp(0.0, 1.0);
     }
@@ -102,6 +113,9 @@ mod tests {
             normalise(&[0.2, 0.2, f64::NAN, 0.2], 0.15, 0.25),
             Err(WeightsError::NotFinite { arm: 3, .. })
         ));
-        assert!(matches!(normalise(&[0.2; 4], 0.25, 0.15), Err(WeightsError::BadRange { .. })));
+        assert!(matches!(
+            normalise(&[0.2; 4], 0.25, 0.15),
+            Err(WeightsError::BadRange { .. })
+        ));
     }
 }
