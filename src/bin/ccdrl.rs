@@ -2,11 +2,7 @@
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(
-    name = "ccdrl",
-    version,
-    about = "cc-DRL flight control for a morphing quadrotor"
-)]
+#[command(name = "ccdrl", version, about = "cc-DRL flight control for a morphing quadrotor")]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
