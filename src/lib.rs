@@ -11,4 +11,5 @@ pub mod controllers;
 pub mod flight;
 pub mod missions;
 pub mod scheduler;
+pub mod weights;
 pub use ccdrl_sitl as sitl;

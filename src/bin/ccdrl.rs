@@ -18,6 +18,8 @@ enum Cmd {
     Bench(ccdrl::cli::bench::Args),
     /// Plan the arms of a scheduled mission and print the plan and its checks.
     Schedule(ccdrl::cli::schedule::Args),
+    /// Prints the 16 convex-combination weights of given arm lengths (eq. 25a/25b).
+    Weights(ccdrl::cli::weights::Args),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -27,5 +29,6 @@ fn main() -> anyhow::Result<()> {
         Cmd::Fly(a) => ccdrl::cli::fly::run(a),
         Cmd::Bench(a) => ccdrl::cli::bench::run(a),
         Cmd::Schedule(a) => ccdrl::cli::schedule::run(a),
+        Cmd::Weights(a) => ccdrl::cli::weights::run(a),
     }
 }

@@ -4,6 +4,7 @@ pub mod common;
 pub mod fly;
 pub mod schedule;
 pub mod sim;
+pub mod weights;
 
 /// Logs go to stderr, filtered by `RUST_LOG` (default `info`).
 pub fn init_tracing() {
