@@ -2,7 +2,11 @@
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "ccdrl", version, about = "cc-DRL flight control for a morphing quadrotor")]
+#[command(
+    name = "ccdrl",
+    version,
+    about = "cc-DRL flight control for a morphing quadrotor"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,

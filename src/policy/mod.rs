@@ -1,0 +1,13 @@
+//! The Beta policy: networks (Section III-B), the Beta distribution (eq. 8), observation
+//! normalisation, policy files (safetensors) and the deterministic flight controller.
+//!
+//! - [`float`]: the network element type (f32 for training, f64 for gradient checks).
+//! - [`mlp`]: the 12 -> 64 -> 64 -> O tanh network with batched forward/backward.
+//! - [`beta`]: Beta sampling, log-density, entropy and score-function gradients.
+//! - [`obs_norm`]: running mean/variance and the frozen normaliser.
+//! - [`net`]: the actor-critic pair and the f64 inference network.
+pub mod beta;
+pub mod float;
+pub mod mlp;
+pub mod net;
+pub mod obs_norm;

@@ -1,0 +1,297 @@
+//! PPO hyperparameters (the paper's Table III plus the documented changes), parsed from `config/ppo.toml`.
+
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Errors of the PPO trainer area.
+#[derive(Debug, thiserror::Error)]
+pub enum PpoError {
+    /// The config file could not be read.
+    #[error("cannot read PPO config {path}: {source}")]
+    Read {
+        /// File.
+        path: String,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// The config file is not valid TOML for [`PpoConfig`] (unknown key, wrong type, ...).
+    #[error("invalid PPO config {path}: {msg}")]
+    Parse {
+        /// File.
+        path: String,
+        /// Parser message (names the key).
+        msg: String,
+    },
+    /// A value is out of its range.
+    #[error("invalid PPO config {path}: key `{key}`: {reason}")]
+    Invalid {
+        /// File (or `<built-in>`).
+        path: String,
+        /// Offending key.
+        key: &'static str,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// How the actor head's bias is initialised.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HeadInit {
+    /// Zero bias: alpha = beta = 1 + ln 2 (nearly uniform, ~±270 rad/s rotor noise).
+    Zero,
+    /// Bias so that each rotor's mean is its hover speed / n_max and alpha + beta =
+    /// `hover_concentration` (spec/PITFALLS.md, reference PPO study).
+    Hover,
+}
+
+/// Warm start of a mode from a trained neighbour (Hamming distance 1 in the mode bits).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WarmStart {
+    /// Use warm starts in `ccdrl train --all`.
+    pub enabled: bool,
+    /// Env steps of training for a warm-started mode.
+    pub steps: u64,
+    /// Initial learning rate (actor and critic) for a warm-started mode.
+    pub lr: f64,
+    /// The learning rate decays linearly to 0 over this many steps.
+    pub lr_decay_steps: u64,
+}
+
+/// All trainer hyperparameters. Units: steps are environment steps (0.1 s of flight each).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PpoConfig {
+    /// Parallel environments in a rollout.
+    pub n_envs: usize,
+    /// Steps per environment per rollout; N = n_envs * n_steps (Table III: 2048).
+    pub n_steps: usize,
+    /// Epochs per update K (Table III: 10).
+    pub epochs: usize,
+    /// Minibatch size.
+    pub minibatch: usize,
+    /// PPO clip epsilon (Table III: 0.2).
+    pub clip: f64,
+    /// Entropy coefficient c (Table III: 0.01).
+    pub ent_coef: f64,
+    /// Discount gamma (Table III: 0.99).
+    pub gamma: f64,
+    /// GAE lambda (Table III: 0.95).
+    pub lambda: f64,
+    /// Initial actor learning rate eta_a (Table III: 3e-5).
+    pub lr_actor: f64,
+    /// Initial critic learning rate eta_c (Table III: 3e-5).
+    pub lr_critic: f64,
+    /// Learning rates decay linearly from their initial value to 0 over this many steps.
+    pub lr_decay_steps: u64,
+    /// Adam eps (Table III: 1e-5).
+    pub adam_eps: f64,
+    /// Gradient-norm clip per network.
+    pub max_grad_norm: f64,
+    /// Normalise advantages over each rollout.
+    pub adv_norm: bool,
+    /// Divide rewards by the running std of the discounted return.
+    pub reward_scaling: bool,
+    /// Normalise observations by running mean/variance (frozen into the policy file).
+    pub obs_norm: bool,
+    /// Clip of normalised observations.
+    pub obs_clip: f64,
+    /// Orthogonal-init gain of the hidden layers.
+    pub hidden_gain: f64,
+    /// Orthogonal-init gain of the actor head.
+    pub actor_head_gain: f64,
+    /// Orthogonal-init gain of the critic head.
+    pub critic_head_gain: f64,
+    /// Actor head bias initialisation.
+    pub head_init: HeadInit,
+    /// alpha + beta of the hover head.
+    pub hover_concentration: f64,
+    /// Env steps of training per mode from scratch (CLI `--steps` overrides).
+    pub steps: u64,
+    /// Deterministic nominal evaluation every this many updates (for the curve and best-policy pick).
+    pub eval_every: usize,
+    /// Warm starting from a neighbour mode.
+    pub warm_start: WarmStart,
+}
+
+impl Default for PpoConfig {
+    /// The values shipped in `config/ppo.toml`.
+    fn default() -> Self {
+        Self {
+            n_envs: 64,
+            n_steps: 32,
+            epochs: 10,
+            minibatch: 256,
+            clip: 0.2,
+            ent_coef: 0.01,
+            gamma: 0.99,
+            lambda: 0.95,
+            lr_actor: 3e-4,
+            lr_critic: 3e-4,
+            lr_decay_steps: 10_000_000,
+            adam_eps: 1e-5,
+            max_grad_norm: 0.5,
+            adv_norm: true,
+            reward_scaling: true,
+            obs_norm: true,
+            obs_clip: 10.0,
+            hidden_gain: std::f64::consts::SQRT_2,
+            actor_head_gain: 0.01,
+            critic_head_gain: 1.0,
+            head_init: HeadInit::Hover,
+            hover_concentration: 20.0,
+            steps: 10_000_000,
+            eval_every: 5,
+            warm_start: WarmStart {
+                enabled: true,
+                steps: 3_000_000,
+                lr: 1e-4,
+                lr_decay_steps: 3_000_000,
+            },
+        }
+    }
+}
+
+impl PpoConfig {
+    /// Rollout size N.
+    pub fn batch(&self) -> usize {
+        self.n_envs * self.n_steps
+    }
+
+    /// Reads and validates a TOML file.
+    ///
+    /// # Errors
+    /// [`PpoError`] naming the file and the key.
+    pub fn load(path: &Path) -> Result<Self, PpoError> {
+        let p = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| PpoError::Read {
+            path: p.clone(),
+            source,
+        })?;
+        Self::from_toml(&text, &p)
+    }
+
+    /// Parses and validates TOML text; `path` is used in messages.
+    ///
+    /// # Errors
+    /// [`PpoError::Parse`] or [`PpoError::Invalid`].
+    pub fn from_toml(text: &str, path: &str) -> Result<Self, PpoError> {
+        let c: Self = toml::from_str(text).map_err(|e| PpoError::Parse {
+            path: path.to_string(),
+            msg: e.to_string(),
+        })?;
+        c.validate(path)?;
+        Ok(c)
+    }
+
+    /// Checks every range.
+    ///
+    /// # Errors
+    /// [`PpoError::Invalid`] for the first bad key.
+    pub fn validate(&self, path: &str) -> Result<(), PpoError> {
+        let bad = |key: &'static str, reason: String| {
+            Err(PpoError::Invalid {
+                path: path.to_string(),
+                key,
+                reason,
+            })
+        };
+        let pos = |x: f64| x.is_finite() && x > 0.0;
+        if self.n_envs == 0 {
+            return bad("n_envs", "must be >= 1".into());
+        }
+        if self.n_steps == 0 {
+            return bad("n_steps", "must be >= 1".into());
+        }
+        if self.epochs == 0 {
+            return bad("epochs", "must be >= 1".into());
+        }
+        if self.minibatch == 0 || self.batch() % self.minibatch != 0 {
+            return bad(
+                "minibatch",
+                format!(
+                    "must divide n_envs * n_steps = {}, got {}",
+                    self.batch(),
+                    self.minibatch
+                ),
+            );
+        }
+        if !(self.clip > 0.0 && self.clip < 1.0) {
+            return bad("clip", format!("must be in (0, 1), got {}", self.clip));
+        }
+        if !(self.ent_coef >= 0.0 && self.ent_coef.is_finite()) {
+            return bad("ent_coef", format!("must be >= 0, got {}", self.ent_coef));
+        }
+        if !(self.gamma > 0.0 && self.gamma <= 1.0) {
+            return bad("gamma", format!("must be in (0, 1], got {}", self.gamma));
+        }
+        if !(0.0..=1.0).contains(&self.lambda) {
+            return bad("lambda", format!("must be in [0, 1], got {}", self.lambda));
+        }
+        for (key, v) in [
+            ("lr_actor", self.lr_actor),
+            ("lr_critic", self.lr_critic),
+            ("adam_eps", self.adam_eps),
+            ("max_grad_norm", self.max_grad_norm),
+            ("obs_clip", self.obs_clip),
+            ("hidden_gain", self.hidden_gain),
+            ("actor_head_gain", self.actor_head_gain),
+            ("critic_head_gain", self.critic_head_gain),
+            ("warm_start.lr", self.warm_start.lr),
+        ] {
+            if !pos(v) {
+                return bad(key, format!("must be a positive number, got {v}"));
+            }
+        }
+        if !(self.hover_concentration > 2.0 && self.hover_concentration.is_finite()) {
+            return bad(
+                "hover_concentration",
+                "must be > 2 (alpha, beta > 1)".into(),
+            );
+        }
+        if self.lr_decay_steps == 0 || self.warm_start.lr_decay_steps == 0 {
+            return bad("lr_decay_steps", "must be >= 1".into());
+        }
+        if self.eval_every == 0 {
+            return bad("eval_every", "must be >= 1".into());
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shipped_config_parses_and_equals_the_default() {
+        let text = include_str!("../../config/ppo.toml");
+        assert_eq!(
+            PpoConfig::from_toml(text, "config/ppo.toml").unwrap(),
+            PpoConfig::default()
+        );
+    }
+
+    #[test]
+    fn unknown_key_is_rejected_with_its_name() {
+        let text = format!(
+            "{}\nlearning_rate = 1.0\n",
+            include_str!("../../config/ppo.toml")
+        );
+        let e = PpoConfig::from_toml(&text, "x.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("x.toml") && e.contains("learning_rate"), "{e}");
+    }
+
+    #[test]
+    fn minibatch_that_does_not_divide_the_batch_is_rejected() {
+        let c = PpoConfig {
+            minibatch: 300,
+            ..PpoConfig::default()
+        };
+        let e = c.validate("y.toml").unwrap_err().to_string();
+        assert!(e.contains("minibatch") && e.contains("2048"), "{e}");
+    }
+}

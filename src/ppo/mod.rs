@@ -1,0 +1,16 @@
+//! PPO with a Beta policy (the paper's Algorithm 1, eqs. 20-23, Table III).
+//!
+//! - [`config`]: hyperparameters from `config/ppo.toml`, validated.
+//! - [`vec_env`]: the batched-environment interface rollouts come from.
+//! - [`gae`]: generalised advantage estimation with crash vs time-limit handling.
+//! - [`loss`]: the clipped-surrogate actor loss with entropy and the critic MSE, with gradients.
+//! - [`adam`]: the optimiser.
+//! - [`trainer`]: rollout collection and the K-epoch minibatch update.
+//! - [`toy`]: a small synthetic environment for tests of the learner alone.
+pub mod adam;
+pub mod config;
+pub mod gae;
+pub mod loss;
+pub mod toy;
+pub mod trainer;
+pub mod vec_env;
