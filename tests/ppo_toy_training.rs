@@ -17,7 +17,7 @@ fn eval(net: &PolicyNet) -> f64 {
 #[test]
 fn short_training_on_the_point_mass_task_improves_the_deterministic_return() {
     let cfg = PpoConfig {
-        lr_decay_steps: 400_000,
+        steps: 400_000,
         ..PpoConfig::default()
     };
     let env = ToyEnv::new(cfg.n_envs, 7);

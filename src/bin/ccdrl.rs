@@ -16,11 +16,17 @@ struct Cli {
 enum Cmd {
     /// Open-loop flight from rest at the origin; writes a trajectory CSV.
     Sim(ccdrl::cli::sim::Args),
+    /// PPO training of mode policies (Algorithm 1).
+    Train(ccdrl::cli::train::Args),
+    /// Evaluate a policy file: nominal reward, seeded random starts, flight metrics.
+    Eval(ccdrl::cli::eval::Args),
 }
 
 fn main() -> anyhow::Result<()> {
     ccdrl::cli::init_tracing();
     match Cli::parse().cmd {
         Cmd::Sim(a) => ccdrl::cli::sim::run(a),
+        Cmd::Train(a) => ccdrl::cli::train::run(a),
+        Cmd::Eval(a) => ccdrl::cli::eval::run(a),
     }
 }

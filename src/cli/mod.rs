@@ -1,5 +1,7 @@
 //! Subcommands of the `ccdrl` binary, one per file. Each has a clap `Args` and a `run`.
+pub mod eval;
 pub mod sim;
+pub mod train;
 
 /// Logs go to stderr, filtered by `RUST_LOG` (default `info`).
 pub fn init_tracing() {

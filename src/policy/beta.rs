@@ -131,10 +131,10 @@ pub fn sample<R: Rng>(rng: &mut R, a: f64, b: f64) -> f64 {
     }
 }
 
-/// Trigamma psi'(x) for x > 0: recurrence up to x >= 6, then the asymptotic series.
+/// Trigamma psi'(x) for x > 0: recurrence up to x >= 10, then the asymptotic series (error < 1e-13).
 pub fn trigamma(mut x: f64) -> f64 {
     let mut acc = 0.0;
-    while x < 6.0 {
+    while x < 10.0 {
         acc += 1.0 / (x * x);
         x += 1.0;
     }

@@ -6,7 +6,11 @@
 //! - [`beta`]: Beta sampling, log-density, entropy and score-function gradients.
 //! - [`obs_norm`]: running mean/variance and the frozen normaliser.
 //! - [`net`]: the actor-critic pair and the f64 inference network.
+//! - [`file`]: safetensors policy files and checkpoints.
+//! - [`controller`]: [`controller::Policy`], a trained mode policy as a `Controller`.
 pub mod beta;
+pub mod controller;
+pub mod file;
 pub mod float;
 pub mod mlp;
 pub mod net;

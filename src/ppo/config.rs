@@ -51,12 +51,13 @@ pub enum HeadInit {
 pub struct WarmStart {
     /// Use warm starts in `ccdrl train --all`.
     pub enabled: bool,
+    /// Modes trained from scratch by `--all`; every other mode starts from a trained neighbour.
+    pub scratch_modes: Vec<usize>,
     /// Env steps of training for a warm-started mode.
     pub steps: u64,
-    /// Initial learning rate (actor and critic) for a warm-started mode.
+    /// Initial learning rate (actor and critic) for a warm-started mode; it decays linearly to 0
+    /// over the warm-started run.
     pub lr: f64,
-    /// The learning rate decays linearly to 0 over this many steps.
-    pub lr_decay_steps: u64,
 }
 
 /// All trainer hyperparameters. Units: steps are environment steps (0.1 s of flight each).
@@ -79,12 +80,11 @@ pub struct PpoConfig {
     pub gamma: f64,
     /// GAE lambda (Table III: 0.95).
     pub lambda: f64,
-    /// Initial actor learning rate eta_a (Table III: 3e-5).
+    /// Initial actor learning rate eta_a (Table III: 3e-5); both rates decay linearly to 0 over
+    /// the run (the paper's "linear decay learning rate").
     pub lr_actor: f64,
     /// Initial critic learning rate eta_c (Table III: 3e-5).
     pub lr_critic: f64,
-    /// Learning rates decay linearly from their initial value to 0 over this many steps.
-    pub lr_decay_steps: u64,
     /// Adam eps (Table III: 1e-5).
     pub adam_eps: f64,
     /// Gradient-norm clip per network.
@@ -107,6 +107,9 @@ pub struct PpoConfig {
     pub head_init: HeadInit,
     /// alpha + beta of the hover head.
     pub hover_concentration: f64,
+    /// Fraction of the environments whose episodes start at `StartDist::default_random()`
+    /// instead of the nominal start.
+    pub random_start_fraction: f64,
     /// Env steps of training per mode from scratch (CLI `--steps` overrides).
     pub steps: u64,
     /// Deterministic nominal evaluation every this many updates (for the curve and best-policy pick).
@@ -129,7 +132,6 @@ impl Default for PpoConfig {
             lambda: 0.95,
             lr_actor: 3e-4,
             lr_critic: 3e-4,
-            lr_decay_steps: 10_000_000,
             adam_eps: 1e-5,
             max_grad_norm: 0.5,
             adv_norm: true,
@@ -141,13 +143,14 @@ impl Default for PpoConfig {
             critic_head_gain: 1.0,
             head_init: HeadInit::Hover,
             hover_concentration: 20.0,
+            random_start_fraction: 0.25,
             steps: 10_000_000,
-            eval_every: 5,
+            eval_every: 2,
             warm_start: WarmStart {
                 enabled: true,
+                scratch_modes: vec![1, 16],
                 steps: 3_000_000,
                 lr: 1e-4,
-                lr_decay_steps: 3_000_000,
             },
         }
     }
@@ -157,6 +160,11 @@ impl PpoConfig {
     /// Rollout size N.
     pub fn batch(&self) -> usize {
         self.n_envs * self.n_steps
+    }
+
+    /// Number of environments with random starts.
+    pub fn n_random_envs(&self) -> usize {
+        (self.random_start_fraction * self.n_envs as f64).round() as usize
     }
 
     /// Reads and validates a TOML file.
@@ -250,8 +258,23 @@ impl PpoConfig {
                 "must be > 2 (alpha, beta > 1)".into(),
             );
         }
-        if self.lr_decay_steps == 0 || self.warm_start.lr_decay_steps == 0 {
-            return bad("lr_decay_steps", "must be >= 1".into());
+        if self.steps == 0 || self.warm_start.steps == 0 {
+            return bad("steps", "must be >= 1".into());
+        }
+        if self.warm_start.scratch_modes.is_empty()
+            || self
+                .warm_start
+                .scratch_modes
+                .iter()
+                .any(|k| !(1..=16).contains(k))
+        {
+            return bad(
+                "warm_start.scratch_modes",
+                "must be a non-empty list of modes in 1..=16".into(),
+            );
+        }
+        if !(0.0..=1.0).contains(&self.random_start_fraction) {
+            return bad("random_start_fraction", "must be in [0, 1]".into());
         }
         if self.eval_every == 0 {
             return bad("eval_every", "must be >= 1".into());

@@ -5,12 +5,20 @@
 //! - [`gae`]: generalised advantage estimation with crash vs time-limit handling.
 //! - [`loss`]: the clipped-surrogate actor loss with entropy and the critic MSE, with gradients.
 //! - [`adam`]: the optimiser.
+//! - [`curve`]: the reward-curve CSV and PNG (Fig. 5).
+//! - [`eval`]: nominal reward, seeded random starts and flight metrics of a controller.
+//! - [`run`]: training one mode end to end (evaluation, best pick, checkpoints, curve).
+//! - [`sitl_env`]: the simulator's batch environment behind that interface.
 //! - [`trainer`]: rollout collection and the K-epoch minibatch update.
 //! - [`toy`]: a small synthetic environment for tests of the learner alone.
 pub mod adam;
 pub mod config;
+pub mod curve;
+pub mod eval;
 pub mod gae;
 pub mod loss;
+pub mod run;
+pub mod sitl_env;
 pub mod toy;
 pub mod trainer;
 pub mod vec_env;

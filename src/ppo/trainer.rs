@@ -136,7 +136,7 @@ impl<E: VecEnv> Trainer<E> {
         let schedule = LrSchedule {
             lr_actor: cfg.lr_actor,
             lr_critic: cfg.lr_critic,
-            decay_steps: cfg.lr_decay_steps,
+            decay_steps: cfg.steps,
         };
         Self::with_agent(cfg, env, rng, ac, schedule)
     }

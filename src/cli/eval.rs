@@ -1,0 +1,77 @@
+//! `ccdrl eval --policy FILE`: deterministic nominal reward, seeded random starts (crashes,
+//! mean/min reward) and the flight metrics of the nominal flight, with the PID baseline.
+use crate::policy::controller::Policy;
+use crate::ppo::eval::{fly, nominal_reward, random_starts};
+use crate::ppo::run::EVAL_SEED;
+use crate::sitl::env::EnvConfig;
+use crate::sitl::VehicleParams;
+use anyhow::Context;
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Policy file (safetensors) written by `ccdrl train`.
+    #[arg(long)]
+    pub policy: PathBuf,
+    /// Number of seeded random starts.
+    #[arg(long, default_value_t = 20)]
+    pub episodes: usize,
+    /// Seed of the random starts.
+    #[arg(long, default_value_t = EVAL_SEED)]
+    pub seed: u64,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: Args) -> anyhow::Result<()> {
+    let mut pol =
+        Policy::load(&a.policy).with_context(|| format!("loading {}", a.policy.display()))?;
+    let params = VehicleParams::paper();
+    let mode = pol.meta.mode;
+    let mut cfg = EnvConfig::for_mode(params, mode);
+    cfg.arms = pol.meta.arms;
+    let nominal = nominal_reward(&cfg, |o| pol.mean_action(o));
+    let random = random_starts(&cfg, a.episodes, a.seed, |o| pol.mean_action(o));
+    let flight = fly(&cfg, &mut pol);
+    let pid = super::train::pid_reward(params, mode);
+    if a.json {
+        let v = serde_json::json!({
+            "policy": a.policy.display().to_string(),
+            "mode": mode,
+            "arms": pol.meta.arms,
+            "steps_trained": pol.meta.steps_trained,
+            "source_revision": pol.meta.source_revision,
+            "nominal_reward": nominal,
+            "random_starts": random,
+            "random_start_seed": a.seed,
+            "flight": flight,
+            "pid_nominal_reward": pid,
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!(
+        "policy {} (mode {mode}, arms {:?} m)",
+        a.policy.display(),
+        pol.meta.arms
+    );
+    println!(
+        "  trained {} steps, source {}",
+        pol.meta.steps_trained, pol.meta.source_revision
+    );
+    println!("  nominal reward (deterministic): {nominal:.3}   PID on this mode: {pid:.3}");
+    println!(
+        "  {} random starts (seed {}): {} crashes, mean reward {:.3}, min {:.3}",
+        random.episodes, a.seed, random.crashes, random.mean_reward, random.min_reward
+    );
+    println!(
+        "  flight: reward {:.3}, RMSE {:.4} m, max error {:.4} m, power {:?}, crashed {}",
+        flight.reward,
+        flight.rmse,
+        flight.max_error,
+        flight.power.map(|p| (p * 100.0).round() / 100.0),
+        flight.crashed
+    );
+    Ok(())
+}

@@ -1,0 +1,358 @@
+//! `ccdrl train`: PPO training of one mode (`--mode K`) or all 16 (`--all`), with progress bars,
+//! reward curves (CSV + PNG), checkpoints (`--resume`) and neighbour warm starts.
+use crate::policy::file::PolicyFile;
+use crate::ppo::config::PpoConfig;
+use crate::ppo::curve::{plot_png, read_csv};
+use crate::ppo::run::{curve_path, train_mode, Init, ModeJob, ModeResult, Progress};
+use crate::sitl::env::EnvConfig;
+use crate::sitl::pid::{GeometricPid, PidGains};
+use crate::sitl::VehicleParams;
+use anyhow::{bail, Context};
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use std::path::{Path, PathBuf};
+use std::sync::{Condvar, Mutex};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Mode to train (1..=16, Table IV).
+    #[arg(long, conflicts_with = "all", required_unless_present = "all")]
+    pub mode: Option<usize>,
+    /// Train all 16 modes (warm starts per config).
+    #[arg(long)]
+    pub all: bool,
+    /// Env steps per mode (default: config `steps`, or `warm_start.steps` for warm-started modes).
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Env steps for warm-started modes with `--all` (default: config `warm_start.steps`).
+    #[arg(long)]
+    pub warm_steps: Option<u64>,
+    /// Training seed (mode k uses seed + k).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// PPO config file.
+    #[arg(long, default_value = "config/ppo.toml")]
+    pub config: PathBuf,
+    /// Output directory for policy files (curves/ and checkpoints/ inside).
+    #[arg(long, default_value = "config/policies")]
+    pub out: PathBuf,
+    /// Continue from the checkpoints in `<out>/checkpoints/`.
+    #[arg(long)]
+    pub resume: bool,
+    /// Modes trained at once with `--all` (each on its own single-thread pool).
+    #[arg(long, default_value_t = 2)]
+    pub jobs: usize,
+    /// Only these modes with `--all` (comma separated), e.g. to finish a partial run.
+    #[arg(long, value_delimiter = ',')]
+    pub only: Vec<usize>,
+}
+
+/// `git describe --always --dirty` of the working directory, or the package version.
+pub fn source_revision() -> String {
+    std::process::Command::new("git")
+        .args(["describe", "--always", "--dirty", "--tags"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| format!("ccdrl-{}", env!("CARGO_PKG_VERSION")))
+}
+
+fn bar(mp: &MultiProgress, total: u64) -> ProgressBar {
+    let b = mp.add(ProgressBar::new(total));
+    b.set_style(
+        ProgressStyle::with_template("{prefix:>8} [{bar:30}] {human_pos}/{human_len} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    b
+}
+
+fn report(b: &ProgressBar, p: &Progress) {
+    b.set_length(p.total);
+    b.set_position(p.steps);
+    b.set_prefix(format!("mode {:2}", p.mode));
+    b.set_message(format!(
+        "{:6.0} steps/s  ep reward {}  eval {}",
+        p.steps_per_s,
+        p.mean_return
+            .map(|r| format!("{r:7.2}"))
+            .unwrap_or_else(|| "   n/a".into()),
+        p.eval
+            .map(|r| format!("{r:7.2}"))
+            .unwrap_or_else(|| "   n/a".into()),
+    ));
+}
+
+/// Geometry-aware PID nominal reward on mode k (the baseline of issue 3).
+pub fn pid_reward(params: VehicleParams, k: usize) -> f64 {
+    let cfg = EnvConfig::for_mode(params, k);
+    let mut pid = GeometricPid::new(params, PidGains::default());
+    crate::ppo::eval::fly(&cfg, &mut pid).reward
+}
+
+fn summary_line(r: &ModeResult, params: VehicleParams) -> String {
+    let arms = params.mode_arms(r.mode);
+    format!(
+        "| {} | {} | {:.2} | {}/{} | {:.2} | {:.2} | {} | {:.1}M | {:.0} |",
+        r.mode,
+        arms.map(|l| format!("{l:.2}")).join(" "),
+        r.nominal,
+        r.random.crashes,
+        r.random.episodes,
+        r.random.min_reward,
+        pid_reward(params, r.mode),
+        r.warm_start_from
+            .map(|k| k.to_string())
+            .unwrap_or_else(|| "scratch".into()),
+        r.steps as f64 / 1e6,
+        r.seconds,
+    )
+}
+
+const HEADER: &str = "| mode | arms L1 L2 L3 L4 (m) | nominal reward | crashes (20 random starts) | min random-start reward | PID reward | init | steps | seconds |\n|---|---|---|---|---|---|---|---|---|";
+
+pub fn run(a: Args) -> anyhow::Result<()> {
+    let cfg =
+        PpoConfig::load(&a.config).with_context(|| format!("loading {}", a.config.display()))?;
+    let params = VehicleParams::paper();
+    let rev = source_revision();
+    let mp = MultiProgress::new();
+    let t0 = std::time::Instant::now();
+    if let Some(k) = a.mode {
+        if !(1..=16).contains(&k) {
+            bail!("--mode must be in 1..=16, got {k}");
+        }
+        let job = ModeJob {
+            mode: k,
+            steps: a.steps.unwrap_or(cfg.steps),
+            cfg,
+            params,
+            seed: a.seed + k as u64,
+            out_dir: a.out.clone(),
+            init: Init::Scratch,
+            resume: a.resume,
+            source_revision: rev,
+        };
+        let b = bar(&mp, job.steps);
+        let r =
+            train_mode(&job, &|p| report(&b, &p)).with_context(|| format!("training mode {k}"))?;
+        b.finish();
+        println!("{HEADER}\n{}", summary_line(&r, params));
+        println!(
+            "wrote {} in {:.0} s",
+            r.file.display(),
+            t0.elapsed().as_secs_f64()
+        );
+        return Ok(());
+    }
+    let modes: Vec<usize> = if a.only.is_empty() {
+        (1..=16).collect()
+    } else {
+        a.only.clone()
+    };
+    if let Some(k) = modes.iter().find(|k| !(1..=16).contains(*k)) {
+        bail!("--only: mode {k} is not in 1..=16");
+    }
+    let results = train_all(&a, &cfg, params, &rev, &modes, &mp)?;
+    let mut lines = vec![HEADER.to_string()];
+    let mut sorted = results.clone();
+    sorted.sort_by_key(|r| r.mode);
+    for r in &sorted {
+        lines.push(summary_line(r, params));
+    }
+    let table = lines.join("\n");
+    println!("{table}");
+    let wall = t0.elapsed().as_secs_f64();
+    println!("all {} modes in {:.0} s wall", sorted.len(), wall);
+    let summary = a.out.join("curves").join("summary.md");
+    std::fs::write(&summary, format!("{table}\n\nwall time {wall:.0} s\n"))
+        .with_context(|| format!("writing {}", summary.display()))?;
+    // Fig. 5 analogue: every mode's curve in one plot.
+    let curves: Vec<(String, Vec<_>)> = (1..=16)
+        .map(|k| (format!("mode {k}"), read_csv(&curve_path(&a.out, k))))
+        .collect();
+    let refs: Vec<(String, &[_])> = curves
+        .iter()
+        .map(|(n, c)| (n.clone(), c.as_slice()))
+        .collect();
+    plot_png(
+        &a.out.join("curves").join("all_modes.png"),
+        "reward curves of the 16 modes",
+        &refs,
+    )
+    .map_err(anyhow::Error::msg)?;
+    Ok(())
+}
+
+/// Hamming distance of two modes' bit patterns.
+fn hamming(a: usize, b: usize) -> u32 {
+    ((a - 1) ^ (b - 1)).count_ones()
+}
+
+struct Queue {
+    pending: Vec<usize>,
+    done: Vec<ModeResult>,
+    running: usize,
+    failed: Option<String>,
+}
+
+fn train_all(
+    a: &Args,
+    cfg: &PpoConfig,
+    params: VehicleParams,
+    rev: &str,
+    modes: &[usize],
+    mp: &MultiProgress,
+) -> anyhow::Result<Vec<ModeResult>> {
+    let warm = cfg.warm_start.enabled;
+    // Scratch modes first, then by distance to the nearest scratch mode.
+    let mut pending = modes.to_vec();
+    let dist = |k: usize| {
+        cfg.warm_start
+            .scratch_modes
+            .iter()
+            .map(|&s| hamming(k, s))
+            .min()
+            .unwrap_or(0)
+    };
+    pending.sort_by_key(|&k| (dist(k), k));
+    let q = Mutex::new(Queue {
+        pending,
+        done: Vec::new(),
+        running: 0,
+        failed: None,
+    });
+    let cv = Condvar::new();
+    let jobs = a.jobs.max(1);
+    std::thread::scope(|s| {
+        for _ in 0..jobs {
+            s.spawn(|| {
+                let pool = match rayon::ThreadPoolBuilder::new().num_threads(1).build() {
+                    Ok(p) => p,
+                    Err(e) => {
+                        q.lock().map(|mut g| g.failed = Some(e.to_string())).ok();
+                        cv.notify_all();
+                        return;
+                    }
+                };
+                let b = bar(mp, 1);
+                loop {
+                    // Pick a mode that can start now.
+                    let (k, init) = {
+                        let mut g = match q.lock() {
+                            Ok(g) => g,
+                            Err(_) => return,
+                        };
+                        loop {
+                            if g.failed.is_some() || (g.pending.is_empty()) {
+                                b.finish_and_clear();
+                                return;
+                            }
+                            let ready = g.pending.iter().position(|&k| {
+                                !warm
+                                    || cfg.warm_start.scratch_modes.contains(&k)
+                                    || g.done.iter().any(|r| hamming(r.mode, k) == 1)
+                                    || existing_neighbour(&a.out, k, modes).is_some()
+                            });
+                            if let Some(i) = ready {
+                                let k = g.pending.remove(i);
+                                let init = if !warm || cfg.warm_start.scratch_modes.contains(&k) {
+                                    Init::Scratch
+                                } else {
+                                    // The best trained neighbour of this run, else one on disk.
+                                    let from = g
+                                        .done
+                                        .iter()
+                                        .filter(|r| hamming(r.mode, k) == 1)
+                                        .max_by(|x, y| x.nominal.total_cmp(&y.nominal))
+                                        .map(|r| r.mode)
+                                        .or_else(|| existing_neighbour(&a.out, k, modes));
+                                    match from.map(|f| {
+                                        (
+                                            f,
+                                            PolicyFile::load(&crate::ppo::run::policy_path(
+                                                &a.out, f,
+                                            )),
+                                        )
+                                    }) {
+                                        Some((f, Ok(file))) => Init::WarmStart {
+                                            from: f,
+                                            file: Box::new(file),
+                                        },
+                                        Some((_, Err(e))) => {
+                                            g.failed = Some(e.to_string());
+                                            cv.notify_all();
+                                            return;
+                                        }
+                                        None => Init::Scratch,
+                                    }
+                                };
+                                g.running += 1;
+                                break (k, init);
+                            }
+                            if g.running == 0 {
+                                g.failed = Some(
+                                    "no mode can start: warm-start graph has no trained neighbour"
+                                        .into(),
+                                );
+                                cv.notify_all();
+                                return;
+                            }
+                            g = match cv.wait(g) {
+                                Ok(g) => g,
+                                Err(_) => return,
+                            };
+                        }
+                    };
+                    let steps = match init {
+                        Init::Scratch => a.steps.unwrap_or(cfg.steps),
+                        Init::WarmStart { .. } => a.warm_steps.unwrap_or(cfg.warm_start.steps),
+                    };
+                    let job = ModeJob {
+                        mode: k,
+                        cfg: cfg.clone(),
+                        params,
+                        steps,
+                        seed: a.seed + k as u64,
+                        out_dir: a.out.clone(),
+                        init,
+                        resume: a.resume,
+                        source_revision: rev.to_string(),
+                    };
+                    b.reset();
+                    let r = pool.install(|| train_mode(&job, &|p| report(&b, &p)));
+                    let mut g = match q.lock() {
+                        Ok(g) => g,
+                        Err(_) => return,
+                    };
+                    g.running -= 1;
+                    match r {
+                        Ok(r) => {
+                            b.println(format!(
+                                "mode {:2}: nominal {:.2}, {} crashes in {} random starts, {:.0} s",
+                                r.mode, r.nominal, r.random.crashes, r.random.episodes, r.seconds
+                            ));
+                            g.done.push(r);
+                        }
+                        Err(e) => g.failed = Some(format!("mode {k}: {e}")),
+                    }
+                    cv.notify_all();
+                }
+            });
+        }
+    });
+    let g = q
+        .into_inner()
+        .map_err(|_| anyhow::anyhow!("a training worker panicked"))?;
+    if let Some(e) = g.failed {
+        bail!("training failed: {e}");
+    }
+    Ok(g.done)
+}
+
+/// A neighbour's policy file already on disk and not retrained in this run (for `--only`).
+fn existing_neighbour(out: &Path, k: usize, modes: &[usize]) -> Option<usize> {
+    (1..=16).find(|&f| {
+        hamming(f, k) == 1 && !modes.contains(&f) && crate::ppo::run::policy_path(out, f).exists()
+    })
+}

@@ -1,0 +1,63 @@
+//! A trained mode policy as a flight controller: `observe()` -> normalise -> actor -> Beta mean
+//! -> times n_max (the deterministic action of Section III-A). Allocation-free per tick.
+
+use super::file::{PolicyError, PolicyFile, PolicyMeta};
+use super::net::{PolicyNet, ACT};
+use super::obs_norm::ObsNorm;
+use ccdrl_sitl::controller::{Controller, Measurement};
+use ccdrl_sitl::observation::{observe, OBS_DIM};
+use ccdrl_sitl::trajectory::RefPoint;
+use std::path::Path;
+
+/// A deterministic single-mode policy.
+#[derive(Clone, Debug)]
+pub struct Policy {
+    net: PolicyNet,
+    /// Metadata from the file.
+    pub meta: PolicyMeta,
+}
+
+impl Policy {
+    /// Loads a policy file.
+    ///
+    /// # Errors
+    /// [`PolicyError`] naming the file if it is unreadable, corrupt or mismatched.
+    pub fn load(path: &Path) -> Result<Self, PolicyError> {
+        Ok(Self::from_file(&PolicyFile::load(path)?))
+    }
+
+    /// From loaded file contents.
+    pub fn from_file(f: &PolicyFile) -> Self {
+        let norm = ObsNorm::from_running(&f.ac.obs_rms, f.meta.obs_clip);
+        Self {
+            net: PolicyNet::new(&f.ac.actor, norm),
+            meta: f.meta.clone(),
+        }
+    }
+
+    /// The deterministic action a0 in (0,1)^4 (Beta means) for an observation (eq. 6).
+    #[inline]
+    pub fn mean_action(&self, obs: &[f64; OBS_DIM]) -> [f64; ACT] {
+        self.net.mean_action(obs)
+    }
+
+    /// Rotor speed commands (rad/s) for an observation: mean action * n_max.
+    #[inline]
+    pub fn rotor_speeds(&self, obs: &[f64; OBS_DIM]) -> [f64; ACT] {
+        let n = self.meta.n_max;
+        self.mean_action(obs).map(|a| (a * n).clamp(0.0, n))
+    }
+}
+
+impl Controller for Policy {
+    fn name(&self) -> String {
+        format!("single:{}", self.meta.mode)
+    }
+
+    fn update(&mut self, m: &Measurement, r: &RefPoint) -> [f64; 4] {
+        if !m.state.is_finite() {
+            return [0.0; 4];
+        }
+        self.rotor_speeds(&observe(&m.state, r))
+    }
+}

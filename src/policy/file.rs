@@ -1,0 +1,361 @@
+//! Policy files: safetensors with named tensors and metadata (readable by Python's `safetensors`).
+//!
+//! Tensors (little-endian, weights row-major `[out, in]` as PyTorch `nn.Linear`):
+//!
+//! | name | dtype | shape |
+//! |---|---|---|
+//! | `actor.l1.weight` / `actor.l1.bias` | F32 | [64, 12] / [64] |
+//! | `actor.l2.weight` / `actor.l2.bias` | F32 | [64, 64] / [64] |
+//! | `actor.head.weight` / `actor.head.bias` | F32 | [8, 64] / [8] (rows: alpha1..4, beta1..4) |
+//! | `critic.l1.weight` ... `critic.head.bias` | F32 | as the actor, head [1, 64] / [1] |
+//! | `obs_norm.mean` / `obs_norm.var` | F64 | [12] / [12] |
+//!
+//! Checkpoints (`--resume`) add `adam.actor.m`, `adam.actor.v`, `adam.critic.m`, `adam.critic.v`
+//! (F32, flat). Metadata keys (all strings): `format` (= `ccdrl-policy/1`), `mode`, `arms`
+//! (JSON array, m), `n_max` (rad/s), `obs_clip`, `obs_count`, `head_layout`, `steps_trained`,
+//! `eval_reward`, `source_revision`, `seed`, `warm_start_from`, `hyperparameters` (JSON of
+//! `config/ppo.toml`), and for checkpoints `adam_t`, `ret_rms` (JSON [mean, var, count]).
+
+use super::mlp::{layout, n_params, Mlp, IN};
+use super::net::{ActorCritic, ACT};
+use super::obs_norm::RunningMeanStd;
+use safetensors::tensor::TensorView;
+use safetensors::{Dtype, SafeTensors};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// Value of the `format` metadata key.
+pub const FORMAT: &str = "ccdrl-policy/1";
+
+/// Errors of policy files; every variant names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum PolicyError {
+    /// Reading or writing failed.
+    #[error("policy file {path}: {source}")]
+    Io {
+        /// File.
+        path: PathBuf,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// The bytes are not a valid ccdrl policy (corrupt, wrong tensors, wrong metadata).
+    #[error("policy file {path}: {reason}")]
+    Format {
+        /// File.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+}
+
+/// Metadata of a trained policy.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PolicyMeta {
+    /// Mode 1..=16 (Table IV).
+    pub mode: usize,
+    /// Arm lengths the policy was trained at, m.
+    pub arms: [f64; ACT],
+    /// Maximum rotor speed, rad/s (u = a0 * n_max).
+    pub n_max: f64,
+    /// Clip of normalised observations.
+    pub obs_clip: f64,
+    /// Env steps of this policy's own training run (a warm start's source steps not included).
+    pub steps_trained: u64,
+    /// Deterministic nominal reward at save time.
+    pub eval_reward: f64,
+    /// `git describe` of the trainer's source.
+    pub source_revision: String,
+    /// Training seed.
+    pub seed: u64,
+    /// Mode this policy was warm-started from, if any.
+    pub warm_start_from: Option<usize>,
+    /// The PPO hyperparameters as JSON.
+    pub hyperparameters: String,
+}
+
+/// Optimiser and scaler state stored in checkpoints.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OptState {
+    /// Adam m, v of the actor.
+    pub actor_m: Vec<f32>,
+    /// Adam v of the actor.
+    pub actor_v: Vec<f32>,
+    /// Adam m of the critic.
+    pub critic_m: Vec<f32>,
+    /// Adam v of the critic.
+    pub critic_v: Vec<f32>,
+    /// Adam step count.
+    pub adam_t: u64,
+    /// Return statistics for reward scaling: mean, var, count.
+    pub ret_rms: [f64; 3],
+}
+
+/// The contents of a policy file or checkpoint.
+#[derive(Clone, Debug)]
+pub struct PolicyFile {
+    /// Metadata.
+    pub meta: PolicyMeta,
+    /// Networks and observation statistics.
+    pub ac: ActorCritic<f32>,
+    /// Present in checkpoints.
+    pub opt: Option<OptState>,
+}
+
+fn f32_bytes(v: &[f32]) -> Vec<u8> {
+    v.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+fn f64_bytes(v: &[f64]) -> Vec<u8> {
+    v.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+impl PolicyFile {
+    /// Writes the file (atomically: a temporary file renamed into place).
+    ///
+    /// # Errors
+    /// [`PolicyError`] naming the file.
+    pub fn save(&self, path: &Path) -> Result<(), PolicyError> {
+        let mut blobs: Vec<(String, Dtype, Vec<usize>, Vec<u8>)> = Vec::new();
+        for (prefix, net) in [("actor", &self.ac.actor), ("critic", &self.ac.critic)] {
+            let mut off = 0;
+            for (name, shape) in layout(net.out) {
+                let n = shape[0] * shape[1];
+                let sh = if shape[1] == 1 {
+                    vec![shape[0]]
+                } else {
+                    shape.to_vec()
+                };
+                blobs.push((
+                    format!("{prefix}.{name}"),
+                    Dtype::F32,
+                    sh,
+                    f32_bytes(&net.params[off..off + n]),
+                ));
+                off += n;
+            }
+        }
+        blobs.push((
+            "obs_norm.mean".into(),
+            Dtype::F64,
+            vec![IN],
+            f64_bytes(&self.ac.obs_rms.mean),
+        ));
+        blobs.push((
+            "obs_norm.var".into(),
+            Dtype::F64,
+            vec![IN],
+            f64_bytes(&self.ac.obs_rms.var),
+        ));
+        let m = &self.meta;
+        let mut md: HashMap<String, String> = HashMap::new();
+        md.insert("format".into(), FORMAT.into());
+        md.insert("mode".into(), m.mode.to_string());
+        md.insert(
+            "arms".into(),
+            serde_json::to_string(&m.arms).unwrap_or_default(),
+        );
+        md.insert("n_max".into(), m.n_max.to_string());
+        md.insert("obs_clip".into(), m.obs_clip.to_string());
+        md.insert("obs_count".into(), self.ac.obs_rms.count.to_string());
+        md.insert(
+            "head_layout".into(),
+            "alpha1,alpha2,alpha3,alpha4,beta1,beta2,beta3,beta4; alpha=softplus(z)+1".into(),
+        );
+        md.insert("steps_trained".into(), m.steps_trained.to_string());
+        md.insert("eval_reward".into(), m.eval_reward.to_string());
+        md.insert("source_revision".into(), m.source_revision.clone());
+        md.insert("seed".into(), m.seed.to_string());
+        md.insert(
+            "warm_start_from".into(),
+            m.warm_start_from
+                .map(|k| k.to_string())
+                .unwrap_or_else(|| "none".into()),
+        );
+        md.insert("hyperparameters".into(), m.hyperparameters.clone());
+        if let Some(o) = &self.opt {
+            for (name, v) in [
+                ("adam.actor.m", &o.actor_m),
+                ("adam.actor.v", &o.actor_v),
+                ("adam.critic.m", &o.critic_m),
+                ("adam.critic.v", &o.critic_v),
+            ] {
+                blobs.push((name.into(), Dtype::F32, vec![v.len()], f32_bytes(v)));
+            }
+            md.insert("adam_t".into(), o.adam_t.to_string());
+            md.insert(
+                "ret_rms".into(),
+                serde_json::to_string(&o.ret_rms).unwrap_or_default(),
+            );
+        }
+        let views: Vec<(String, TensorView<'_>)> = blobs
+            .iter()
+            .map(|(n, d, s, b)| {
+                let v = TensorView::new(*d, s.clone(), b).map_err(|e| PolicyError::Format {
+                    path: path.to_path_buf(),
+                    reason: format!("tensor {n}: {e}"),
+                })?;
+                Ok((n.clone(), v))
+            })
+            .collect::<Result<_, PolicyError>>()?;
+        let bytes = safetensors::serialize(views, &Some(md)).map_err(|e| PolicyError::Format {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
+        let tmp = path.with_extension("safetensors.tmp");
+        let io = |source| PolicyError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        std::fs::write(&tmp, bytes).map_err(io)?;
+        std::fs::rename(&tmp, path).map_err(io)
+    }
+
+    /// Reads and checks a file.
+    ///
+    /// # Errors
+    /// [`PolicyError::Io`] if unreadable, [`PolicyError::Format`] if corrupt or mismatched.
+    pub fn load(path: &Path) -> Result<Self, PolicyError> {
+        let bytes = std::fs::read(path).map_err(|source| PolicyError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_bytes(&bytes, path)
+    }
+
+    /// Parses file contents; `path` labels errors.
+    ///
+    /// # Errors
+    /// [`PolicyError::Format`].
+    pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Self, PolicyError> {
+        let bad = |reason: String| PolicyError::Format {
+            path: path.to_path_buf(),
+            reason,
+        };
+        let st = SafeTensors::deserialize(bytes)
+            .map_err(|e| bad(format!("not a safetensors file: {e}")))?;
+        let (_, header) =
+            SafeTensors::read_metadata(bytes).map_err(|e| bad(format!("bad header: {e}")))?;
+        let md = header.metadata().clone().unwrap_or_default();
+        let get = |k: &str| {
+            md.get(k)
+                .cloned()
+                .ok_or_else(|| bad(format!("metadata key `{k}` missing")))
+        };
+        let fmt = get("format")?;
+        if fmt != FORMAT {
+            return Err(bad(format!("format is `{fmt}`, expected `{FORMAT}`")));
+        }
+        fn num<T: std::str::FromStr>(
+            k: &str,
+            v: String,
+            bad: &dyn Fn(String) -> PolicyError,
+        ) -> Result<T, PolicyError> {
+            v.parse()
+                .map_err(|_| bad(format!("metadata key `{k}` is not a number: `{v}`")))
+        }
+        let mode: usize = num("mode", get("mode")?, &bad)?;
+        if !(1..=16).contains(&mode) {
+            return Err(bad(format!("mode {mode} is not in 1..=16")));
+        }
+        let arms: [f64; ACT] = serde_json::from_str(&get("arms")?)
+            .map_err(|e| bad(format!("metadata `arms`: {e}")))?;
+        let tensor = |name: &str, dtype: Dtype, shape: &[usize]| -> Result<Vec<u8>, PolicyError> {
+            let t = st
+                .tensor(name)
+                .map_err(|_| bad(format!("tensor `{name}` missing")))?;
+            if t.dtype() != dtype || t.shape() != shape {
+                return Err(bad(format!(
+                    "tensor `{name}` is {:?} {:?}, expected {dtype:?} {shape:?}",
+                    t.dtype(),
+                    t.shape()
+                )));
+            }
+            Ok(t.data().to_vec())
+        };
+        let f32s = |b: Vec<u8>| -> Vec<f32> {
+            b.chunks_exact(4)
+                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                .collect()
+        };
+        let f64s = |b: Vec<u8>| -> Vec<f64> {
+            b.chunks_exact(8)
+                .map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8])))
+                .collect()
+        };
+        let mut nets = Vec::new();
+        for (prefix, out) in [("actor", 2 * ACT), ("critic", 1)] {
+            let mut params = Vec::with_capacity(n_params(out));
+            for (name, shape) in layout(out) {
+                let sh: Vec<usize> = if shape[1] == 1 {
+                    vec![shape[0]]
+                } else {
+                    shape.to_vec()
+                };
+                params.extend(f32s(tensor(&format!("{prefix}.{name}"), Dtype::F32, &sh)?));
+            }
+            if params.iter().any(|x| !x.is_finite()) {
+                return Err(bad(format!("{prefix} has non-finite weights")));
+            }
+            nets.push(
+                Mlp::from_params(out, params)
+                    .ok_or_else(|| bad(format!("{prefix}: wrong size")))?,
+            );
+        }
+        let critic = nets.pop().ok_or_else(|| bad("no critic".into()))?;
+        let actor = nets.pop().ok_or_else(|| bad("no actor".into()))?;
+        let mean = f64s(tensor("obs_norm.mean", Dtype::F64, &[IN])?);
+        let var = f64s(tensor("obs_norm.var", Dtype::F64, &[IN])?);
+        if var.iter().any(|v| !(v.is_finite() && *v >= 0.0)) || mean.iter().any(|m| !m.is_finite())
+        {
+            return Err(bad(
+                "obs_norm statistics are not finite / non-negative".into()
+            ));
+        }
+        let mut obs_rms = RunningMeanStd::<IN>::default();
+        obs_rms.mean.copy_from_slice(&mean);
+        obs_rms.var.copy_from_slice(&var);
+        obs_rms.count = num("obs_count", get("obs_count")?, &bad)?;
+        let warm = get("warm_start_from")?;
+        let meta = PolicyMeta {
+            mode,
+            arms,
+            n_max: num("n_max", get("n_max")?, &bad)?,
+            obs_clip: num("obs_clip", get("obs_clip")?, &bad)?,
+            steps_trained: num("steps_trained", get("steps_trained")?, &bad)?,
+            eval_reward: num("eval_reward", get("eval_reward")?, &bad)?,
+            source_revision: get("source_revision")?,
+            seed: num("seed", get("seed")?, &bad)?,
+            warm_start_from: if warm == "none" {
+                None
+            } else {
+                Some(num("warm_start_from", warm, &bad)?)
+            },
+            hyperparameters: get("hyperparameters")?,
+        };
+        let opt = if st.tensor("adam.actor.m").is_ok() {
+            let na = [n_params(2 * ACT)];
+            let nc = [n_params(1)];
+            let ret: [f64; 3] = serde_json::from_str(&get("ret_rms")?)
+                .map_err(|e| bad(format!("metadata `ret_rms`: {e}")))?;
+            Some(OptState {
+                actor_m: f32s(tensor("adam.actor.m", Dtype::F32, &na)?),
+                actor_v: f32s(tensor("adam.actor.v", Dtype::F32, &na)?),
+                critic_m: f32s(tensor("adam.critic.m", Dtype::F32, &nc)?),
+                critic_v: f32s(tensor("adam.critic.v", Dtype::F32, &nc)?),
+                adam_t: num("adam_t", get("adam_t")?, &bad)?,
+                ret_rms: ret,
+            })
+        } else {
+            None
+        };
+        Ok(Self {
+            meta,
+            ac: ActorCritic {
+                actor,
+                critic,
+                obs_rms,
+            },
+            opt,
+        })
+    }
+}

@@ -1,0 +1,341 @@
+//! Training one mode end to end: build the environments, run PPO updates, evaluate the
+//! deterministic policy on the nominal episode every `eval_every` updates, keep the best
+//! snapshot, checkpoint for `--resume`, and write the policy file and the reward curve.
+//!
+//! The shipped policy is, among the final policy and the 3 best snapshots by nominal reward,
+//! the one with the highest nominal reward that has no crash in 20 seeded random starts (the
+//! fewest crashes if all crash). Every candidate is scored by the same deterministic episode.
+
+use super::config::PpoConfig;
+use super::curve::{plot_png, read_csv, write_csv, CurvePoint};
+use super::eval::{nominal_reward, random_starts, RandomStarts};
+use super::sitl_env::SitlVecEnv;
+use super::trainer::{LrSchedule, Real, Trainer, UpdateStats};
+use crate::policy::file::{OptState, PolicyError, PolicyFile, PolicyMeta};
+use crate::policy::net::{ActorCritic, PolicyNet};
+use ccdrl_sitl::env::EnvConfig;
+use ccdrl_sitl::{hover_speeds, VehicleParams};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Seed of the 20 random evaluation starts (fixed, so every report uses the same starts).
+pub const EVAL_SEED: u64 = 2024;
+/// Number of seeded random evaluation starts.
+pub const EVAL_STARTS: usize = 20;
+
+/// Where a mode's training begins.
+#[derive(Clone, Debug)]
+pub enum Init {
+    /// Fresh orthogonal networks (hover head per config).
+    Scratch,
+    /// Copy of a trained neighbour's networks and observation statistics, fresh Adam.
+    WarmStart {
+        /// Neighbour mode.
+        from: usize,
+        /// Its policy file contents.
+        file: Box<PolicyFile>,
+    },
+}
+
+/// One mode's training job.
+#[derive(Clone, Debug)]
+pub struct ModeJob {
+    /// Mode 1..=16.
+    pub mode: usize,
+    /// Hyperparameters.
+    pub cfg: PpoConfig,
+    /// Vehicle.
+    pub params: VehicleParams,
+    /// Env steps to train.
+    pub steps: u64,
+    /// Seed.
+    pub seed: u64,
+    /// Output directory (policy files; curves and checkpoints in subfolders).
+    pub out_dir: PathBuf,
+    /// Initialisation.
+    pub init: Init,
+    /// Continue from `<out>/checkpoints/modeKK.ckpt.safetensors` if present.
+    pub resume: bool,
+    /// `git describe` of the source.
+    pub source_revision: String,
+}
+
+/// Progress report during training.
+#[derive(Clone, Copy, Debug)]
+pub struct Progress {
+    /// Mode.
+    pub mode: usize,
+    /// Steps done in this run.
+    pub steps: u64,
+    /// Steps to do.
+    pub total: u64,
+    /// Throughput of this run so far.
+    pub steps_per_s: f64,
+    /// Mean training-episode return.
+    pub mean_return: Option<f64>,
+    /// Last deterministic nominal reward.
+    pub eval: Option<f64>,
+}
+
+/// The outcome of a mode's training.
+#[derive(Clone, Debug)]
+pub struct ModeResult {
+    /// Mode.
+    pub mode: usize,
+    /// The written policy file.
+    pub file: PathBuf,
+    /// Deterministic nominal reward of the shipped policy.
+    pub nominal: f64,
+    /// Its seeded random starts.
+    pub random: RandomStarts,
+    /// Env steps trained in this run.
+    pub steps: u64,
+    /// Wall time, s.
+    pub seconds: f64,
+    /// Warm-start source.
+    pub warm_start_from: Option<usize>,
+}
+
+/// File names of a mode's outputs.
+pub fn policy_path(out: &Path, mode: usize) -> PathBuf {
+    out.join(format!("mode{mode:02}.safetensors"))
+}
+fn ckpt_path(out: &Path, mode: usize) -> PathBuf {
+    out.join("checkpoints")
+        .join(format!("mode{mode:02}.ckpt.safetensors"))
+}
+/// Reward-curve CSV of a mode.
+pub fn curve_path(out: &Path, mode: usize) -> PathBuf {
+    out.join("curves").join(format!("mode{mode:02}.csv"))
+}
+
+/// Errors of a training run.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// Policy or checkpoint file problem.
+    #[error(transparent)]
+    Policy(#[from] PolicyError),
+    /// Output directory or curve problem.
+    #[error("{0}")]
+    Output(String),
+}
+
+fn deterministic(ac: &ActorCritic<Real>, cfg: &PpoConfig) -> PolicyNet {
+    PolicyNet::new(&ac.actor, ac.obs_norm(cfg.obs_norm, cfg.obs_clip))
+}
+
+/// Trains one mode; `progress` is called after every update.
+///
+/// # Errors
+/// [`RunError`] for unwritable outputs or unreadable checkpoints.
+pub fn train_mode(
+    job: &ModeJob,
+    progress: &(dyn Fn(Progress) + Sync),
+) -> Result<ModeResult, RunError> {
+    let cfg = &job.cfg;
+    let out = &job.out_dir;
+    for d in [out.clone(), out.join("curves"), out.join("checkpoints")] {
+        std::fs::create_dir_all(&d)
+            .map_err(|e| RunError::Output(format!("cannot create {}: {e}", d.display())))?;
+    }
+    let env_cfg = EnvConfig::for_mode(job.params, job.mode);
+    let venv = SitlVecEnv::new(env_cfg, cfg.n_envs, cfg.n_random_envs(), job.seed);
+    let hover = hover_speeds(&job.params, &env_cfg.arms).map(|n| n / job.params.n_max);
+    let warm_from = match &job.init {
+        Init::Scratch => None,
+        Init::WarmStart { from, .. } => Some(*from),
+    };
+    let schedule = match warm_from {
+        None => LrSchedule {
+            lr_actor: cfg.lr_actor,
+            lr_critic: cfg.lr_critic,
+            decay_steps: job.steps,
+        },
+        Some(_) => LrSchedule {
+            lr_actor: cfg.warm_start.lr,
+            lr_critic: cfg.warm_start.lr,
+            decay_steps: job.steps,
+        },
+    };
+    let ckpt = ckpt_path(out, job.mode);
+    let mut curve: Vec<CurvePoint> = Vec::new();
+    let mut tr = if job.resume && ckpt.exists() {
+        let f = PolicyFile::load(&ckpt)?;
+        let mut tr = Trainer::from_agent(
+            cfg.clone(),
+            venv,
+            job.seed ^ f.meta.steps_trained,
+            f.ac.clone(),
+            schedule,
+        );
+        tr.steps_done = f.meta.steps_trained;
+        if let Some(o) = f.opt {
+            tr.adam_actor.m = o.actor_m;
+            tr.adam_actor.v = o.actor_v;
+            tr.adam_critic.m = o.critic_m;
+            tr.adam_critic.v = o.critic_v;
+            tr.adam_actor.t = o.adam_t;
+            tr.adam_critic.t = o.adam_t;
+            tr.ret_rms.mean[0] = o.ret_rms[0];
+            tr.ret_rms.var[0] = o.ret_rms[1];
+            tr.ret_rms.count = o.ret_rms[2];
+        }
+        curve = read_csv(&curve_path(out, job.mode));
+        curve.retain(|p| p.steps <= tr.steps_done);
+        tr
+    } else {
+        match &job.init {
+            Init::Scratch => {
+                let mut t = Trainer::new(cfg.clone(), venv, job.seed, hover);
+                t.schedule = schedule;
+                t
+            }
+            Init::WarmStart { file, .. } => {
+                Trainer::from_agent(cfg.clone(), venv, job.seed, file.ac.clone(), schedule)
+            }
+        }
+    };
+    let meta = |steps: u64, reward: f64| PolicyMeta {
+        mode: job.mode,
+        arms: env_cfg.arms,
+        n_max: job.params.n_max,
+        obs_clip: if cfg.obs_norm {
+            cfg.obs_clip
+        } else {
+            f64::INFINITY
+        },
+        steps_trained: steps,
+        eval_reward: reward,
+        source_revision: job.source_revision.clone(),
+        seed: job.seed,
+        warm_start_from: warm_from,
+        hyperparameters: serde_json::to_string(cfg).unwrap_or_default(),
+    };
+    let t0 = Instant::now();
+    let wall0 = curve.last().map(|p| p.wall_s).unwrap_or(0.0);
+    let start_steps = tr.steps_done;
+    // The TOP_K best snapshots by deterministic nominal reward.
+    const TOP_K: usize = 3;
+    let mut best: Vec<(f64, ActorCritic<Real>)> = Vec::with_capacity(TOP_K + 1);
+    let mut last_eval = None;
+    let mut updates = 0usize;
+    let mut last: UpdateStats;
+    while tr.steps_done < job.steps {
+        last = tr.update();
+        updates += 1;
+        if updates % cfg.eval_every == 0 || tr.steps_done >= job.steps {
+            let net = deterministic(&tr.ac, cfg);
+            let r = nominal_reward(&env_cfg, |o| net.mean_action(o));
+            last_eval = Some(r);
+            if best.len() < TOP_K || best.iter().any(|(b, _)| r > *b) {
+                best.push((r, tr.ac.clone()));
+                best.sort_by(|x, y| y.0.total_cmp(&x.0));
+                best.truncate(TOP_K);
+            }
+            curve.push(CurvePoint {
+                steps: tr.steps_done,
+                wall_s: wall0 + t0.elapsed().as_secs_f64(),
+                mean_return: last.mean_return.unwrap_or(f64::NAN),
+                eval_nominal: r,
+                lr: last.lr_actor,
+                entropy: last.actor.entropy,
+                approx_kl: last.actor.approx_kl,
+                clip_frac: last.actor.clip_frac,
+                value_loss: last.value_loss,
+            });
+        }
+        if updates % 100 == 0 {
+            save_checkpoint(
+                &tr,
+                &ckpt,
+                meta(tr.steps_done, last_eval.unwrap_or(f64::NAN)),
+            )?;
+            write_csv(&curve_path(out, job.mode), &curve)
+                .map_err(|e| RunError::Output(format!("curve of mode {}: {e}", job.mode)))?;
+        }
+        let el = t0.elapsed().as_secs_f64().max(1e-9);
+        progress(Progress {
+            mode: job.mode,
+            steps: tr.steps_done,
+            total: job.steps,
+            steps_per_s: (tr.steps_done - start_steps) as f64 / el,
+            mean_return: last.mean_return,
+            eval: last_eval,
+        });
+    }
+    save_checkpoint(
+        &tr,
+        &ckpt,
+        meta(tr.steps_done, last_eval.unwrap_or(f64::NAN)),
+    )?;
+    // Pick the shipped policy.
+    let mut cands = vec![tr.ac.clone()];
+    cands.extend(best.into_iter().map(|(_, b)| b));
+    let mut pick: Option<(bool, f64, RandomStarts, ActorCritic<Real>)> = None;
+    for ac in cands {
+        let net = deterministic(&ac, cfg);
+        let nom = nominal_reward(&env_cfg, |o| net.mean_action(o));
+        let rs = random_starts(&env_cfg, EVAL_STARTS, EVAL_SEED, |o| net.mean_action(o));
+        let safe = rs.crashes == 0;
+        let better = match &pick {
+            None => true,
+            Some((ps, pn, _, _)) => (safe && !ps) || (safe == *ps && nom > *pn),
+        };
+        if better {
+            pick = Some((safe, nom, rs, ac));
+        }
+    }
+    let (_, nominal, random, ac) =
+        pick.ok_or_else(|| RunError::Output("no candidate policy".into()))?;
+    let file = policy_path(out, job.mode);
+    let mut ac_out = ac;
+    if !cfg.obs_norm {
+        ac_out.obs_rms = Default::default();
+        ac_out.obs_rms.var = [1.0 - 1e-8; 12];
+    }
+    PolicyFile {
+        meta: meta(tr.steps_done, nominal),
+        ac: ac_out,
+        opt: None,
+    }
+    .save(&file)?;
+    write_csv(&curve_path(out, job.mode), &curve)
+        .map_err(|e| RunError::Output(format!("curve of mode {}: {e}", job.mode)))?;
+    let png = curve_path(out, job.mode).with_extension("png");
+    plot_png(
+        &png,
+        &format!("mode {} reward curve", job.mode),
+        &[(format!("mode {}", job.mode), &curve)],
+    )
+    .map_err(RunError::Output)?;
+    Ok(ModeResult {
+        mode: job.mode,
+        file,
+        nominal,
+        random,
+        steps: tr.steps_done - start_steps,
+        seconds: t0.elapsed().as_secs_f64(),
+        warm_start_from: warm_from,
+    })
+}
+
+fn save_checkpoint<E: super::vec_env::VecEnv>(
+    tr: &Trainer<E>,
+    path: &Path,
+    meta: PolicyMeta,
+) -> Result<(), RunError> {
+    let opt = OptState {
+        actor_m: tr.adam_actor.m.clone(),
+        actor_v: tr.adam_actor.v.clone(),
+        critic_m: tr.adam_critic.m.clone(),
+        critic_v: tr.adam_critic.v.clone(),
+        adam_t: tr.adam_actor.t,
+        ret_rms: [tr.ret_rms.mean[0], tr.ret_rms.var[0], tr.ret_rms.count],
+    };
+    Ok(PolicyFile {
+        meta,
+        ac: tr.ac.clone(),
+        opt: Some(opt),
+    }
+    .save(path)?)
+}

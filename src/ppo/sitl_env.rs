@@ -1,0 +1,78 @@
+//! The simulator's `BatchEnv` as a [`VecEnv`]: `Crashed` is terminal, `TimeLimit` a truncation.
+//!
+//! The first `n - n_random` copies start every episode at the nominal start, the last
+//! `n_random` copies at `StartDist::default_random()` starts (see `random_start_fraction` in
+//! `config/ppo.toml`).
+
+use super::vec_env::{EnvStep, Outcome, VecEnv, ACT};
+use crate::policy::mlp::IN;
+use ccdrl_sitl::batch::{BatchEnv, BatchStep};
+use ccdrl_sitl::env::{Done, EnvConfig, StartDist};
+
+/// Nominal-start and random-start `BatchEnv`s with their output buffers.
+pub struct SitlVecEnv {
+    parts: Vec<(BatchEnv, Vec<BatchStep>)>,
+    n: usize,
+}
+
+impl SitlVecEnv {
+    /// `n` environments of `cfg`, the last `n_random` of them with random starts; seeded by `seed`.
+    pub fn new(cfg: EnvConfig, n: usize, n_random: usize, seed: u64) -> Self {
+        let n_random = n_random.min(n);
+        let mut parts = Vec::new();
+        let nominal = EnvConfig {
+            start: StartDist::Nominal,
+            ..cfg
+        };
+        let random = EnvConfig {
+            start: StartDist::default_random(),
+            ..cfg
+        };
+        for (c, k, s) in [
+            (nominal, n - n_random, seed),
+            (random, n_random, seed ^ 0x5eed),
+        ] {
+            if k > 0 {
+                parts.push((BatchEnv::new(c, k, s), vec![BatchStep::default(); k]));
+            }
+        }
+        Self { parts, n }
+    }
+}
+
+impl VecEnv for SitlVecEnv {
+    fn num_envs(&self) -> usize {
+        self.n
+    }
+
+    fn reset_all(&mut self, obs: &mut [[f64; IN]]) {
+        let mut off = 0;
+        for (b, _) in &mut self.parts {
+            let k = b.len();
+            b.reset_all(&mut obs[off..off + k]);
+            off += k;
+        }
+    }
+
+    fn step_all(&mut self, actions: &[[f64; ACT]], out: &mut [EnvStep]) {
+        let mut off = 0;
+        for (b, scratch) in &mut self.parts {
+            let k = b.len();
+            b.step_all(&actions[off..off + k], scratch);
+            for (o, s) in out[off..off + k].iter_mut().zip(scratch.iter()) {
+                *o = EnvStep {
+                    obs: s.obs,
+                    final_obs: s.final_obs,
+                    reward: s.reward,
+                    outcome: match s.done {
+                        Done::Running => Outcome::Running,
+                        Done::Crashed => Outcome::Terminal,
+                        Done::TimeLimit => Outcome::Truncated,
+                    },
+                    episode_return: s.episode_return,
+                };
+            }
+            off += k;
+        }
+    }
+}
