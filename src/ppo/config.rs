@@ -150,7 +150,7 @@ impl Default for PpoConfig {
                 enabled: true,
                 scratch_modes: vec![1, 16],
                 steps: 3_000_000,
-                lr: 1e-4,
+                lr: 1.5e-4,
             },
         }
     }

@@ -1,0 +1,39 @@
+"""A shipped ccdrl policy file loads with Python's `safetensors` package and has the documented
+tensor names, shapes, dtypes and metadata (run: `pip install safetensors numpy pytest`, then
+`pytest tests/py`)."""
+import json
+import pathlib
+
+from safetensors import safe_open
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+SHAPES = {
+    "actor.l1.weight": [64, 12], "actor.l1.bias": [64],
+    "actor.l2.weight": [64, 64], "actor.l2.bias": [64],
+    "actor.head.weight": [8, 64], "actor.head.bias": [8],
+    "critic.l1.weight": [64, 12], "critic.l1.bias": [64],
+    "critic.l2.weight": [64, 64], "critic.l2.bias": [64],
+    "critic.head.weight": [1, 64], "critic.head.bias": [1],
+    "obs_norm.mean": [12], "obs_norm.var": [12],
+}
+
+
+def test_every_shipped_policy_loads_with_the_documented_tensors_and_metadata():
+    files = sorted((ROOT / "config" / "policies").glob("mode*.safetensors"))
+    assert files, "no shipped policies"
+    for f in files:
+        with safe_open(str(f), framework="numpy") as st:
+            assert set(SHAPES) <= set(st.keys())
+            for name, shape in SHAPES.items():
+                t = st.get_tensor(name)
+                assert list(t.shape) == shape, (f, name)
+                assert str(t.dtype) == ("float64" if name.startswith("obs_norm") else "float32")
+            md = st.metadata()
+            assert md["format"] == "ccdrl-policy/1"
+            mode = int(md["mode"])
+            assert f.name == f"mode{mode:02d}.safetensors"
+            arms = json.loads(md["arms"])
+            bits = mode - 1
+            assert arms == [0.25 if bits >> (3 - i) & 1 else 0.15 for i in range(4)]
+            assert float(md["eval_reward"]) > 0
+            json.loads(md["hyperparameters"])
