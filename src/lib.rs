@@ -12,4 +12,6 @@ pub mod flight;
 pub mod missions;
 pub mod scheduler;
 pub mod weights;
+pub mod policy;
+pub mod ppo;
 pub use ccdrl_sitl as sitl;

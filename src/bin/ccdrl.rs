@@ -20,6 +20,10 @@ enum Cmd {
     Schedule(ccdrl::cli::schedule::Args),
     /// Prints the 16 convex-combination weights of given arm lengths (eq. 25a/25b).
     Weights(ccdrl::cli::weights::Args),
+    /// PPO training of mode policies (Algorithm 1).
+    Train(ccdrl::cli::train::Args),
+    /// Evaluate a policy file: nominal reward, seeded random starts, flight metrics.
+    Eval(ccdrl::cli::eval::Args),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -30,5 +34,7 @@ fn main() -> anyhow::Result<()> {
         Cmd::Bench(a) => ccdrl::cli::bench::run(a),
         Cmd::Schedule(a) => ccdrl::cli::schedule::run(a),
         Cmd::Weights(a) => ccdrl::cli::weights::run(a),
+        Cmd::Train(a) => ccdrl::cli::train::run(a),
+        Cmd::Eval(a) => ccdrl::cli::eval::run(a),
     }
 }

@@ -3,7 +3,9 @@ pub mod bench;
 pub mod common;
 pub mod fly;
 pub mod schedule;
+pub mod eval;
 pub mod sim;
+pub mod train;
 pub mod weights;
 
 /// Logs go to stderr, filtered by `RUST_LOG` (default `info`).
