@@ -1,1 +1,3 @@
 //! placeholder
+#[cfg(feature = "mavlink")]
+pub mod mav;
