@@ -4,9 +4,12 @@
 //! - [`flight`]: the per-tick `Pilot` (shared with the service) and the in-process flight
 //! - [`controllers`]: controllers by name (`pid`, ...)
 //! - [`missions`]: loading missions and planning their arm motion
+//! - [`service`]: the MAVLink companion service; [`tlog`]: its traffic log
 //! - [`cli`]: the `ccdrl` subcommands
 pub mod cli;
 pub mod controllers;
 pub mod flight;
 pub mod missions;
+pub mod service;
+pub mod tlog;
 pub use ccdrl_sitl as sitl;

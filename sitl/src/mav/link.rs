@@ -195,6 +195,12 @@ impl Link {
         self.send_frame(&f).await
     }
 
+    /// Sends `msg` under another component's `header` (forwarding with re-signing).
+    pub async fn send_as(&self, header: MavHeader, msg: &MavMessage) -> bool {
+        let f = codec::encode(header, msg, self.signing.as_ref());
+        self.send_frame(&f).await
+    }
+
     /// Sends an already encoded payload with our header (see [`codec::encode_payload`]).
     pub async fn send_payload(&self, msg_id: u32, extra_crc: u8, payload: &[u8]) -> bool {
         let header = MavHeader {

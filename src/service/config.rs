@@ -1,0 +1,319 @@
+//! `config/service.toml`: what the companion flies, with which controller, over which links.
+//! Parsed and validated in one place; an unknown key or a bad value is an error that names
+//! the file and the key. Relative paths are relative to the config file.
+use serde::Deserialize;
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+
+/// Why a service configuration was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum ServiceError {
+    /// Unreadable file, bad TOML or an unknown key.
+    #[error("{file}: {message}")]
+    Parse {
+        /// The file.
+        file: PathBuf,
+        /// What the parser said (it names the key and line).
+        message: String,
+    },
+    /// A key's value is out of range or inconsistent.
+    #[error("{file}: key `{key}`: {reason}")]
+    Invalid {
+        /// The file.
+        file: PathBuf,
+        /// The key, dotted.
+        key: String,
+        /// Why.
+        reason: String,
+    },
+    /// A socket could not be bound.
+    #[error("cannot bind {what} socket at {addr}: {source}")]
+    Bind {
+        /// Which link.
+        what: &'static str,
+        /// Address.
+        addr: SocketAddr,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The signing key file is unusable.
+    #[error("signing key {file}: {reason}")]
+    Key {
+        /// The file.
+        file: PathBuf,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// How a UDP link finds its peer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LinkMode {
+    /// Send to `address` (mavlink-router's "udp client", `udpout:`); replies come back to `bind`.
+    Client,
+    /// Listen on `bind` and reply to whoever sent last (`udpin:`).
+    Server,
+}
+
+/// One UDP link.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkConfig {
+    /// The peer's address (client mode).
+    pub address: SocketAddr,
+    /// Local address to bind (port 0 = any free port).
+    pub bind: SocketAddr,
+    /// Client or server.
+    pub mode: LinkMode,
+}
+
+/// The vehicle link (the simulator or autopilot).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct VehicleLink {
+    /// Simulator address, default 127.0.0.1:14560 (MAVLINK.md).
+    pub address: SocketAddr,
+    /// Local bind address, default 127.0.0.1:0.
+    pub bind: SocketAddr,
+    /// The simulator runs in lockstep: tick on every new state instead of on a 0.1 s timer.
+    pub lockstep: bool,
+}
+
+impl Default for VehicleLink {
+    fn default() -> Self {
+        VehicleLink {
+            address: "127.0.0.1:14560".parse().expect("literal"),
+            bind: "127.0.0.1:0".parse().expect("literal"),
+            lockstep: true,
+        }
+    }
+}
+
+/// The ground-station link.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GcsLink {
+    /// Where the ground station listens, default 127.0.0.1:14550 (QGroundControl's port).
+    pub address: SocketAddr,
+    /// Local bind address, default 127.0.0.1:14555.
+    pub bind: SocketAddr,
+    /// `client` (send to `address`, default) or `server` (listen on `bind`).
+    pub mode: LinkMode,
+}
+
+impl Default for GcsLink {
+    fn default() -> Self {
+        GcsLink {
+            address: "127.0.0.1:14550".parse().expect("literal"),
+            bind: "127.0.0.1:14555".parse().expect("literal"),
+            mode: LinkMode::Client,
+        }
+    }
+}
+
+/// Failsafe thresholds (defaults of the parameters FS_STATE_TMO, FS_TJUMP, FS_CRASH_DIST).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FailsafeConfig {
+    /// No new state for this long (wall clock) while flying: stop commanding, s.
+    pub state_timeout: f64,
+    /// A forward jump of the state's time larger than this: stop commanding, s.
+    pub max_time_jump: f64,
+    /// Tracking error beyond this: abort to the PID hover, m (eq. 12's D by default).
+    pub crash_distance: f64,
+}
+
+impl Default for FailsafeConfig {
+    fn default() -> Self {
+        FailsafeConfig {
+            state_timeout: 0.3,
+            max_time_jump: 0.5,
+            crash_distance: ccdrl_sitl::reward::RewardParams::default().crash_distance,
+        }
+    }
+}
+
+/// MAVLink 2 signing on the ground-station link.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SigningConfig {
+    /// Key file: 64 hex digits (the 32-byte key) or a passphrase (key = SHA-256 of it, as
+    /// MAVProxy's `signing setup` and QGroundControl do).
+    pub key_file: PathBuf,
+    /// Our link id in signatures.
+    #[serde(default)]
+    pub link_id: u8,
+}
+
+/// Logging.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LogConfig {
+    /// The .tlog of all traffic (None = no tlog).
+    pub tlog: Option<PathBuf>,
+    /// The per-step CSV of what the companion measured and commanded (None = none).
+    pub csv: Option<PathBuf>,
+}
+
+impl Default for LogConfig {
+    fn default() -> Self {
+        LogConfig { tlog: Some("out/service.tlog".into()), csv: Some("out/service.csv".into()) }
+    }
+}
+
+/// The controller.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerConfig {
+    /// A name `ccdrl::controllers::build` knows (`pid`, ...).
+    pub kind: String,
+}
+
+impl Default for ControllerConfig {
+    fn default() -> Self {
+        ControllerConfig { kind: "pid".into() }
+    }
+}
+
+/// The whole service configuration.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ServiceConfig {
+    /// The mission file flown on MAV_CMD_MISSION_START.
+    pub mission: PathBuf,
+    /// Vehicle profiles file.
+    #[serde(default = "default_vehicle")]
+    pub vehicle: PathBuf,
+    /// Profile name (default: the file's default).
+    #[serde(default)]
+    pub profile: Option<String>,
+    /// Start the mission as soon as the vehicle's state arrives (no MISSION_START needed).
+    #[serde(default)]
+    pub autostart: bool,
+    /// Controller.
+    #[serde(default)]
+    pub controller: ControllerConfig,
+    /// Vehicle link.
+    #[serde(default)]
+    pub sim: VehicleLink,
+    /// Ground-station link.
+    #[serde(default)]
+    pub gcs: GcsLink,
+    /// Failsafes.
+    #[serde(default)]
+    pub failsafe: FailsafeConfig,
+    /// Signing (absent = off).
+    #[serde(default)]
+    pub signing: Option<SigningConfig>,
+    /// Logs.
+    #[serde(default)]
+    pub log: LogConfig,
+}
+
+fn default_vehicle() -> PathBuf {
+    "vehicle.toml".into()
+}
+
+impl ServiceConfig {
+    /// Reads, resolves relative paths against the file's folder, and validates.
+    ///
+    /// # Errors
+    /// [`ServiceError::Parse`] or [`ServiceError::Invalid`], naming the file and key.
+    pub fn load(file: &Path) -> Result<ServiceConfig, ServiceError> {
+        let text = std::fs::read_to_string(file).map_err(|e| ServiceError::Parse {
+            file: file.to_path_buf(),
+            message: format!("cannot read: {e}"),
+        })?;
+        let mut c = Self::parse(&text, file)?;
+        let dir = file.parent().unwrap_or(Path::new("."));
+        let rel = |p: &mut PathBuf| {
+            if p.is_relative() {
+                *p = dir.join(&*p);
+            }
+        };
+        rel(&mut c.mission);
+        rel(&mut c.vehicle);
+        if let Some(s) = &mut c.signing {
+            rel(&mut s.key_file);
+        }
+        Ok(c)
+    }
+
+    /// Parses and validates TOML text; `file` labels errors. Paths stay as written.
+    ///
+    /// # Errors
+    /// As [`ServiceConfig::load`].
+    pub fn parse(text: &str, file: &Path) -> Result<ServiceConfig, ServiceError> {
+        let c: ServiceConfig = toml::from_str(text).map_err(|e| ServiceError::Parse {
+            file: file.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        c.validate(file)?;
+        Ok(c)
+    }
+
+    fn validate(&self, file: &Path) -> Result<(), ServiceError> {
+        let bad = |key: &str, reason: String| ServiceError::Invalid {
+            file: file.to_path_buf(),
+            key: key.into(),
+            reason,
+        };
+        let pos = |key: &str, v: f64, max: f64, unit: &str| {
+            if v.is_finite() && v > 0.0 && v <= max {
+                Ok(())
+            } else {
+                Err(bad(key, format!("must be in (0, {max}] {unit}, got {v}")))
+            }
+        };
+        pos("failsafe.state_timeout", self.failsafe.state_timeout, 10.0, "s")?;
+        pos("failsafe.max_time_jump", self.failsafe.max_time_jump, 10.0, "s")?;
+        pos("failsafe.crash_distance", self.failsafe.crash_distance, 100.0, "m")?;
+        if self.controller.kind.trim().is_empty() {
+            return Err(bad("controller.kind", "must name a controller (e.g. `pid`)".into()));
+        }
+        if self.gcs.mode == LinkMode::Server && self.gcs.bind.port() == 0 {
+            return Err(bad("gcs.bind", "a server-mode link needs a fixed port".into()));
+        }
+        if self.gcs.bind == self.sim.bind && self.gcs.bind.port() != 0 {
+            return Err(bad("gcs.bind", format!("same address as sim.bind ({})", self.sim.bind)));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(s: &str) -> Result<ServiceConfig, ServiceError> {
+        ServiceConfig::parse(s, Path::new("service.toml"))
+    }
+
+    #[test]
+    fn a_minimal_config_gets_the_documented_defaults() {
+        let c = parse("mission = \"m.toml\"").unwrap();
+        assert_eq!(c.sim.address.port(), 14560);
+        assert_eq!(c.gcs.address.port(), 14550);
+        assert!(c.sim.lockstep && c.signing.is_none() && c.controller.kind == "pid");
+    }
+
+    #[test]
+    fn an_unknown_key_is_an_error_naming_it() {
+        let e = parse("mission = \"m.toml\"\n[failsafe]\nstate_timeot = 1.0").unwrap_err().to_string();
+        assert!(e.contains("state_timeot"), "{e}");
+    }
+
+    #[test]
+    fn an_out_of_range_value_is_an_error_naming_the_key() {
+        let e = parse("mission = \"m.toml\"\n[failsafe]\nstate_timeout = -1.0").unwrap_err().to_string();
+        assert!(e.contains("failsafe.state_timeout"), "{e}");
+    }
+
+    #[test]
+    fn a_bad_address_is_an_error_naming_the_key() {
+        let e = parse("mission = \"m.toml\"\n[sim]\naddress = \"localhost\"").unwrap_err().to_string();
+        assert!(e.contains("address"), "{e}");
+    }
+}

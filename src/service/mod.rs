@@ -1,0 +1,240 @@
+//! The MAVLink companion service (MAVLINK.md): flies the morphing quadrotor over MAVLink with
+//! the same [`crate::flight::Pilot`] as the in-process flight.
+//!
+//! Tasks, each the only owner of its state, connected by bounded channels (no lock is held
+//! across an await; the links' peer address is a `std` mutex held for a copy):
+//! - vehicle link ([`links::vehicle_rx`]): reassembles states for the control task and
+//!   forwards telemetry to the ground station;
+//! - ground-station link ([`links::gcs_rx`]): the signing gate and [`router`] rules;
+//! - controller loop ([`control::Control`]): failsafes ([`monitor`]), the pilot (controller +
+//!   arm scheduler), HIL_ACTUATOR_CONTROLS, the companion HEARTBEAT;
+//! - parameters and commands ([`ops::Ops`]): the parameter protocol ([`params`]),
+//!   COMMAND_LONG ([`commands`]), SYS_STATUS;
+//! - logging: every frame in and out through the links' tap to [`crate::tlog`].
+//!
+//! Shutdown is a broadcast; the caller's shutdown future (SIGINT/SIGTERM in `ccdrl serve`)
+//! triggers it, every task returns its report, and the tlog writer drains and flushes once the
+//! last link is dropped.
+pub mod commands;
+pub mod config;
+pub mod control;
+pub mod links;
+pub mod monitor;
+pub mod ops;
+pub mod params;
+pub mod router;
+pub mod signing;
+
+use std::future::Future;
+use std::net::SocketAddr;
+use std::path::PathBuf;
+
+use ccdrl_sitl::mav::link::{Link, PeerMode, StatsSnapshot};
+use ccdrl_sitl::mav::params::ParamTable;
+use ccdrl_sitl::mission::{ArmPlan, Mission};
+use ccdrl_sitl::VehicleParams;
+use tokio::net::UdpSocket;
+use tokio::sync::{broadcast, mpsc, watch};
+
+pub use config::{LinkMode, ServiceConfig, ServiceError};
+use control::{Control, ControlReport, ControlSetup, ControlStatus};
+use ops::{Ops, OpsReport};
+use params::Tunables;
+
+/// The companion's MAVLink identity (MAVLINK.md).
+pub const COMPANION: (u8, u8) = (1, 191);
+
+/// A resolved configuration: everything loaded and checked, ready to fly.
+#[derive(Debug, Clone)]
+pub struct ServicePlan {
+    /// Vehicle parameters.
+    pub params: VehicleParams,
+    /// The mission.
+    pub mission: Mission,
+    /// Its arm plan, planned.
+    pub plan: ArmPlan,
+    /// Controller name.
+    pub controller: String,
+    /// Lockstep simulator.
+    pub lockstep: bool,
+    /// Start without MISSION_START.
+    pub autostart: bool,
+    /// The simulator's address (client mode).
+    pub vehicle_peer: SocketAddr,
+    /// The ground station: where to send (client) or learn from replies (server).
+    pub gcs_peer: PeerMode,
+    /// Failsafe and tuning defaults.
+    pub tunables: Tunables,
+    /// Signing key and link id for the ground-station link.
+    pub signing: Option<([u8; 32], u8)>,
+    /// The .tlog path.
+    pub tlog: Option<PathBuf>,
+    /// The companion-side CSV path.
+    pub csv: Option<PathBuf>,
+}
+
+impl ServicePlan {
+    /// Loads the mission, vehicle, controller and key a configuration names.
+    ///
+    /// # Errors
+    /// [`ServiceError::Invalid`] naming the key whose file or value is unusable.
+    pub fn from_config(c: &ServiceConfig, file: &std::path::Path) -> Result<Self, ServiceError> {
+        let bad = |key: &str, reason: String| ServiceError::Invalid { file: file.to_path_buf(), key: key.into(), reason };
+        let params = crate::missions::load_vehicle(&c.vehicle, c.profile.as_deref()).map_err(|e| bad("vehicle", format!("{e:#}")))?;
+        let mission = crate::missions::load_mission(&c.mission, &params).map_err(|e| bad("mission", format!("{e:#}")))?;
+        let plan = crate::missions::plan_arms(&mission, &params).map_err(|e| bad("mission", format!("{e:#}")))?;
+        crate::controllers::build(&c.controller.kind, &params).map_err(|e| bad("controller.kind", format!("{e:#}")))?;
+        let mut table = ParamTable::new(params::SERVICE_PARAMS);
+        for (key, id, v) in [
+            ("failsafe.state_timeout", params::STATE_TMO, c.failsafe.state_timeout),
+            ("failsafe.max_time_jump", params::TJUMP, c.failsafe.max_time_jump),
+            ("failsafe.crash_distance", params::CRASH_DIST, c.failsafe.crash_distance),
+        ] {
+            table.set(id, v as f32).map_err(|e| bad(key, e.to_string()))?;
+        }
+        let signing = match &c.signing {
+            Some(s) => Some((signing::load_key(&s.key_file)?, s.link_id)),
+            None => None,
+        };
+        Ok(ServicePlan {
+            params,
+            mission,
+            plan,
+            controller: c.controller.kind.clone(),
+            lockstep: c.sim.lockstep,
+            autostart: c.autostart,
+            vehicle_peer: c.sim.address,
+            gcs_peer: match c.gcs.mode {
+                LinkMode::Client => PeerMode::Fixed(c.gcs.address),
+                LinkMode::Server => PeerMode::Learn,
+            },
+            tunables: Tunables::from_table(&table),
+            signing,
+            tlog: c.log.tlog.clone(),
+            csv: c.log.csv.clone(),
+        })
+    }
+
+    /// A plan for tests and the demo: `mission` on `params` with the PID, lockstep, no
+    /// signing, no logs, the given peers.
+    pub fn new(params: VehicleParams, mission: Mission, vehicle_peer: SocketAddr, gcs_peer: PeerMode) -> Self {
+        let plan = mission.arms.clone();
+        ServicePlan {
+            params,
+            mission,
+            plan,
+            controller: "pid".into(),
+            lockstep: true,
+            autostart: false,
+            vehicle_peer,
+            gcs_peer,
+            tunables: Tunables::from_table(&ParamTable::new(params::SERVICE_PARAMS)),
+            signing: None,
+            tlog: None,
+            csv: None,
+        }
+    }
+}
+
+/// What the service did, returned when it shuts down.
+#[derive(Debug, Clone)]
+pub struct ServiceReport {
+    /// The control task's report (log, commands, events).
+    pub control: ControlReport,
+    /// The ops task's report (acks, parameter changes).
+    pub ops: OpsReport,
+    /// Vehicle link counters.
+    pub vehicle: StatsSnapshot,
+    /// Ground-station link counters.
+    pub gcs: StatsSnapshot,
+    /// Frames written to the .tlog.
+    pub tlog_frames: u64,
+}
+
+/// Binds the two sockets a configuration asks for.
+///
+/// # Errors
+/// [`ServiceError::Bind`].
+pub async fn bind(c: &ServiceConfig) -> Result<(UdpSocket, UdpSocket), ServiceError> {
+    let v = UdpSocket::bind(c.sim.bind).await.map_err(|source| ServiceError::Bind { what: "sim", addr: c.sim.bind, source })?;
+    let g = UdpSocket::bind(c.gcs.bind).await.map_err(|source| ServiceError::Bind { what: "gcs", addr: c.gcs.bind, source })?;
+    Ok((v, g))
+}
+
+/// Runs the service on two bound sockets until `shutdown` resolves.
+///
+/// # Errors
+/// The .tlog cannot be created.
+pub async fn run_service(
+    plan: ServicePlan,
+    vehicle_sock: UdpSocket,
+    gcs_sock: UdpSocket,
+    shutdown: impl Future<Output = ()>,
+) -> std::io::Result<ServiceReport> {
+    let (tap, writer) = match &plan.tlog {
+        Some(p) => {
+            let (tx, h) = crate::tlog::spawn_writer(crate::tlog::TlogWriter::create(p)?);
+            (Some(tx), Some(h))
+        }
+        None => (None, None),
+    };
+    let sd = plan.signing.map(|(k, id)| signing::signing_data(k, id));
+    let vehicle = Link::new("vehicle", vehicle_sock, PeerMode::Fixed(plan.vehicle_peer), COMPANION, None, tap.clone());
+    let gcs = Link::new("gcs", gcs_sock, plan.gcs_peer, COMPANION, sd, tap);
+
+    let (stop, _) = broadcast::channel::<()>(1);
+    let (state_tx, state_rx) = mpsc::channel(64);
+    let (mode_tx, mode_rx) = mpsc::channel(8);
+    let (ops_tx, ops_rx) = mpsc::channel(256);
+    let (tun_tx, tun_rx) = watch::channel(plan.tunables);
+    let (iv_tx, iv_rx) = watch::channel(links::Intervals::new());
+    let (status_tx, status_rx) = watch::channel(ControlStatus { mode: commands::FlightMode::Idle, fault: false, t: 0.0, commands: 0 });
+
+    let mut table = ParamTable::new(params::SERVICE_PARAMS);
+    let t = plan.tunables;
+    let _ = table.set(params::STATE_TMO, t.state_timeout as f32);
+    let _ = table.set(params::TJUMP, t.max_time_jump as f32);
+    let _ = table.set(params::CRASH_DIST, t.crash_distance as f32);
+
+    let setup = ControlSetup {
+        params: plan.params,
+        mission: plan.mission.clone(),
+        plan: plan.plan.clone(),
+        controller: plan.controller.clone(),
+        lockstep: plan.lockstep,
+        autostart: plan.autostart,
+    };
+    let control = Control::new(setup, vehicle.clone(), gcs.clone(), tun_rx, status_tx);
+    let control = tokio::spawn(control.run(state_rx, mode_rx, stop.subscribe()));
+    let ops = Ops { params: table, gcs: gcs.clone(), vehicle: vehicle.clone(), tunables: tun_tx, intervals: iv_tx, status: status_rx, modes: mode_tx };
+    let ops = tokio::spawn(ops.run(ops_rx, stop.subscribe()));
+    let vrx = tokio::spawn(links::vehicle_rx(vehicle.clone(), gcs.clone(), state_tx, iv_rx, stop.subscribe()));
+    let grx = tokio::spawn(links::gcs_rx(gcs.clone(), vehicle.clone(), ops_tx, stop.subscribe()));
+    tracing::info!(
+        vehicle = %vehicle.local_addr().map_or("?".into(), |a| a.to_string()),
+        gcs = %gcs.local_addr().map_or("?".into(), |a| a.to_string()),
+        lockstep = plan.lockstep,
+        "companion service up"
+    );
+
+    shutdown.await;
+    let _ = stop.send(());
+    let control = control.await.unwrap_or_default();
+    let ops = ops.await.unwrap_or_default();
+    let _ = vrx.await;
+    let _ = grx.await;
+    let (vs, gs) = (vehicle.stats.snapshot(), gcs.stats.snapshot());
+    drop(vehicle);
+    drop(gcs);
+    let tlog_frames = match writer {
+        Some(h) => tokio::task::spawn_blocking(move || h.join().unwrap_or(0)).await.unwrap_or(0),
+        None => 0,
+    };
+    if let Some(p) = &plan.csv {
+        if let Some(d) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(d)?;
+        }
+        crate::flight::write_csv(p, &control.log)?;
+    }
+    Ok(ServiceReport { control, ops, vehicle: vs, gcs: gs, tlog_frames })
+}

@@ -1,0 +1,61 @@
+//! The companion's parameters (served over the parameter protocol), each declared once with
+//! unit, default and range. Changes take effect at the next control tick.
+use ccdrl_sitl::mav::params::ParamDef;
+
+/// Controller at the next MISSION_START: 0 = the configured `controller.kind`, 1 = PID.
+pub const CTRL_KIND: &str = "CC_CTRL";
+/// How the cc-DRL policies are blended (for the cc-DRL controller; 0 = convex weights from
+/// the measured arm lengths).
+pub const BLEND: &str = "CC_BLEND";
+/// Arm setpoint rate limit, m/s (0 = only the actuator's own limit).
+pub const ARM_RATE: &str = "CC_ARM_RATE";
+/// Stale-state timeout, s.
+pub const STATE_TMO: &str = "FS_STATE_TMO";
+/// Largest accepted forward jump of the state time, s.
+pub const TJUMP: &str = "FS_TJUMP";
+/// Tracking error that aborts to the PID hover, m.
+pub const CRASH_DIST: &str = "FS_CRASH_DIST";
+/// SYS_STATUS rate, Hz.
+pub const SYS_RATE: &str = "TEL_SYS_HZ";
+
+/// The table (defaults of the FS_* entries are replaced from `service.toml` at start).
+pub static SERVICE_PARAMS: &[ParamDef] = &[
+    ParamDef { id: CTRL_KIND, default: 0.0, min: 0.0, max: 1.0, integer: true, unit: "", doc: "controller at the next MISSION_START: 0 = configured controller.kind, 1 = PID baseline" },
+    ParamDef { id: BLEND, default: 0.0, min: 0.0, max: 1.0, integer: true, unit: "", doc: "cc-DRL blend: 0 = convex weights from measured arm lengths, 1 = nearest mode" },
+    ParamDef { id: ARM_RATE, default: 0.0, min: 0.0, max: 1.0, integer: false, unit: "m/s", doc: "arm setpoint rate limit; 0 = off (actuator limit only)" },
+    ParamDef { id: STATE_TMO, default: 0.3, min: 0.05, max: 10.0, integer: false, unit: "s", doc: "no new state for this long while flying: stop commanding" },
+    ParamDef { id: TJUMP, default: 0.5, min: 0.05, max: 10.0, integer: false, unit: "s", doc: "state time jumping forward by more than this: stop commanding" },
+    ParamDef { id: CRASH_DIST, default: 5.0, min: 0.05, max: 100.0, integer: false, unit: "m", doc: "tracking error beyond this: abort to the PID hover (eq. 12 D)" },
+    ParamDef { id: SYS_RATE, default: 1.0, min: 0.1, max: 10.0, integer: false, unit: "Hz", doc: "SYS_STATUS rate" },
+];
+
+/// The values the control task reads.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tunables {
+    /// See [`CTRL_KIND`].
+    pub force_pid: bool,
+    /// See [`BLEND`].
+    pub blend: u8,
+    /// See [`ARM_RATE`], m/s.
+    pub arm_rate: f64,
+    /// See [`STATE_TMO`], s.
+    pub state_timeout: f64,
+    /// See [`TJUMP`], s.
+    pub max_time_jump: f64,
+    /// See [`CRASH_DIST`], m.
+    pub crash_distance: f64,
+}
+
+impl Tunables {
+    /// Reads the table.
+    pub fn from_table(t: &ccdrl_sitl::mav::params::ParamTable) -> Self {
+        Tunables {
+            force_pid: t.get(CTRL_KIND) == 1.0,
+            blend: t.get(BLEND) as u8,
+            arm_rate: t.get(ARM_RATE) as f64,
+            state_timeout: t.get(STATE_TMO) as f64,
+            max_time_jump: t.get(TJUMP) as f64,
+            crash_distance: t.get(CRASH_DIST) as f64,
+        }
+    }
+}
