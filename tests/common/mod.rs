@@ -1,0 +1,192 @@
+//! Shared pieces of the MAVLink integration tests: a minimal ground station on an ephemeral
+//! port, and starting the SITL and the service as in-process tasks on loopback.
+#![allow(dead_code)]
+use std::net::SocketAddr;
+use std::time::Duration;
+
+use ccdrl::flight::{run::start_vehicle, Pilot};
+use ccdrl::service::{run_service, ServicePlan, ServiceReport};
+use ccdrl::sitl::mav::codec::{self, Signature};
+use ccdrl::sitl::mav::link::PeerMode;
+use ccdrl::sitl::mav::msgs::*;
+use ccdrl::sitl::mav::node::{run_sitl, SitlConfig, SitlReport};
+use ccdrl::sitl::mission::Mission;
+use ccdrl::sitl::VehicleParams;
+use mavlink::{MavHeader, SigningData};
+use tokio::net::UdpSocket;
+use tokio::sync::oneshot;
+use tokio::task::JoinHandle;
+
+/// A ground station: system 255, component 190.
+pub struct Gcs {
+    pub sock: UdpSocket,
+    pub peer: Option<SocketAddr>,
+    seq: u8,
+    pub signing: Option<SigningData>,
+}
+
+/// A received frame.
+#[derive(Debug, Clone)]
+pub struct Got {
+    pub header: MavHeader,
+    pub msg: MavMessage,
+    pub signature: Signature,
+}
+
+impl Gcs {
+    pub async fn bind() -> Gcs {
+        Gcs { sock: UdpSocket::bind("127.0.0.1:0").await.unwrap(), peer: None, seq: 0, signing: None }
+    }
+
+    pub fn addr(&self) -> SocketAddr {
+        self.sock.local_addr().unwrap()
+    }
+
+    pub async fn send(&mut self, msg: &MavMessage) {
+        let h = MavHeader { system_id: 255, component_id: 190, sequence: self.seq };
+        self.seq = self.seq.wrapping_add(1);
+        let f = codec::encode(h, msg, self.signing.as_ref());
+        self.sock.send_to(f.as_slice(), self.peer.expect("peer known")).await.unwrap();
+    }
+
+    pub async fn send_raw(&self, bytes: &[u8]) {
+        let _ = self.sock.send_to(bytes, self.peer.expect("peer known")).await;
+    }
+
+    /// Receives frames until `f` returns Some or `timeout` passes.
+    pub async fn until<T>(&mut self, timeout: Duration, mut f: impl FnMut(&Got) -> Option<T>) -> Option<T> {
+        let end = tokio::time::Instant::now() + timeout;
+        let mut buf = [0u8; 2048];
+        loop {
+            let r = tokio::time::timeout_at(end, self.sock.recv_from(&mut buf)).await.ok()?;
+            let Ok((n, from)) = r else { continue };
+            self.peer.get_or_insert(from);
+            let mut out = None;
+            codec::decode_datagram(&buf[..n], None, |fr| {
+                if out.is_some() {
+                    return;
+                }
+                if let Ok(msg) = fr.msg {
+                    out = f(&Got { header: fr.header, msg, signature: fr.signature });
+                }
+            });
+            if out.is_some() {
+                return out;
+            }
+        }
+    }
+
+    /// Waits for a STATUSTEXT containing `needle`.
+    pub async fn statustext(&mut self, needle: &str, timeout: Duration) -> Option<String> {
+        self.until(timeout, |g| match &g.msg {
+            MavMessage::STATUSTEXT(s) => {
+                let t = ccdrl::sitl::mav::messages::text_of(s);
+                t.contains(needle).then_some(t)
+            }
+            _ => None,
+        })
+        .await
+    }
+
+    /// Sends COMMAND_LONG to the companion and waits for its ack.
+    pub async fn command(&mut self, cmd: MavCmd, p: [f32; 7]) -> Option<MavResult> {
+        self.command_to(cmd, p, 191).await
+    }
+
+    pub async fn command_to(&mut self, cmd: MavCmd, p: [f32; 7], comp: u8) -> Option<MavResult> {
+        self.send(&MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            param1: p[0],
+            param2: p[1],
+            param3: p[2],
+            param4: p[3],
+            param5: p[4],
+            param6: p[5],
+            param7: p[6],
+            command: cmd,
+            target_system: 1,
+            target_component: comp,
+            confirmation: 0,
+        }))
+        .await;
+        self.until(Duration::from_secs(5), |g| match &g.msg {
+            MavMessage::COMMAND_ACK(a) if a.command == cmd => Some(a.result),
+            _ => None,
+        })
+        .await
+    }
+}
+
+pub fn p7(a: f32, b: f32) -> [f32; 7] {
+    [a, b, 0.0, 0.0, 0.0, 0.0, 0.0]
+}
+
+/// The 20 s figure-8 mission shipped in config/.
+pub fn figure8(p: &VehicleParams) -> Mission {
+    ccdrl::missions::load_mission(std::path::Path::new("config/missions/figure8.toml"), p).unwrap()
+}
+
+/// The SITL config for `mission`, starting where the in-process flight starts.
+pub fn sitl_config(p: &VehicleParams, mission: &Mission) -> SitlConfig {
+    let pilot = Pilot::new(*p, mission.reference, mission.arms.clone(), ccdrl::controllers::build("pid", p).unwrap());
+    SitlConfig::new(mission.clone(), start_vehicle(mission, &pilot, p))
+}
+
+/// A running SITL task.
+pub struct SitlTask {
+    pub addr: SocketAddr,
+    stop: oneshot::Sender<()>,
+    handle: JoinHandle<SitlReport>,
+}
+
+impl SitlTask {
+    pub async fn start(cfg: SitlConfig) -> SitlTask {
+        let sock = UdpSocket::bind("127.0.0.1:0").await.unwrap();
+        let addr = sock.local_addr().unwrap();
+        let (stop, rx) = oneshot::channel();
+        let handle = tokio::spawn(run_sitl(cfg, sock, async {
+            let _ = rx.await;
+        }));
+        SitlTask { addr, stop, handle }
+    }
+
+    pub async fn stop(self) -> SitlReport {
+        let _ = self.stop.send(());
+        self.handle.await.unwrap()
+    }
+}
+
+/// A running service task.
+pub struct ServiceTask {
+    pub vehicle_addr: SocketAddr,
+    pub gcs_addr: SocketAddr,
+    stop: oneshot::Sender<()>,
+    handle: JoinHandle<std::io::Result<ServiceReport>>,
+}
+
+impl ServiceTask {
+    pub async fn start(plan: ServicePlan) -> ServiceTask {
+        let v = UdpSocket::bind("127.0.0.1:0").await.unwrap();
+        let g = UdpSocket::bind("127.0.0.1:0").await.unwrap();
+        let (vehicle_addr, gcs_addr) = (v.local_addr().unwrap(), g.local_addr().unwrap());
+        let (stop, rx) = oneshot::channel();
+        let handle = tokio::spawn(run_service(plan, v, g, async {
+            let _ = rx.await;
+        }));
+        ServiceTask { vehicle_addr, gcs_addr, stop, handle }
+    }
+
+    pub async fn stop(self) -> ServiceReport {
+        let _ = self.stop.send(());
+        self.handle.await.unwrap().unwrap()
+    }
+}
+
+/// SITL + service + ground station on loopback, lockstep, the PID flying `mission`.
+pub async fn rig(p: &VehicleParams, mission: &Mission) -> (SitlTask, ServiceTask, Gcs) {
+    let sitl = SitlTask::start(sitl_config(p, mission)).await;
+    let mut gcs = Gcs::bind().await;
+    let plan = ServicePlan::new(*p, mission.clone(), sitl.addr, PeerMode::Fixed(gcs.addr()));
+    let svc = ServiceTask::start(plan).await;
+    gcs.peer = Some(svc.gcs_addr);
+    (sitl, svc, gcs)
+}
