@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# Installs the Python test client's dependency (pymavlink) into a project venv at .venv-test
+# (override with CCDRL_VENV). CI calls this before `cargo test`; tests/mav_pymavlink.rs uses
+# $CCDRL_VENV/bin/python if it exists, else `python3`.
+set -euo pipefail
+VENV="${CCDRL_VENV:-$(cd "$(dirname "$0")/.." && pwd)/.venv-test}"
+PY="${PYTHON:-python3}"
+if [ ! -x "$VENV/bin/python" ]; then
+  "$PY" -m venv "$VENV"
+fi
+"$VENV/bin/python" -m pip install --quiet --disable-pip-version-check "pymavlink>=2.4.40"
+"$VENV/bin/python" -c "import pymavlink, sys; print('pymavlink', pymavlink.__version__, 'in', sys.prefix)"
