@@ -1,6 +1,8 @@
 //! Subcommands of the `ccdrl` binary, one per file. Each has a clap `Args` and a `run`.
 pub mod common;
+pub mod demo;
 pub mod fly;
+pub mod serve;
 pub mod sim;
 
 /// Logs go to stderr, filtered by `RUST_LOG` (default `info`).

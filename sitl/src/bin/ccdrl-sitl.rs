@@ -1,1 +1,99 @@
-fn main() {}
+//! `ccdrl-sitl`: the bundled simulated vehicle on MAVLink (MAVLINK.md). Loads a mission's
+//! world, waits for the companion on `--bind` (default 127.0.0.1:14560) and flies whatever
+//! HIL_ACTUATOR_CONTROLS it sends, in lockstep (default) or real time (`--realtime`, with its
+//! own failsafe). On SIGINT/SIGTERM it prints a one-line JSON summary on stdout.
+use std::net::SocketAddr;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use ccdrl_sitl::mav::node::{run_sitl, SitlConfig};
+use ccdrl_sitl::mission::Mission;
+use ccdrl_sitl::{State, Vehicle};
+use clap::Parser;
+
+#[derive(Parser, Debug)]
+#[command(name = "ccdrl-sitl", version, about = "Simulated morphing quadrotor speaking MAVLink (HIL)")]
+struct Args {
+    /// Mission file: its world (channels) and reference score the flight; the vehicle starts
+    /// at rest at the reference's first point.
+    #[arg(long, default_value = "config/missions/figure8.toml")]
+    mission: PathBuf,
+    /// Vehicle profiles file.
+    #[arg(long, default_value = "config/vehicle.toml")]
+    vehicle: PathBuf,
+    /// Profile name (default: the file's default).
+    #[arg(long)]
+    profile: Option<String>,
+    /// UDP address to listen on.
+    #[arg(long, default_value = "127.0.0.1:14560")]
+    bind: SocketAddr,
+    /// Send to this companion address instead of replying to whoever sends.
+    #[arg(long)]
+    companion: Option<SocketAddr>,
+    /// Real-time physics (default: lockstep).
+    #[arg(long)]
+    realtime: bool,
+    /// Real time: failsafe after this many seconds without a command.
+    #[arg(long, default_value_t = 0.5)]
+    failsafe_timeout: f64,
+    /// Initial arm lengths "l1,l2,l3,l4" in m (default: the mission's arm plan at t = 0).
+    #[arg(long)]
+    arms: Option<String>,
+}
+
+fn main() -> Result<()> {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).try_init();
+    let a = Args::parse();
+    let params = ccdrl_sitl::params::load_profile(&a.vehicle, a.profile.as_deref())?;
+    let mission = Mission::load(&a.mission, &params)?;
+    let arms = match &a.arms {
+        Some(s) => {
+            let v: Vec<f64> = s.split(',').map(|x| x.trim().parse::<f64>()).collect::<Result<_, _>>().context("--arms: four numbers")?;
+            <[f64; 4]>::try_from(v).map_err(|_| anyhow::anyhow!("--arms: need exactly four lengths"))?
+        }
+        None => mission.arms.initial(params.l_min),
+    };
+    let vehicle = Vehicle::new(params, State::at_rest(mission.reference.sample(0.0).p), arms);
+    let mut cfg = SitlConfig::new(mission, vehicle);
+    cfg.lockstep = !a.realtime;
+    cfg.failsafe_timeout = a.failsafe_timeout;
+    cfg.companion = a.companion;
+    cfg.record = false;
+    let rt = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
+    let report = rt.block_on(async {
+        let sock = tokio::net::UdpSocket::bind(a.bind).await.with_context(|| format!("binding {}", a.bind))?;
+        let addr = sock.local_addr()?;
+        tracing::info!(%addr, lockstep = cfg.lockstep, "ccdrl-sitl listening");
+        println!("LISTEN {addr}");
+        anyhow::Ok(run_sitl(cfg, sock, shutdown_signal()).await)
+    })?;
+    let summary = serde_json::json!({
+        "steps": report.steps,
+        "failsafes": report.failsafes,
+        "rejected_commands": report.rejected_commands,
+        "bad_datagrams": report.stats.bad_datagrams,
+        "frames_in": report.stats.frames_in,
+        "events": report.events,
+        "report": report.report,
+    });
+    println!("{summary}");
+    Ok(())
+}
+
+async fn shutdown_signal() {
+    #[cfg(unix)]
+    {
+        use tokio::signal::unix::{signal, SignalKind};
+        let mut term = signal(SignalKind::terminate()).expect("SIGTERM handler");
+        tokio::select! {
+            _ = tokio::signal::ctrl_c() => {}
+            _ = term.recv() => {}
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = tokio::signal::ctrl_c().await;
+    }
+}

@@ -104,6 +104,8 @@ pub struct Sample {
     pub arms: [f64; 4],
     /// The command applied (decoded from the wire).
     pub cmd: Command,
+    /// The interval's reward (eq. 20b), as the in-process flight scores it.
+    pub reward: f64,
 }
 
 /// What the SITL saw, returned when it shuts down.
@@ -374,7 +376,7 @@ impl Sitl {
     async fn step_interval(&mut self) {
         let m = self.measurement();
         if self.cfg.record {
-            self.traj.push(Sample { t: m.t, state: m.state, arms: m.arms, cmd: self.cmd });
+            self.traj.push(Sample { t: m.t, state: m.state, arms: m.arms, cmd: self.cmd, reward: f64::NAN });
         }
         let mut evs: [Option<WorldEvent>; 8] = [None; 8];
         let mut n = 0;
@@ -392,7 +394,10 @@ impl Sitl {
         let steps = self.cfg.mission.steps(&p);
         let t1 = self.k as f64 * p.control_dt;
         let obs = observe(&self.v.state, &self.cfg.mission.reference.sample(t1));
-        let (_, crash) = self.rec.control_step(&obs, &self.cmd.rotors, self.k == steps);
+        let (reward, crash) = self.rec.control_step(&obs, &self.cmd.rotors, self.k == steps);
+        if let Some(s) = self.traj.last_mut().filter(|_| self.cfg.record) {
+            s.reward = reward;
+        }
         for e in evs.into_iter().flatten() {
             self.world_event(e).await;
         }
