@@ -4,12 +4,15 @@
 //! - [`flight`]: the per-tick `Pilot` (shared with the service) and the in-process flight
 //! - [`controllers`]: controllers by name (`pid`, ...)
 //! - [`missions`]: loading missions and planning their arm motion
-//! - [`service`]: the MAVLink companion service; [`tlog`]: its traffic log
+//! - [`service`]: the MAVLink companion service; [`tlog`]: its traffic log; [`plot`]: SVG charts
+//! - [`scheduler`]: the arm-length scheduler for narrow-channel missions
 //! - [`cli`]: the `ccdrl` subcommands
 pub mod cli;
 pub mod controllers;
 pub mod flight;
 pub mod missions;
+pub mod plot;
 pub mod service;
 pub mod tlog;
+pub mod scheduler;
 pub use ccdrl_sitl as sitl;

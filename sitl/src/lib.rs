@@ -13,6 +13,9 @@
 //! - [`controller`], [`pid`]: the one `Controller` interface and the geometry-aware baseline
 //! - [`wire`]: f32 quantisation exactly as on MAVLink
 //! - [`mav`] (feature `mavlink`): the SITL's MAVLink endpoint
+// Index loops over the four rotors read like the equations they implement.
+#![allow(clippy::needless_range_loop)]
+
 pub mod batch;
 pub mod controller;
 pub mod dynamics;
