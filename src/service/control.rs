@@ -174,7 +174,7 @@ impl Control {
     }
 
     async fn say(&mut self, sev: MavSeverity, text: String) {
-        tracing::info!(target: "service", "{text}");
+        tracing::debug!(target: "service", "{text}");
         self.gcs.send(&statustext(sev, &text)).await;
         self.report.events.push(text);
     }
@@ -381,15 +381,17 @@ impl Control {
             return;
         }
         let dir = if sp.iter().sum::<f64>() < prev.iter().sum::<f64>() { "retracting" } else { "extending" };
+        // The channel nearest to the vehicle is the one the arms move for.
+        let here = self.latest.map_or(Vector3::zeros(), |l| l.1.state.p);
         let next = self
             .setup
             .mission
             .channels
             .iter()
             .enumerate()
-            .filter(|(_, c)| c.center[0] + c.length / 2.0 > self.latest.map_or(f64::NEG_INFINITY, |l| l.1.state.p.x))
-            .map(|(i, _)| i + 1)
-            .next();
+            .map(|(i, c)| (i + 1, (Vector3::from(c.center) - here).norm()))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(i, _)| i);
         let text = match next {
             Some(i) if dir == "retracting" => format!("arms retracting for channel {i}: {:.2} {:.2} {:.2} {:.2} m at t={t:.1}s", sp[0], sp[1], sp[2], sp[3]),
             _ => format!("arms {dir}: {:.2} {:.2} {:.2} {:.2} m at t={t:.1}s", sp[0], sp[1], sp[2], sp[3]),

@@ -159,6 +159,7 @@ struct Sitl {
     pid: GeometricPid,
     stalled_reported: bool,
     fs_next: f64,
+    last_pub: Instant,
 }
 
 /// Runs the SITL on `sock` until `shutdown` resolves.
@@ -191,6 +192,7 @@ pub async fn run_sitl(cfg: SitlConfig, sock: UdpSocket, shutdown: impl Future<Ou
         events: Vec::new(),
         stalled_reported: false,
         fs_next: 0.0,
+        last_pub: Instant::now() - Duration::from_secs(10),
     };
     s.run(shutdown).await;
     SitlReport {
@@ -214,7 +216,6 @@ impl Sitl {
         let mut timer = tokio::time::interval(tick);
         timer.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
         let mut last_hb = Instant::now() - Duration::from_secs(10);
-        let mut last_pub = Instant::now() - Duration::from_secs(10);
         let mut last_phys = Instant::now();
         loop {
             let link = self.link.clone();
@@ -232,8 +233,7 @@ impl Sitl {
                     }
                     if self.cfg.lockstep {
                         self.lockstep_watch(now).await;
-                        if now.duration_since(last_pub) >= self.cfg.resend {
-                            last_pub = now;
+                        if now.duration_since(self.last_pub) >= self.cfg.resend {
                             self.publish().await;
                         }
                     } else {
@@ -268,7 +268,7 @@ impl Sitl {
     }
 
     async fn say(&mut self, severity: MavSeverity, text: String) {
-        tracing::info!(target: "sitl", "{text}");
+        tracing::debug!(target: "sitl", "{text}");
         self.link.send(&statustext(severity, &text)).await;
         self.events.push(text);
     }
@@ -279,6 +279,7 @@ impl Sitl {
     }
 
     async fn publish(&mut self) {
+        self.last_pub = Instant::now();
         let w = wire::encode_state(&self.measurement());
         // ODOMETRY last: it completes the state for the companion.
         self.link.send(&telemetry::actuator_status(&w)).await;
