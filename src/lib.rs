@@ -4,14 +4,18 @@
 //! - [`flight`]: the per-tick `Pilot` (shared with the service) and the in-process flight
 //! - [`controllers`]: controllers by name (`pid`, ...)
 //! - [`missions`]: loading missions and planning their arm motion
+//! - [`service`]: the MAVLink companion service; [`tlog`]: its traffic log; [`plot`]: SVG charts
 //! - [`scheduler`]: the arm-length scheduler for narrow-channel missions
 //! - [`cli`]: the `ccdrl` subcommands
 pub mod cli;
 pub mod controllers;
 pub mod flight;
 pub mod missions;
-pub mod scheduler;
-pub mod weights;
+pub mod plot;
 pub mod policy;
 pub mod ppo;
+pub mod scheduler;
+pub mod service;
+pub mod tlog;
+pub mod weights;
 pub use ccdrl_sitl as sitl;

@@ -21,10 +21,7 @@ fn log_density_and_entropy_equal_scipy() {
     for (x, a, b, lp, h) in GOLDEN {
         let (lx, l1x) = beta::log_pair(x);
         let t = beta::Terms::new(lx, l1x, a, b);
-        assert!(
-            (beta::log_prob(x, a, b) - lp).abs() < 1e-9 * lp.abs().max(1.0),
-            "logpdf({x},{a},{b})"
-        );
+        assert!((beta::log_prob(x, a, b) - lp).abs() < 1e-9 * lp.abs().max(1.0), "logpdf({x},{a},{b})");
         assert!((t.log_prob - lp).abs() < 1e-9 * lp.abs().max(1.0));
         assert!((beta::entropy(a, b) - h).abs() < 1e-9, "entropy({a},{b})");
         assert!((t.entropy - h).abs() < 1e-9);
@@ -43,14 +40,8 @@ fn score_and_entropy_gradients_equal_finite_differences() {
         let ea = (beta::entropy(a + h, b) - beta::entropy(a - h, b)) / (2.0 * h);
         let eb = (beta::entropy(a, b + h) - beta::entropy(a, b - h)) / (2.0 * h);
         let tol = |v: f64| 1e-5 * v.abs().max(1.0);
-        assert!(
-            (t.d_log_prob.0 - fa).abs() < tol(fa),
-            "dlogp/da at ({x},{a},{b})"
-        );
-        assert!(
-            (t.d_log_prob.1 - fb).abs() < tol(fb),
-            "dlogp/db at ({x},{a},{b})"
-        );
+        assert!((t.d_log_prob.0 - fa).abs() < tol(fa), "dlogp/da at ({x},{a},{b})");
+        assert!((t.d_log_prob.1 - fb).abs() < tol(fb), "dlogp/db at ({x},{a},{b})");
         assert!((t.d_entropy.0 - ea).abs() < tol(ea), "dH/da at ({a},{b})");
         assert!((t.d_entropy.1 - eb).abs() < tol(eb), "dH/db at ({a},{b})");
     }
@@ -67,9 +58,7 @@ fn log_density_is_finite_at_the_boundaries_because_samples_are_clamped() {
 fn seeded_samples_are_reproducible_bit_for_bit_and_inside_the_unit_interval() {
     let draw = || {
         let mut r = ChaCha8Rng::seed_from_u64(9);
-        (0..1000)
-            .map(|_| beta::sample(&mut r, 7.48, 12.52))
-            .collect::<Vec<f64>>()
+        (0..1000).map(|_| beta::sample(&mut r, 7.48, 12.52)).collect::<Vec<f64>>()
     };
     let (s1, s2) = (draw(), draw());
     assert!(s1.iter().zip(&s2).all(|(a, b)| a.to_bits() == b.to_bits()));

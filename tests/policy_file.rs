@@ -84,11 +84,8 @@ fn a_tensor_of_the_wrong_shape_is_rejected_naming_the_tensor() {
     let st = safetensors::SafeTensors::deserialize(&bytes).unwrap();
     let (_, header) = safetensors::SafeTensors::read_metadata(&bytes).unwrap();
     let wrong = vec![0u8; 32 * 12 * 4];
-    let mut tensors: Vec<(String, safetensors::tensor::TensorView<'_>)> = st
-        .tensors()
-        .into_iter()
-        .filter(|(n, _)| n != "actor.l1.weight")
-        .collect();
+    let mut tensors: Vec<(String, safetensors::tensor::TensorView<'_>)> =
+        st.tensors().into_iter().filter(|(n, _)| n != "actor.l1.weight").collect();
     tensors.push((
         "actor.l1.weight".into(),
         safetensors::tensor::TensorView::new(safetensors::Dtype::F32, vec![32, 12], &wrong).unwrap(),

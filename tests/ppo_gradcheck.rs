@@ -58,17 +58,9 @@ fn full_ppo_loss_gradient_matches_finite_differences() {
         }
         logp_old[i] = lp + [0.0, 0.05, -0.05, 0.5, -0.5, 0.1][i % 6];
     }
-    let adv: Vec<f64> = (0..B)
-        .map(|i| if i % 2 == 0 { 1.3 } else { -0.7 } * (1.0 + i as f64 / B as f64))
-        .collect();
+    let adv: Vec<f64> = (0..B).map(|i| if i % 2 == 0 { 1.3 } else { -0.7 } * (1.0 + i as f64 / B as f64)).collect();
     let targets: Vec<f64> = (0..B).map(|_| rng.gen_range(-3.0..3.0)).collect();
-    let d = Batch {
-        x,
-        logs,
-        logp_old,
-        adv,
-        targets,
-    };
+    let d = Batch { x, logs, logp_old, adv, targets };
     let (_, ga, gc) = losses(&actor, &critic, &d);
     let h = 1e-6;
     let mut worst: f64 = 0.0;

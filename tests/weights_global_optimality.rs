@@ -27,17 +27,10 @@ fn assert_matches_brute(u: &[f64; 4]) {
     let w = maxnorm::solve_normalised(u);
     let (wb, fb) = brute::solve_normalised(u);
     let f = objective(&w);
-    assert!(
-        (f - fb).abs() < 1e-10,
-        "u = {u:?}: maxnorm {f} vs brute force {fb}"
-    );
+    assert!((f - fb).abs() < 1e-10, "u = {u:?}: maxnorm {f} vs brute force {fb}");
     assert!((f - objective(&wb)).abs() < 1e-10);
     for k in 0..16 {
-        assert!(
-            (w[k] - wb[k]).abs() < 1e-9,
-            "u = {u:?}: weights differ at mode {}: {w:?} vs {wb:?}",
-            k + 1
-        );
+        assert!((w[k] - wb[k]).abs() < 1e-9, "u = {u:?}: weights differ at mode {}: {w:?} vs {wb:?}", k + 1);
     }
 }
 
@@ -115,10 +108,7 @@ fn maxnorm_is_never_worse_than_the_slsqp_reference() {
 #[test]
 fn the_centre_tie_goes_to_modes_1_and_16() {
     let w = BlendMethod::Maxnorm.weights(&[0.2; 4], 0.15, 0.25).unwrap();
-    assert!(
-        (w[0] - 0.5).abs() < 1e-12 && (w[15] - 0.5).abs() < 1e-12,
-        "{w:?}"
-    );
+    assert!((w[0] - 0.5).abs() < 1e-12 && (w[15] - 0.5).abs() < 1e-12, "{w:?}");
     assert!((objective(&w) - 0.5).abs() < 1e-12);
 }
 

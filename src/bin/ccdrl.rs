@@ -24,6 +24,10 @@ enum Cmd {
     Train(ccdrl::cli::train::Args),
     /// Evaluate a policy file: nominal reward, seeded random starts, flight metrics.
     Eval(ccdrl::cli::eval::Args),
+    /// Run the MAVLink companion service until SIGINT/SIGTERM.
+    Serve(ccdrl::cli::serve::Args),
+    /// Fly a mission over MAVLink with the bundled SITL and print the metrics.
+    Demo(ccdrl::cli::demo::Args),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -36,5 +40,7 @@ fn main() -> anyhow::Result<()> {
         Cmd::Weights(a) => ccdrl::cli::weights::run(a),
         Cmd::Train(a) => ccdrl::cli::train::run(a),
         Cmd::Eval(a) => ccdrl::cli::eval::run(a),
+        Cmd::Serve(a) => ccdrl::cli::serve::run(a),
+        Cmd::Demo(a) => ccdrl::cli::demo::run(a),
     }
 }

@@ -25,8 +25,7 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let mut pol =
-        Policy::load(&a.policy).with_context(|| format!("loading {}", a.policy.display()))?;
+    let mut pol = Policy::load(&a.policy).with_context(|| format!("loading {}", a.policy.display()))?;
     let params = VehicleParams::paper();
     let mode = pol.meta.mode;
     let mut cfg = EnvConfig::for_mode(params, mode);
@@ -51,15 +50,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
-    println!(
-        "policy {} (mode {mode}, arms {:?} m)",
-        a.policy.display(),
-        pol.meta.arms
-    );
-    println!(
-        "  trained {} steps, source {}",
-        pol.meta.steps_trained, pol.meta.source_revision
-    );
+    println!("policy {} (mode {mode}, arms {:?} m)", a.policy.display(), pol.meta.arms);
+    println!("  trained {} steps, source {}", pol.meta.steps_trained, pol.meta.source_revision);
     println!("  nominal reward (deterministic): {nominal:.3}   PID on this mode: {pid:.3}");
     println!(
         "  {} random starts (seed {}): {} crashes, mean reward {:.3}, min {:.3}",

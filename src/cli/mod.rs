@@ -1,9 +1,11 @@
 //! Subcommands of the `ccdrl` binary, one per file. Each has a clap `Args` and a `run`.
 pub mod bench;
 pub mod common;
+pub mod demo;
+pub mod eval;
 pub mod fly;
 pub mod schedule;
-pub mod eval;
+pub mod serve;
 pub mod sim;
 pub mod train;
 pub mod weights;

@@ -74,12 +74,8 @@ fn report(b: &ProgressBar, p: &Progress) {
     b.set_message(format!(
         "{:6.0} steps/s  ep reward {}  eval {}",
         p.steps_per_s,
-        p.mean_return
-            .map(|r| format!("{r:7.2}"))
-            .unwrap_or_else(|| "   n/a".into()),
-        p.eval
-            .map(|r| format!("{r:7.2}"))
-            .unwrap_or_else(|| "   n/a".into()),
+        p.mean_return.map(|r| format!("{r:7.2}")).unwrap_or_else(|| "   n/a".into()),
+        p.eval.map(|r| format!("{r:7.2}")).unwrap_or_else(|| "   n/a".into()),
     ));
 }
 
@@ -101,9 +97,7 @@ fn summary_line(r: &ModeResult, params: VehicleParams) -> String {
         r.random.episodes,
         r.random.min_reward,
         pid_reward(params, r.mode),
-        r.warm_start_from
-            .map(|k| k.to_string())
-            .unwrap_or_else(|| "scratch".into()),
+        r.warm_start_from.map(|k| k.to_string()).unwrap_or_else(|| "scratch".into()),
         r.steps as f64 / 1e6,
         r.seconds,
     )
@@ -112,8 +106,7 @@ fn summary_line(r: &ModeResult, params: VehicleParams) -> String {
 const HEADER: &str = "| mode | arms L1 L2 L3 L4 (m) | nominal reward | crashes (20 random starts) | min random-start reward | PID reward | init | steps | seconds |\n|---|---|---|---|---|---|---|---|---|";
 
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let cfg =
-        PpoConfig::load(&a.config).with_context(|| format!("loading {}", a.config.display()))?;
+    let cfg = PpoConfig::load(&a.config).with_context(|| format!("loading {}", a.config.display()))?;
     let params = VehicleParams::paper();
     let rev = source_revision();
     let mp = MultiProgress::new();
@@ -134,22 +127,13 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             source_revision: rev,
         };
         let b = bar(&mp, job.steps);
-        let r =
-            train_mode(&job, &|p| report(&b, &p)).with_context(|| format!("training mode {k}"))?;
+        let r = train_mode(&job, &|p| report(&b, &p)).with_context(|| format!("training mode {k}"))?;
         b.finish();
         println!("{HEADER}\n{}", summary_line(&r, params));
-        println!(
-            "wrote {} in {:.0} s",
-            r.file.display(),
-            t0.elapsed().as_secs_f64()
-        );
+        println!("wrote {} in {:.0} s", r.file.display(), t0.elapsed().as_secs_f64());
         return Ok(());
     }
-    let modes: Vec<usize> = if a.only.is_empty() {
-        (1..=16).collect()
-    } else {
-        a.only.clone()
-    };
+    let modes: Vec<usize> = if a.only.is_empty() { (1..=16).collect() } else { a.only.clone() };
     if let Some(k) = modes.iter().find(|k| !(1..=16).contains(*k)) {
         bail!("--only: mode {k} is not in 1..=16");
     }
@@ -168,19 +152,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     std::fs::write(&summary, format!("{table}\n\nwall time {wall:.0} s\n"))
         .with_context(|| format!("writing {}", summary.display()))?;
     // Fig. 5 analogue: every mode's curve in one plot.
-    let curves: Vec<(String, Vec<_>)> = (1..=16)
-        .map(|k| (format!("mode {k}"), read_csv(&curve_path(&a.out, k))))
-        .collect();
-    let refs: Vec<(String, &[_])> = curves
-        .iter()
-        .map(|(n, c)| (n.clone(), c.as_slice()))
-        .collect();
-    plot_png(
-        &a.out.join("curves").join("all_modes.png"),
-        "reward curves of the 16 modes",
-        &refs,
-    )
-    .map_err(anyhow::Error::msg)?;
+    let curves: Vec<(String, Vec<_>)> =
+        (1..=16).map(|k| (format!("mode {k}"), read_csv(&curve_path(&a.out, k)))).collect();
+    let refs: Vec<(String, &[_])> = curves.iter().map(|(n, c)| (n.clone(), c.as_slice())).collect();
+    plot_png(&a.out.join("curves").join("all_modes.png"), "reward curves of the 16 modes", &refs)
+        .map_err(anyhow::Error::msg)?;
     Ok(())
 }
 
@@ -207,21 +183,9 @@ fn train_all(
     let warm = cfg.warm_start.enabled;
     // Scratch modes first, then by distance to the nearest scratch mode.
     let mut pending = modes.to_vec();
-    let dist = |k: usize| {
-        cfg.warm_start
-            .scratch_modes
-            .iter()
-            .map(|&s| hamming(k, s))
-            .min()
-            .unwrap_or(0)
-    };
+    let dist = |k: usize| cfg.warm_start.scratch_modes.iter().map(|&s| hamming(k, s)).min().unwrap_or(0);
     pending.sort_by_key(|&k| (dist(k), k));
-    let q = Mutex::new(Queue {
-        pending,
-        done: Vec::new(),
-        running: 0,
-        failed: None,
-    });
+    let q = Mutex::new(Queue { pending, done: Vec::new(), running: 0, failed: None });
     let cv = Condvar::new();
     let jobs = a.jobs.max(1);
     std::thread::scope(|s| {
@@ -267,18 +231,9 @@ fn train_all(
                                         .max_by(|x, y| x.nominal.total_cmp(&y.nominal))
                                         .map(|r| r.mode)
                                         .or_else(|| existing_neighbour(&a.out, k, modes));
-                                    match from.map(|f| {
-                                        (
-                                            f,
-                                            PolicyFile::load(&crate::ppo::run::policy_path(
-                                                &a.out, f,
-                                            )),
-                                        )
-                                    }) {
-                                        Some((f, Ok(file))) => Init::WarmStart {
-                                            from: f,
-                                            file: Box::new(file),
-                                        },
+                                    match from.map(|f| (f, PolicyFile::load(&crate::ppo::run::policy_path(&a.out, f))))
+                                    {
+                                        Some((f, Ok(file))) => Init::WarmStart { from: f, file: Box::new(file) },
                                         Some((_, Err(e))) => {
                                             g.failed = Some(e.to_string());
                                             cv.notify_all();
@@ -291,10 +246,7 @@ fn train_all(
                                 break (k, init);
                             }
                             if g.running == 0 {
-                                g.failed = Some(
-                                    "no mode can start: warm-start graph has no trained neighbour"
-                                        .into(),
-                                );
+                                g.failed = Some("no mode can start: warm-start graph has no trained neighbour".into());
                                 cv.notify_all();
                                 return;
                             }
@@ -341,9 +293,7 @@ fn train_all(
             });
         }
     });
-    let g = q
-        .into_inner()
-        .map_err(|_| anyhow::anyhow!("a training worker panicked"))?;
+    let g = q.into_inner().map_err(|_| anyhow::anyhow!("a training worker panicked"))?;
     if let Some(e) = g.failed {
         bail!("training failed: {e}");
     }
@@ -352,7 +302,5 @@ fn train_all(
 
 /// A neighbour's policy file already on disk and not retrained in this run (for `--only`).
 fn existing_neighbour(out: &Path, k: usize, modes: &[usize]) -> Option<usize> {
-    (1..=16).find(|&f| {
-        hamming(f, k) == 1 && !modes.contains(&f) && crate::ppo::run::policy_path(out, f).exists()
-    })
+    (1..=16).find(|&f| hamming(f, k) == 1 && !modes.contains(&f) && crate::ppo::run::policy_path(out, f).exists())
 }

@@ -2,20 +2,13 @@
 use anyhow::Context;
 use serde::Serialize;
 
-use crate::weights::{
-    mode_bits, nonzero_count, objective, reconstruct, vertex_lengths, BlendMethod,
-};
+use crate::weights::{mode_bits, nonzero_count, objective, reconstruct, vertex_lengths, BlendMethod};
 
 /// Arguments of `ccdrl weights`.
 #[derive(clap::Args)]
 pub struct Args {
     /// Arm lengths L1,L2,L3,L4 (m), each in [l_min, l_max].
-    #[arg(
-        long,
-        value_delimiter = ',',
-        required_unless_present = "bench",
-        value_name = "L1,L2,L3,L4"
-    )]
+    #[arg(long, value_delimiter = ',', required_unless_present = "bench", value_name = "L1,L2,L3,L4")]
     pub lengths: Vec<f64>,
     /// Blend method: maxnorm, simplex, multilinear, nearest or slsqp.
     #[arg(long, default_value = "maxnorm")]
@@ -46,13 +39,7 @@ fn run_bench(n: usize, json: bool) -> anyhow::Result<()> {
         "method", "median µs", "p90 µs", "max µs"
     );
     for f in figs {
-        println!(
-            "{:<12} {:>12.3} {:>12.3} {:>12.3}",
-            f.method.name(),
-            f.median_us,
-            f.p90_us,
-            f.max_us
-        );
+        println!("{:<12} {:>12.3} {:>12.3} {:>12.3}", f.method.name(), f.median_us, f.p90_us, f.max_us);
     }
     Ok(())
 }
@@ -80,9 +67,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     if let Some(n) = a.bench {
         return run_bench(n, a.json);
     }
-    let lengths: [f64; 4] = a.lengths.as_slice().try_into().map_err(|_| {
-        anyhow::anyhow!("--lengths needs exactly 4 values, got {}", a.lengths.len())
-    })?;
+    let lengths: [f64; 4] = a
+        .lengths
+        .as_slice()
+        .try_into()
+        .map_err(|_| anyhow::anyhow!("--lengths needs exactly 4 values, got {}", a.lengths.len()))?;
     let w = a
         .method
         .weights(&lengths, a.l_min, a.l_max)
@@ -101,14 +90,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&r)?);
         return Ok(());
     }
-    println!(
-        "method {}  lengths {:?} m  range [{}, {}] m",
-        r.method, lengths, a.l_min, a.l_max
-    );
-    println!(
-        "{:>4}  {:>4}  {:<27}  {:>14}",
-        "mode", "bits", "lengths (m)", "weight"
-    );
+    println!("method {}  lengths {:?} m  range [{}, {}] m", r.method, lengths, a.l_min, a.l_max);
+    println!("{:>4}  {:>4}  {:<27}  {:>14}", "mode", "bits", "lengths (m)", "weight");
     for (k, wk) in w.iter().enumerate() {
         let b = mode_bits(k);
         let l = vertex_lengths(k, a.l_min, a.l_max);
@@ -123,10 +106,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             wk
         );
     }
-    println!(
-        "objective sum chi^2 = {:.12}  nonzero = {}",
-        r.objective, r.nonzero
-    );
+    println!("objective sum chi^2 = {:.12}  nonzero = {}", r.objective, r.nonzero);
     println!("reconstructed lengths = {:?} m", r.reconstructed);
     Ok(())
 }

@@ -23,11 +23,7 @@ pub fn param_from_raw(z: f64) -> (f64, f64) {
         (PARAM_MAX, 0.0)
     } else {
         // sigmoid(z) from e = exp(-|z|)
-        let sig = if z >= 0.0 {
-            1.0 / (1.0 + e)
-        } else {
-            e / (1.0 + e)
-        };
+        let sig = if z >= 0.0 { 1.0 / (1.0 + e) } else { e / (1.0 + e) };
         (v, sig)
     }
 }
@@ -140,8 +136,7 @@ pub fn trigamma(mut x: f64) -> f64 {
     }
     let z = 1.0 / (x * x);
     // psi'(x) ~ 1/x + 1/(2x^2) + 1/(6x^3) - 1/(30x^5) + 1/(42x^7) - 1/(30x^9) + 5/(66x^11)
-    let series =
-        z * (1.0 / 6.0 - z * (1.0 / 30.0 - z * (1.0 / 42.0 - z * (1.0 / 30.0 - z * 5.0 / 66.0))));
+    let series = z * (1.0 / 6.0 - z * (1.0 / 30.0 - z * (1.0 / 42.0 - z * (1.0 / 30.0 - z * 5.0 / 66.0))));
     acc + 1.0 / x + z / 2.0 + series / x
 }
 

@@ -29,10 +29,7 @@ impl Policy {
     /// From loaded file contents.
     pub fn from_file(f: &PolicyFile) -> Self {
         let norm = ObsNorm::from_running(&f.ac.obs_rms, f.meta.obs_clip);
-        Self {
-            net: PolicyNet::new(&f.ac.actor, norm),
-            meta: f.meta.clone(),
-        }
+        Self { net: PolicyNet::new(&f.ac.actor, norm), meta: f.meta.clone() }
     }
 
     /// The deterministic action a0 in (0,1)^4 (Beta means) for an observation (eq. 6).

@@ -120,40 +120,18 @@ impl PolicyFile {
             let mut off = 0;
             for (name, shape) in layout(net.out) {
                 let n = shape[0] * shape[1];
-                let sh = if shape[1] == 1 {
-                    vec![shape[0]]
-                } else {
-                    shape.to_vec()
-                };
-                blobs.push((
-                    format!("{prefix}.{name}"),
-                    Dtype::F32,
-                    sh,
-                    f32_bytes(&net.params[off..off + n]),
-                ));
+                let sh = if shape[1] == 1 { vec![shape[0]] } else { shape.to_vec() };
+                blobs.push((format!("{prefix}.{name}"), Dtype::F32, sh, f32_bytes(&net.params[off..off + n])));
                 off += n;
             }
         }
-        blobs.push((
-            "obs_norm.mean".into(),
-            Dtype::F64,
-            vec![IN],
-            f64_bytes(&self.ac.obs_rms.mean),
-        ));
-        blobs.push((
-            "obs_norm.var".into(),
-            Dtype::F64,
-            vec![IN],
-            f64_bytes(&self.ac.obs_rms.var),
-        ));
+        blobs.push(("obs_norm.mean".into(), Dtype::F64, vec![IN], f64_bytes(&self.ac.obs_rms.mean)));
+        blobs.push(("obs_norm.var".into(), Dtype::F64, vec![IN], f64_bytes(&self.ac.obs_rms.var)));
         let m = &self.meta;
         let mut md: HashMap<String, String> = HashMap::new();
         md.insert("format".into(), FORMAT.into());
         md.insert("mode".into(), m.mode.to_string());
-        md.insert(
-            "arms".into(),
-            serde_json::to_string(&m.arms).unwrap_or_default(),
-        );
+        md.insert("arms".into(), serde_json::to_string(&m.arms).unwrap_or_default());
         md.insert("n_max".into(), m.n_max.to_string());
         md.insert("obs_clip".into(), m.obs_clip.to_string());
         md.insert("obs_count".into(), self.ac.obs_rms.count.to_string());
@@ -165,12 +143,7 @@ impl PolicyFile {
         md.insert("eval_reward".into(), m.eval_reward.to_string());
         md.insert("source_revision".into(), m.source_revision.clone());
         md.insert("seed".into(), m.seed.to_string());
-        md.insert(
-            "warm_start_from".into(),
-            m.warm_start_from
-                .map(|k| k.to_string())
-                .unwrap_or_else(|| "none".into()),
-        );
+        md.insert("warm_start_from".into(), m.warm_start_from.map(|k| k.to_string()).unwrap_or_else(|| "none".into()));
         md.insert("hyperparameters".into(), m.hyperparameters.clone());
         if let Some(o) = &self.opt {
             for (name, v) in [
@@ -182,10 +155,7 @@ impl PolicyFile {
                 blobs.push((name.into(), Dtype::F32, vec![v.len()], f32_bytes(v)));
             }
             md.insert("adam_t".into(), o.adam_t.to_string());
-            md.insert(
-                "ret_rms".into(),
-                serde_json::to_string(&o.ret_rms).unwrap_or_default(),
-            );
+            md.insert("ret_rms".into(), serde_json::to_string(&o.ret_rms).unwrap_or_default());
         }
         let views: Vec<(String, TensorView<'_>)> = blobs
             .iter()
@@ -197,15 +167,10 @@ impl PolicyFile {
                 Ok((n.clone(), v))
             })
             .collect::<Result<_, PolicyError>>()?;
-        let bytes = safetensors::serialize(views, &Some(md)).map_err(|e| PolicyError::Format {
-            path: path.to_path_buf(),
-            reason: e.to_string(),
-        })?;
+        let bytes = safetensors::serialize(views, &Some(md))
+            .map_err(|e| PolicyError::Format { path: path.to_path_buf(), reason: e.to_string() })?;
         let tmp = path.with_extension("safetensors.tmp");
-        let io = |source| PolicyError::Io {
-            path: path.to_path_buf(),
-            source,
-        };
+        let io = |source| PolicyError::Io { path: path.to_path_buf(), source };
         std::fs::write(&tmp, bytes).map_err(io)?;
         std::fs::rename(&tmp, path).map_err(io)
     }
@@ -215,10 +180,7 @@ impl PolicyFile {
     /// # Errors
     /// [`PolicyError::Io`] if unreadable, [`PolicyError::Format`] if corrupt or mismatched.
     pub fn load(path: &Path) -> Result<Self, PolicyError> {
-        let bytes = std::fs::read(path).map_err(|source| PolicyError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let bytes = std::fs::read(path).map_err(|source| PolicyError::Io { path: path.to_path_buf(), source })?;
         Self::from_bytes(&bytes, path)
     }
 
@@ -227,20 +189,11 @@ impl PolicyFile {
     /// # Errors
     /// [`PolicyError::Format`].
     pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Self, PolicyError> {
-        let bad = |reason: String| PolicyError::Format {
-            path: path.to_path_buf(),
-            reason,
-        };
-        let st = SafeTensors::deserialize(bytes)
-            .map_err(|e| bad(format!("not a safetensors file: {e}")))?;
-        let (_, header) =
-            SafeTensors::read_metadata(bytes).map_err(|e| bad(format!("bad header: {e}")))?;
+        let bad = |reason: String| PolicyError::Format { path: path.to_path_buf(), reason };
+        let st = SafeTensors::deserialize(bytes).map_err(|e| bad(format!("not a safetensors file: {e}")))?;
+        let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| bad(format!("bad header: {e}")))?;
         let md = header.metadata().clone().unwrap_or_default();
-        let get = |k: &str| {
-            md.get(k)
-                .cloned()
-                .ok_or_else(|| bad(format!("metadata key `{k}` missing")))
-        };
+        let get = |k: &str| md.get(k).cloned().ok_or_else(|| bad(format!("metadata key `{k}` missing")));
         let fmt = get("format")?;
         if fmt != FORMAT {
             return Err(bad(format!("format is `{fmt}`, expected `{FORMAT}`")));
@@ -250,19 +203,15 @@ impl PolicyFile {
             v: String,
             bad: &dyn Fn(String) -> PolicyError,
         ) -> Result<T, PolicyError> {
-            v.parse()
-                .map_err(|_| bad(format!("metadata key `{k}` is not a number: `{v}`")))
+            v.parse().map_err(|_| bad(format!("metadata key `{k}` is not a number: `{v}`")))
         }
         let mode: usize = num("mode", get("mode")?, &bad)?;
         if !(1..=16).contains(&mode) {
             return Err(bad(format!("mode {mode} is not in 1..=16")));
         }
-        let arms: [f64; ACT] = serde_json::from_str(&get("arms")?)
-            .map_err(|e| bad(format!("metadata `arms`: {e}")))?;
+        let arms: [f64; ACT] = serde_json::from_str(&get("arms")?).map_err(|e| bad(format!("metadata `arms`: {e}")))?;
         let tensor = |name: &str, dtype: Dtype, shape: &[usize]| -> Result<Vec<u8>, PolicyError> {
-            let t = st
-                .tensor(name)
-                .map_err(|_| bad(format!("tensor `{name}` missing")))?;
+            let t = st.tensor(name).map_err(|_| bad(format!("tensor `{name}` missing")))?;
             if t.dtype() != dtype || t.shape() != shape {
                 return Err(bad(format!(
                     "tensor `{name}` is {:?} {:?}, expected {dtype:?} {shape:?}",
@@ -273,43 +222,29 @@ impl PolicyFile {
             Ok(t.data().to_vec())
         };
         let f32s = |b: Vec<u8>| -> Vec<f32> {
-            b.chunks_exact(4)
-                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-                .collect()
+            b.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
         };
         let f64s = |b: Vec<u8>| -> Vec<f64> {
-            b.chunks_exact(8)
-                .map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8])))
-                .collect()
+            b.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8]))).collect()
         };
         let mut nets = Vec::new();
         for (prefix, out) in [("actor", 2 * ACT), ("critic", 1)] {
             let mut params = Vec::with_capacity(n_params(out));
             for (name, shape) in layout(out) {
-                let sh: Vec<usize> = if shape[1] == 1 {
-                    vec![shape[0]]
-                } else {
-                    shape.to_vec()
-                };
+                let sh: Vec<usize> = if shape[1] == 1 { vec![shape[0]] } else { shape.to_vec() };
                 params.extend(f32s(tensor(&format!("{prefix}.{name}"), Dtype::F32, &sh)?));
             }
             if params.iter().any(|x| !x.is_finite()) {
                 return Err(bad(format!("{prefix} has non-finite weights")));
             }
-            nets.push(
-                Mlp::from_params(out, params)
-                    .ok_or_else(|| bad(format!("{prefix}: wrong size")))?,
-            );
+            nets.push(Mlp::from_params(out, params).ok_or_else(|| bad(format!("{prefix}: wrong size")))?);
         }
         let critic = nets.pop().ok_or_else(|| bad("no critic".into()))?;
         let actor = nets.pop().ok_or_else(|| bad("no actor".into()))?;
         let mean = f64s(tensor("obs_norm.mean", Dtype::F64, &[IN])?);
         let var = f64s(tensor("obs_norm.var", Dtype::F64, &[IN])?);
-        if var.iter().any(|v| !(v.is_finite() && *v >= 0.0)) || mean.iter().any(|m| !m.is_finite())
-        {
-            return Err(bad(
-                "obs_norm statistics are not finite / non-negative".into()
-            ));
+        if var.iter().any(|v| !(v.is_finite() && *v >= 0.0)) || mean.iter().any(|m| !m.is_finite()) {
+            return Err(bad("obs_norm statistics are not finite / non-negative".into()));
         }
         let mut obs_rms = RunningMeanStd::<IN>::default();
         obs_rms.mean.copy_from_slice(&mean);
@@ -325,18 +260,14 @@ impl PolicyFile {
             eval_reward: num("eval_reward", get("eval_reward")?, &bad)?,
             source_revision: get("source_revision")?,
             seed: num("seed", get("seed")?, &bad)?,
-            warm_start_from: if warm == "none" {
-                None
-            } else {
-                Some(num("warm_start_from", warm, &bad)?)
-            },
+            warm_start_from: if warm == "none" { None } else { Some(num("warm_start_from", warm, &bad)?) },
             hyperparameters: get("hyperparameters")?,
         };
         let opt = if st.tensor("adam.actor.m").is_ok() {
             let na = [n_params(2 * ACT)];
             let nc = [n_params(1)];
-            let ret: [f64; 3] = serde_json::from_str(&get("ret_rms")?)
-                .map_err(|e| bad(format!("metadata `ret_rms`: {e}")))?;
+            let ret: [f64; 3] =
+                serde_json::from_str(&get("ret_rms")?).map_err(|e| bad(format!("metadata `ret_rms`: {e}")))?;
             Some(OptState {
                 actor_m: f32s(tensor("adam.actor.m", Dtype::F32, &na)?),
                 actor_v: f32s(tensor("adam.actor.v", Dtype::F32, &na)?),
@@ -348,14 +279,6 @@ impl PolicyFile {
         } else {
             None
         };
-        Ok(Self {
-            meta,
-            ac: ActorCritic {
-                actor,
-                critic,
-                obs_rms,
-            },
-            opt,
-        })
+        Ok(Self { meta, ac: ActorCritic { actor, critic, obs_rms }, opt })
     }
 }

@@ -77,11 +77,7 @@ impl<F: Float> Workspace<F> {
 
 /// A random orthogonal `rows x cols` matrix times `gain` (as `torch.nn.init.orthogonal_`).
 pub fn orthogonal<R: Rng>(rng: &mut R, rows: usize, cols: usize, gain: f64) -> Vec<f64> {
-    let (r, c) = if rows >= cols {
-        (rows, cols)
-    } else {
-        (cols, rows)
-    };
+    let (r, c) = if rows >= cols { (rows, cols) } else { (cols, rows) };
     let g = nalgebra::DMatrix::<f64>::from_fn(r, c, |_, _| rng.sample(StandardNormal));
     let qr = g.qr();
     let mut q = qr.q();
@@ -128,14 +124,7 @@ impl<F: Float> Mlp<F> {
 
     /// Converts the parameters to another float type.
     pub fn cast<G: Float>(&self) -> Mlp<G> {
-        Mlp {
-            out: self.out,
-            params: self
-                .params
-                .iter()
-                .map(|p| G::from_f64(p.to_f64()))
-                .collect(),
-        }
+        Mlp { out: self.out, params: self.params.iter().map(|p| G::from_f64(p.to_f64())).collect() }
     }
 
     /// Forward pass of `b` rows of `x` (`[b, 12]` row-major); the head output is in `ws.out`.
@@ -147,28 +136,12 @@ impl<F: Float> Mlp<F> {
         for h in &mut ws.h1[..b * HIDDEN] {
             *h = h.tanh_fast();
         }
-        dense(
-            &ws.h1,
-            b,
-            HIDDEN,
-            &p[W2..B2],
-            &p[B2..W3],
-            HIDDEN,
-            &mut ws.h2,
-        );
+        dense(&ws.h1, b, HIDDEN, &p[W2..B2], &p[B2..W3], HIDDEN, &mut ws.h2);
         for h in &mut ws.h2[..b * HIDDEN] {
             *h = h.tanh_fast();
         }
         let b3 = W3 + o * HIDDEN;
-        dense(
-            &ws.h2,
-            b,
-            HIDDEN,
-            &p[W3..b3],
-            &p[b3..b3 + o],
-            o,
-            &mut ws.out,
-        );
+        dense(&ws.h2, b, HIDDEN, &p[W3..b3], &p[b3..b3 + o], o, &mut ws.out);
     }
 
     /// Backward pass after [`Mlp::forward`] on the same `x`: `dout` is dLoss/d(head output)

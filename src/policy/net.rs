@@ -22,12 +22,7 @@ pub struct ActorCritic<F: Float> {
 
 impl<F: Float> ActorCritic<F> {
     /// Orthogonal initialisation (paper trick 1) with the given gains and zero biases.
-    pub fn orthogonal<R: Rng>(
-        rng: &mut R,
-        hidden_gain: f64,
-        actor_head: f64,
-        critic_head: f64,
-    ) -> Self {
+    pub fn orthogonal<R: Rng>(rng: &mut R, hidden_gain: f64, actor_head: f64, critic_head: f64) -> Self {
         Self {
             actor: Mlp::orthogonal(rng, 2 * ACT, hidden_gain, actor_head),
             critic: Mlp::orthogonal(rng, 1, hidden_gain, critic_head),
@@ -96,15 +91,7 @@ impl PolicyNet {
             row.iter_mut().for_each(|x| *x = it.next().unwrap_or(0.0));
         }
         b3.iter_mut().for_each(|x| *x = it.next().unwrap_or(0.0));
-        Self {
-            w1,
-            b1,
-            w2,
-            b2,
-            w3,
-            b3,
-            norm,
-        }
+        Self { w1, b1, w2, b2, w3, b3, norm }
     }
 
     /// Head output z (8 values) for a raw observation.

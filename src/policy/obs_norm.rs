@@ -18,11 +18,7 @@ pub struct RunningMeanStd<const N: usize> {
 
 impl<const N: usize> Default for RunningMeanStd<N> {
     fn default() -> Self {
-        Self {
-            mean: [0.0; N],
-            var: [1.0; N],
-            count: 1e-4,
-        }
+        Self { mean: [0.0; N], var: [1.0; N], count: 1e-4 }
     }
 }
 
@@ -76,20 +72,12 @@ pub struct ObsNorm {
 impl ObsNorm {
     /// The identity normaliser (mean 0, variance 1, no clip).
     pub fn identity() -> Self {
-        Self {
-            mean: [0.0; IN],
-            var: [1.0 - 1e-8; IN],
-            clip: f64::INFINITY,
-        }
+        Self { mean: [0.0; IN], var: [1.0 - 1e-8; IN], clip: f64::INFINITY }
     }
 
     /// Freezes running statistics.
     pub fn from_running(r: &RunningMeanStd<IN>, clip: f64) -> Self {
-        Self {
-            mean: r.mean,
-            var: r.var,
-            clip,
-        }
+        Self { mean: r.mean, var: r.var, clip }
     }
 
     /// Normalises one observation.
@@ -97,8 +85,7 @@ impl ObsNorm {
     pub fn apply(&self, s: &[f64; IN]) -> [f64; IN] {
         let mut o = [0.0; IN];
         for k in 0..IN {
-            o[k] =
-                ((s[k] - self.mean[k]) / (self.var[k] + 1e-8).sqrt()).clamp(-self.clip, self.clip);
+            o[k] = ((s[k] - self.mean[k]) / (self.var[k] + 1e-8).sqrt()).clamp(-self.clip, self.clip);
         }
         o
     }

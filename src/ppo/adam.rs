@@ -22,14 +22,7 @@ pub struct Adam<F: Float> {
 impl<F: Float> Adam<F> {
     /// Fresh state for `n` parameters.
     pub fn new(n: usize, eps: f64) -> Self {
-        Self {
-            m: vec![F::ZERO; n],
-            v: vec![F::ZERO; n],
-            t: 0,
-            beta1: 0.9,
-            beta2: 0.999,
-            eps,
-        }
+        Self { m: vec![F::ZERO; n], v: vec![F::ZERO; n], t: 0, beta1: 0.9, beta2: 0.999, eps }
     }
 
     /// One step `p -= lr * mhat / (sqrt(vhat) + eps)`.

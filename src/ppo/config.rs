@@ -146,12 +146,7 @@ impl Default for PpoConfig {
             random_start_fraction: 0.25,
             steps: 10_000_000,
             eval_every: 2,
-            warm_start: WarmStart {
-                enabled: true,
-                scratch_modes: vec![1, 16],
-                steps: 3_000_000,
-                lr: 1.5e-4,
-            },
+            warm_start: WarmStart { enabled: true, scratch_modes: vec![1, 16], steps: 3_000_000, lr: 1.5e-4 },
         }
     }
 }
@@ -173,10 +168,7 @@ impl PpoConfig {
     /// [`PpoError`] naming the file and the key.
     pub fn load(path: &Path) -> Result<Self, PpoError> {
         let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| PpoError::Read {
-            path: p.clone(),
-            source,
-        })?;
+        let text = std::fs::read_to_string(path).map_err(|source| PpoError::Read { path: p.clone(), source })?;
         Self::from_toml(&text, &p)
     }
 
@@ -185,10 +177,8 @@ impl PpoConfig {
     /// # Errors
     /// [`PpoError::Parse`] or [`PpoError::Invalid`].
     pub fn from_toml(text: &str, path: &str) -> Result<Self, PpoError> {
-        let c: Self = toml::from_str(text).map_err(|e| PpoError::Parse {
-            path: path.to_string(),
-            msg: e.to_string(),
-        })?;
+        let c: Self =
+            toml::from_str(text).map_err(|e| PpoError::Parse { path: path.to_string(), msg: e.to_string() })?;
         c.validate(path)?;
         Ok(c)
     }
@@ -198,13 +188,7 @@ impl PpoConfig {
     /// # Errors
     /// [`PpoError::Invalid`] for the first bad key.
     pub fn validate(&self, path: &str) -> Result<(), PpoError> {
-        let bad = |key: &'static str, reason: String| {
-            Err(PpoError::Invalid {
-                path: path.to_string(),
-                key,
-                reason,
-            })
-        };
+        let bad = |key: &'static str, reason: String| Err(PpoError::Invalid { path: path.to_string(), key, reason });
         let pos = |x: f64| x.is_finite() && x > 0.0;
         if self.n_envs == 0 {
             return bad("n_envs", "must be >= 1".into());
@@ -218,11 +202,7 @@ impl PpoConfig {
         if self.minibatch == 0 || self.batch() % self.minibatch != 0 {
             return bad(
                 "minibatch",
-                format!(
-                    "must divide n_envs * n_steps = {}, got {}",
-                    self.batch(),
-                    self.minibatch
-                ),
+                format!("must divide n_envs * n_steps = {}, got {}", self.batch(), self.minibatch),
             );
         }
         if !(self.clip > 0.0 && self.clip < 1.0) {
@@ -253,25 +233,15 @@ impl PpoConfig {
             }
         }
         if !(self.hover_concentration > 2.0 && self.hover_concentration.is_finite()) {
-            return bad(
-                "hover_concentration",
-                "must be > 2 (alpha, beta > 1)".into(),
-            );
+            return bad("hover_concentration", "must be > 2 (alpha, beta > 1)".into());
         }
         if self.steps == 0 || self.warm_start.steps == 0 {
             return bad("steps", "must be >= 1".into());
         }
         if self.warm_start.scratch_modes.is_empty()
-            || self
-                .warm_start
-                .scratch_modes
-                .iter()
-                .any(|k| !(1..=16).contains(k))
+            || self.warm_start.scratch_modes.iter().any(|k| !(1..=16).contains(k))
         {
-            return bad(
-                "warm_start.scratch_modes",
-                "must be a non-empty list of modes in 1..=16".into(),
-            );
+            return bad("warm_start.scratch_modes", "must be a non-empty list of modes in 1..=16".into());
         }
         if !(0.0..=1.0).contains(&self.random_start_fraction) {
             return bad("random_start_fraction", "must be in [0, 1]".into());
@@ -290,30 +260,19 @@ mod tests {
     #[test]
     fn shipped_config_parses_and_equals_the_default() {
         let text = include_str!("../../config/ppo.toml");
-        assert_eq!(
-            PpoConfig::from_toml(text, "config/ppo.toml").unwrap(),
-            PpoConfig::default()
-        );
+        assert_eq!(PpoConfig::from_toml(text, "config/ppo.toml").unwrap(), PpoConfig::default());
     }
 
     #[test]
     fn unknown_key_is_rejected_with_its_name() {
-        let text = format!(
-            "{}\nlearning_rate = 1.0\n",
-            include_str!("../../config/ppo.toml")
-        );
-        let e = PpoConfig::from_toml(&text, "x.toml")
-            .unwrap_err()
-            .to_string();
+        let text = format!("{}\nlearning_rate = 1.0\n", include_str!("../../config/ppo.toml"));
+        let e = PpoConfig::from_toml(&text, "x.toml").unwrap_err().to_string();
         assert!(e.contains("x.toml") && e.contains("learning_rate"), "{e}");
     }
 
     #[test]
     fn minibatch_that_does_not_divide_the_batch_is_rejected() {
-        let c = PpoConfig {
-            minibatch: 300,
-            ..PpoConfig::default()
-        };
+        let c = PpoConfig { minibatch: 300, ..PpoConfig::default() };
         let e = c.validate("y.toml").unwrap_err().to_string();
         assert!(e.contains("minibatch") && e.contains("2048"), "{e}");
     }

@@ -27,8 +27,7 @@ pub struct CurvePoint {
     pub value_loss: f64,
 }
 
-const HEADER: &str =
-    "steps,wall_s,mean_return,eval_nominal,lr,entropy,approx_kl,clip_frac,value_loss";
+const HEADER: &str = "steps,wall_s,mean_return,eval_nominal,lr,entropy,approx_kl,clip_frac,value_loss";
 
 /// Writes the CSV.
 ///
@@ -41,15 +40,7 @@ pub fn write_csv(path: &Path, pts: &[CurvePoint]) -> std::io::Result<()> {
         writeln!(
             f,
             "{},{:.2},{:.4},{:.4},{:.3e},{:.4},{:.5},{:.4},{:.5}",
-            p.steps,
-            p.wall_s,
-            p.mean_return,
-            p.eval_nominal,
-            p.lr,
-            p.entropy,
-            p.approx_kl,
-            p.clip_frac,
-            p.value_loss
+            p.steps, p.wall_s, p.mean_return, p.eval_nominal, p.lr, p.entropy, p.approx_kl, p.clip_frac, p.value_loss
         )?;
     }
     Ok(())
@@ -63,10 +54,7 @@ pub fn read_csv(path: &Path) -> Vec<CurvePoint> {
     text.lines()
         .skip(1)
         .filter_map(|l| {
-            let v: Vec<f64> = l
-                .split(',')
-                .map(|x| x.parse().ok())
-                .collect::<Option<_>>()?;
+            let v: Vec<f64> = l.split(',').map(|x| x.parse().ok()).collect::<Option<_>>()?;
             (v.len() == 9).then(|| CurvePoint {
                 steps: v[0] as u64,
                 wall_s: v[1],
@@ -90,10 +78,7 @@ pub fn plot_png(path: &Path, title: &str, runs: &[(String, &[CurvePoint])]) -> R
     let err = |e: &dyn std::fmt::Display| format!("plot {}: {e}", path.display());
     let root = BitMapBackend::new(path, (900, 560)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
-    let x_max = runs
-        .iter()
-        .flat_map(|(_, p)| p.iter().map(|q| q.steps as f64 / 1e6))
-        .fold(0.1, f64::max);
+    let x_max = runs.iter().flat_map(|(_, p)| p.iter().map(|q| q.steps as f64 / 1e6)).fold(0.1, f64::max);
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 22))
         .margin(12)
@@ -101,22 +86,13 @@ pub fn plot_png(path: &Path, title: &str, runs: &[(String, &[CurvePoint])]) -> R
         .y_label_area_size(55)
         .build_cartesian_2d(0.0..x_max, -200.0..200.0)
         .map_err(|e| err(&e))?;
-    chart
-        .configure_mesh()
-        .x_desc("training steps (millions)")
-        .y_desc("episode reward")
-        .draw()
-        .map_err(|e| err(&e))?;
+    chart.configure_mesh().x_desc("training steps (millions)").y_desc("episode reward").draw().map_err(|e| err(&e))?;
     for (i, (name, pts)) in runs.iter().enumerate() {
         let c = Palette99::pick(i).to_rgba();
-        let tr: Vec<(f64, f64)> = pts
-            .iter()
-            .map(|p| (p.steps as f64 / 1e6, p.mean_return.clamp(-200.0, 200.0)))
-            .collect();
-        let ev: Vec<(f64, f64)> = pts
-            .iter()
-            .map(|p| (p.steps as f64 / 1e6, p.eval_nominal.clamp(-200.0, 200.0)))
-            .collect();
+        let tr: Vec<(f64, f64)> =
+            pts.iter().map(|p| (p.steps as f64 / 1e6, p.mean_return.clamp(-200.0, 200.0))).collect();
+        let ev: Vec<(f64, f64)> =
+            pts.iter().map(|p| (p.steps as f64 / 1e6, p.eval_nominal.clamp(-200.0, 200.0))).collect();
         chart
             .draw_series(LineSeries::new(tr, c.mix(0.45)))
             .map_err(|e| err(&e))?

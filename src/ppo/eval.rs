@@ -40,12 +40,7 @@ pub fn random_starts(
     let mut c = *cfg;
     c.start = StartDist::default_random();
     let mut env = Env::new(c, seed);
-    let mut r = RandomStarts {
-        episodes: n,
-        crashes: 0,
-        mean_reward: 0.0,
-        min_reward: f64::INFINITY,
-    };
+    let mut r = RandomStarts { episodes: n, crashes: 0, mean_reward: 0.0, min_reward: f64::INFINITY };
     for _ in 0..n {
         let (ret, crashed) = run_episode(&mut env, &mut policy);
         r.crashes += crashed as usize;
@@ -61,36 +56,17 @@ pub fn fly(cfg: &EnvConfig, ctrl: &mut dyn Controller) -> FlightReport {
     let p = cfg.params;
     let r0 = cfg.reference.sample(0.0);
     let mut v = Vehicle::new(p, State::at_rest(r0.p), cfg.arms);
-    let fp = Footprint {
-        r_prop: p.r_prop,
-        hub_radius: p.hub_radius,
-    };
+    let fp = Footprint { r_prop: p.r_prop, hub_radius: p.hub_radius };
     let mut rec = MetricsRecorder::new(cfg.reward, World { channels: vec![] }, fp, 0.0);
     ctrl.reset();
     for k in 0..cfg.max_steps {
         let t = k as f64 * p.control_dt;
-        let m = Measurement {
-            t,
-            state: v.state,
-            arms: v.arms,
-            rotors: v.rotors,
-        };
-        let u = ctrl
-            .update(&m, &cfg.reference.sample(t))
-            .map(|x| x.clamp(0.0, p.n_max));
-        v.step_with(
-            &Command {
-                rotors: u,
-                arm_setpoints: cfg.arms,
-            },
-            |veh| {
-                rec.physics_step(veh);
-            },
-        );
-        let obs = observe(
-            &v.state,
-            &cfg.reference.sample((k + 1) as f64 * p.control_dt),
-        );
+        let m = Measurement { t, state: v.state, arms: v.arms, rotors: v.rotors };
+        let u = ctrl.update(&m, &cfg.reference.sample(t)).map(|x| x.clamp(0.0, p.n_max));
+        v.step_with(&Command { rotors: u, arm_setpoints: cfg.arms }, |veh| {
+            rec.physics_step(veh);
+        });
+        let obs = observe(&v.state, &cfg.reference.sample((k + 1) as f64 * p.control_dt));
         let (_, crashed) = rec.control_step(&obs, &u, k + 1 == cfg.max_steps);
         if crashed {
             break;

@@ -70,11 +70,7 @@ pub fn actor_loss_grad<F: Float>(
         let surr1 = ratio * a_i;
         let surr2 = ratio.clamp(1.0 - clip, 1.0 + clip) * a_i;
         // min(surr1, surr2): the gradient flows only through the unclipped branch.
-        let (obj, dobj_dlogp) = if surr1 <= surr2 {
-            (surr1, surr1)
-        } else {
-            (surr2, 0.0)
-        };
+        let (obj, dobj_dlogp) = if surr1 <= surr2 { (surr1, surr1) } else { (surr2, 0.0) };
         if surr2 < surr1 {
             st.clip_frac += inv_n;
         }
@@ -110,11 +106,7 @@ pub fn critic_loss_grad<F: Float>(v: &[F], targets: &[f64], dv: &mut [F]) -> f64
 
 /// Scales `g` so that its Euclidean norm is at most `max_norm`; returns the norm before clipping.
 pub fn clip_grad_norm<F: Float>(g: &mut [F], max_norm: f64) -> f64 {
-    let norm = g
-        .iter()
-        .map(|x| x.to_f64() * x.to_f64())
-        .sum::<f64>()
-        .sqrt();
+    let norm = g.iter().map(|x| x.to_f64() * x.to_f64()).sum::<f64>().sqrt();
     if norm > max_norm {
         let s = F::from_f64(max_norm / (norm + 1e-6));
         for x in g.iter_mut() {

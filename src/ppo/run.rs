@@ -101,8 +101,7 @@ pub fn policy_path(out: &Path, mode: usize) -> PathBuf {
     out.join(format!("mode{mode:02}.safetensors"))
 }
 fn ckpt_path(out: &Path, mode: usize) -> PathBuf {
-    out.join("checkpoints")
-        .join(format!("mode{mode:02}.ckpt.safetensors"))
+    out.join("checkpoints").join(format!("mode{mode:02}.ckpt.safetensors"))
 }
 /// Reward-curve CSV of a mode.
 pub fn curve_path(out: &Path, mode: usize) -> PathBuf {
@@ -128,15 +127,11 @@ fn deterministic(ac: &ActorCritic<Real>, cfg: &PpoConfig) -> PolicyNet {
 ///
 /// # Errors
 /// [`RunError`] for unwritable outputs or unreadable checkpoints.
-pub fn train_mode(
-    job: &ModeJob,
-    progress: &(dyn Fn(Progress) + Sync),
-) -> Result<ModeResult, RunError> {
+pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result<ModeResult, RunError> {
     let cfg = &job.cfg;
     let out = &job.out_dir;
     for d in [out.clone(), out.join("curves"), out.join("checkpoints")] {
-        std::fs::create_dir_all(&d)
-            .map_err(|e| RunError::Output(format!("cannot create {}: {e}", d.display())))?;
+        std::fs::create_dir_all(&d).map_err(|e| RunError::Output(format!("cannot create {}: {e}", d.display())))?;
     }
     let env_cfg = EnvConfig::for_mode(job.params, job.mode);
     let venv = SitlVecEnv::new(env_cfg, cfg.n_envs, cfg.n_random_envs(), job.seed);
@@ -146,28 +141,14 @@ pub fn train_mode(
         Init::WarmStart { from, .. } => Some(*from),
     };
     let schedule = match warm_from {
-        None => LrSchedule {
-            lr_actor: cfg.lr_actor,
-            lr_critic: cfg.lr_critic,
-            decay_steps: job.steps,
-        },
-        Some(_) => LrSchedule {
-            lr_actor: cfg.warm_start.lr,
-            lr_critic: cfg.warm_start.lr,
-            decay_steps: job.steps,
-        },
+        None => LrSchedule { lr_actor: cfg.lr_actor, lr_critic: cfg.lr_critic, decay_steps: job.steps },
+        Some(_) => LrSchedule { lr_actor: cfg.warm_start.lr, lr_critic: cfg.warm_start.lr, decay_steps: job.steps },
     };
     let ckpt = ckpt_path(out, job.mode);
     let mut curve: Vec<CurvePoint> = Vec::new();
     let mut tr = if job.resume && ckpt.exists() {
         let f = PolicyFile::load(&ckpt)?;
-        let mut tr = Trainer::from_agent(
-            cfg.clone(),
-            venv,
-            job.seed ^ f.meta.steps_trained,
-            f.ac.clone(),
-            schedule,
-        );
+        let mut tr = Trainer::from_agent(cfg.clone(), venv, job.seed ^ f.meta.steps_trained, f.ac.clone(), schedule);
         tr.steps_done = f.meta.steps_trained;
         if let Some(o) = f.opt {
             tr.adam_actor.m = o.actor_m;
@@ -190,20 +171,14 @@ pub fn train_mode(
                 t.schedule = schedule;
                 t
             }
-            Init::WarmStart { file, .. } => {
-                Trainer::from_agent(cfg.clone(), venv, job.seed, file.ac.clone(), schedule)
-            }
+            Init::WarmStart { file, .. } => Trainer::from_agent(cfg.clone(), venv, job.seed, file.ac.clone(), schedule),
         }
     };
     let meta = |steps: u64, reward: f64| PolicyMeta {
         mode: job.mode,
         arms: env_cfg.arms,
         n_max: job.params.n_max,
-        obs_clip: if cfg.obs_norm {
-            cfg.obs_clip
-        } else {
-            f64::INFINITY
-        },
+        obs_clip: if cfg.obs_norm { cfg.obs_clip } else { f64::INFINITY },
         steps_trained: steps,
         eval_reward: reward,
         source_revision: job.source_revision.clone(),
@@ -245,11 +220,7 @@ pub fn train_mode(
             });
         }
         if updates % 100 == 0 {
-            save_checkpoint(
-                &tr,
-                &ckpt,
-                meta(tr.steps_done, last_eval.unwrap_or(f64::NAN)),
-            )?;
+            save_checkpoint(&tr, &ckpt, meta(tr.steps_done, last_eval.unwrap_or(f64::NAN)))?;
             write_csv(&curve_path(out, job.mode), &curve)
                 .map_err(|e| RunError::Output(format!("curve of mode {}: {e}", job.mode)))?;
         }
@@ -263,11 +234,7 @@ pub fn train_mode(
             eval: last_eval,
         });
     }
-    save_checkpoint(
-        &tr,
-        &ckpt,
-        meta(tr.steps_done, last_eval.unwrap_or(f64::NAN)),
-    )?;
+    save_checkpoint(&tr, &ckpt, meta(tr.steps_done, last_eval.unwrap_or(f64::NAN)))?;
     // Pick the shipped policy.
     let mut cands = vec![tr.ac.clone()];
     cands.extend(best.into_iter().map(|(_, b)| b));
@@ -285,29 +252,19 @@ pub fn train_mode(
             pick = Some((safe, nom, rs, ac));
         }
     }
-    let (_, nominal, random, ac) =
-        pick.ok_or_else(|| RunError::Output("no candidate policy".into()))?;
+    let (_, nominal, random, ac) = pick.ok_or_else(|| RunError::Output("no candidate policy".into()))?;
     let file = policy_path(out, job.mode);
     let mut ac_out = ac;
     if !cfg.obs_norm {
         ac_out.obs_rms = Default::default();
         ac_out.obs_rms.var = [1.0 - 1e-8; 12];
     }
-    PolicyFile {
-        meta: meta(tr.steps_done, nominal),
-        ac: ac_out,
-        opt: None,
-    }
-    .save(&file)?;
+    PolicyFile { meta: meta(tr.steps_done, nominal), ac: ac_out, opt: None }.save(&file)?;
     write_csv(&curve_path(out, job.mode), &curve)
         .map_err(|e| RunError::Output(format!("curve of mode {}: {e}", job.mode)))?;
     let png = curve_path(out, job.mode).with_extension("png");
-    plot_png(
-        &png,
-        &format!("mode {} reward curve", job.mode),
-        &[(format!("mode {}", job.mode), &curve)],
-    )
-    .map_err(RunError::Output)?;
+    plot_png(&png, &format!("mode {} reward curve", job.mode), &[(format!("mode {}", job.mode), &curve)])
+        .map_err(RunError::Output)?;
     Ok(ModeResult {
         mode: job.mode,
         file,
@@ -319,11 +276,7 @@ pub fn train_mode(
     })
 }
 
-fn save_checkpoint<E: super::vec_env::VecEnv>(
-    tr: &Trainer<E>,
-    path: &Path,
-    meta: PolicyMeta,
-) -> Result<(), RunError> {
+fn save_checkpoint<E: super::vec_env::VecEnv>(tr: &Trainer<E>, path: &Path, meta: PolicyMeta) -> Result<(), RunError> {
     let opt = OptState {
         actor_m: tr.adam_actor.m.clone(),
         actor_v: tr.adam_actor.v.clone(),
@@ -332,10 +285,5 @@ fn save_checkpoint<E: super::vec_env::VecEnv>(
         adam_t: tr.adam_actor.t,
         ret_rms: [tr.ret_rms.mean[0], tr.ret_rms.var[0], tr.ret_rms.count],
     };
-    Ok(PolicyFile {
-        meta,
-        ac: tr.ac.clone(),
-        opt: Some(opt),
-    }
-    .save(path)?)
+    Ok(PolicyFile { meta, ac: tr.ac.clone(), opt: Some(opt) }.save(path)?)
 }

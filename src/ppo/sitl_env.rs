@@ -20,18 +20,9 @@ impl SitlVecEnv {
     pub fn new(cfg: EnvConfig, n: usize, n_random: usize, seed: u64) -> Self {
         let n_random = n_random.min(n);
         let mut parts = Vec::new();
-        let nominal = EnvConfig {
-            start: StartDist::Nominal,
-            ..cfg
-        };
-        let random = EnvConfig {
-            start: StartDist::default_random(),
-            ..cfg
-        };
-        for (c, k, s) in [
-            (nominal, n - n_random, seed),
-            (random, n_random, seed ^ 0x5eed),
-        ] {
+        let nominal = EnvConfig { start: StartDist::Nominal, ..cfg };
+        let random = EnvConfig { start: StartDist::default_random(), ..cfg };
+        for (c, k, s) in [(nominal, n - n_random, seed), (random, n_random, seed ^ 0x5eed)] {
             if k > 0 {
                 parts.push((BatchEnv::new(c, k, s), vec![BatchStep::default(); k]));
             }

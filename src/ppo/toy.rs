@@ -92,11 +92,7 @@ impl VecEnv for ToyEnv {
     fn step_all(&mut self, actions: &[[f64; ACT]], out: &mut [EnvStep]) {
         for i in 0..self.p.len() {
             let a = actions[i];
-            let acc = [
-                GAIN * (a[0] - a[1]),
-                GAIN * (a[2] - a[3]),
-                GAIN * ((a[0] + a[1] + a[2] + a[3]) / 4.0 - HOVER),
-            ];
+            let acc = [GAIN * (a[0] - a[1]), GAIN * (a[2] - a[3]), GAIN * ((a[0] + a[1] + a[2] + a[3]) / 4.0 - HOVER)];
             for d in 0..3 {
                 self.v[i][d] += acc[d] * DT;
                 self.p[i][d] += self.v[i][d] * DT;
@@ -114,12 +110,7 @@ impl VecEnv for ToyEnv {
                 Outcome::Running
             };
             self.ret[i] += r;
-            let mut s = EnvStep {
-                reward: r,
-                outcome,
-                obs: self.obs(i),
-                ..Default::default()
-            };
+            let mut s = EnvStep { reward: r, outcome, obs: self.obs(i), ..Default::default() };
             if outcome != Outcome::Running {
                 s.final_obs = s.obs;
                 s.episode_return = Some(self.ret[i]);

@@ -124,41 +124,21 @@ impl<E: VecEnv> Trainer<E> {
     /// n_max, used when `cfg.head_init` is `Hover`.
     pub fn new(cfg: PpoConfig, env: E, seed: u64, hover_mean: [f64; ACT]) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let mut ac = ActorCritic::<Real>::orthogonal(
-            &mut rng,
-            cfg.hidden_gain,
-            cfg.actor_head_gain,
-            cfg.critic_head_gain,
-        );
+        let mut ac =
+            ActorCritic::<Real>::orthogonal(&mut rng, cfg.hidden_gain, cfg.actor_head_gain, cfg.critic_head_gain);
         if cfg.head_init == HeadInit::Hover {
             ac.set_hover_head(hover_mean, cfg.hover_concentration);
         }
-        let schedule = LrSchedule {
-            lr_actor: cfg.lr_actor,
-            lr_critic: cfg.lr_critic,
-            decay_steps: cfg.steps,
-        };
+        let schedule = LrSchedule { lr_actor: cfg.lr_actor, lr_critic: cfg.lr_critic, decay_steps: cfg.steps };
         Self::with_agent(cfg, env, rng, ac, schedule)
     }
 
     /// A trainer continuing from given networks (warm start or resume) with a fresh optimiser.
-    pub fn from_agent(
-        cfg: PpoConfig,
-        env: E,
-        seed: u64,
-        ac: ActorCritic<Real>,
-        schedule: LrSchedule,
-    ) -> Self {
+    pub fn from_agent(cfg: PpoConfig, env: E, seed: u64, ac: ActorCritic<Real>, schedule: LrSchedule) -> Self {
         Self::with_agent(cfg, env, ChaCha8Rng::seed_from_u64(seed), ac, schedule)
     }
 
-    fn with_agent(
-        cfg: PpoConfig,
-        mut env: E,
-        rng: ChaCha8Rng,
-        ac: ActorCritic<Real>,
-        schedule: LrSchedule,
-    ) -> Self {
+    fn with_agent(cfg: PpoConfig, mut env: E, rng: ChaCha8Rng, ac: ActorCritic<Real>, schedule: LrSchedule) -> Self {
         let n = env.num_envs();
         assert_eq!(n, cfg.n_envs, "VecEnv size must equal n_envs");
         let t_len = cfg.n_steps;
@@ -230,8 +210,7 @@ impl<E: VecEnv> Trainer<E> {
 
     /// Mean undiscounted return of the last (up to) 20 finished episodes.
     pub fn mean_recent_return(&self) -> Option<f64> {
-        (self.recent_len > 0)
-            .then(|| self.recent[..self.recent_len].iter().sum::<f64>() / self.recent_len as f64)
+        (self.recent_len > 0).then(|| self.recent[..self.recent_len].iter().sum::<f64>() / self.recent_len as f64)
     }
 
     /// The current observation normaliser.
@@ -251,10 +230,7 @@ impl<E: VecEnv> Trainer<E> {
         let frac = self.schedule.frac(self.steps_done);
         let lr_a = self.schedule.lr_actor * frac;
         let lr_c = self.schedule.lr_critic * frac;
-        let mut stats = UpdateStats {
-            lr_actor: lr_a,
-            ..Default::default()
-        };
+        let mut stats = UpdateStats { lr_actor: lr_a, ..Default::default() };
         self.collect(&mut stats);
         self.advantages();
         self.learn(lr_a, lr_c, &mut stats);
@@ -272,11 +248,7 @@ impl<E: VecEnv> Trainer<E> {
             }
             let norm = self.obs_norm();
             for i in 0..n {
-                Self::normalise_into(
-                    &norm,
-                    &self.cur_obs[i],
-                    &mut self.roll_x[i * IN..(i + 1) * IN],
-                );
+                Self::normalise_into(&norm, &self.cur_obs[i], &mut self.roll_x[i * IN..(i + 1) * IN]);
             }
             let base = t * n;
             self.buf_obs[base * IN..(base + n) * IN].copy_from_slice(&self.roll_x);
@@ -322,11 +294,7 @@ impl<E: VecEnv> Trainer<E> {
                         stats.crashes += 1;
                     } else {
                         let j = self.trunc_idx.len();
-                        Self::normalise_into(
-                            &norm,
-                            &o.final_obs,
-                            &mut self.trunc_x[j * IN..(j + 1) * IN],
-                        );
+                        Self::normalise_into(&norm, &o.final_obs, &mut self.trunc_x[j * IN..(j + 1) * IN]);
                         self.trunc_idx.push(i);
                     }
                 }
@@ -339,9 +307,7 @@ impl<E: VecEnv> Trainer<E> {
             }
             if !self.trunc_idx.is_empty() {
                 let m = self.trunc_idx.len();
-                self.ac
-                    .critic
-                    .forward(&self.trunc_x, m, &mut self.ws_roll_c);
+                self.ac.critic.forward(&self.trunc_x, m, &mut self.ws_roll_c);
                 for (j, &i) in self.trunc_idx.iter().enumerate() {
                     self.buf_next[base + i] = self.ws_roll_c.out[j].to_f64();
                 }
@@ -350,11 +316,7 @@ impl<E: VecEnv> Trainer<E> {
         // Bootstrap values of the observations after the rollout.
         let norm = self.obs_norm();
         for i in 0..n {
-            Self::normalise_into(
-                &norm,
-                &self.cur_obs[i],
-                &mut self.roll_x[i * IN..(i + 1) * IN],
-            );
+            Self::normalise_into(&norm, &self.cur_obs[i], &mut self.roll_x[i * IN..(i + 1) * IN]);
         }
         self.ac.critic.forward(&self.roll_x, n, &mut self.ws_roll_c);
         for i in 0..n {
@@ -368,11 +330,7 @@ impl<E: VecEnv> Trainer<E> {
             for i in 0..n {
                 let k = t * n + i;
                 if self.buf_cont[k] {
-                    self.buf_next[k] = if t + 1 < tl {
-                        self.buf_val[k + n]
-                    } else {
-                        self.last_val[i]
-                    };
+                    self.buf_next[k] = if t + 1 < tl { self.buf_val[k + n] } else { self.last_val[i] };
                 }
             }
         }
@@ -384,15 +342,7 @@ impl<E: VecEnv> Trainer<E> {
                 self.g_n[t] = self.buf_next[k];
                 self.g_c[t] = self.buf_cont[k];
             }
-            gae(
-                &self.g_r,
-                &self.g_v,
-                &self.g_n,
-                &self.g_c,
-                self.cfg.gamma,
-                self.cfg.lambda,
-                &mut self.g_a,
-            );
+            gae(&self.g_r, &self.g_v, &self.g_n, &self.g_c, self.cfg.gamma, self.cfg.lambda, &mut self.g_a);
             for t in 0..tl {
                 let k = t * n + i;
                 self.buf_adv[k] = self.g_a[t];
@@ -423,8 +373,7 @@ impl<E: VecEnv> Trainer<E> {
             for chunk in 0..nb / mb {
                 for j in 0..mb {
                     let k = self.perm[chunk * mb + j];
-                    self.mb_x[j * IN..(j + 1) * IN]
-                        .copy_from_slice(&self.buf_obs[k * IN..(k + 1) * IN]);
+                    self.mb_x[j * IN..(j + 1) * IN].copy_from_slice(&self.buf_obs[k * IN..(k + 1) * IN]);
                     self.mb_act[j] = self.buf_act[k];
                     self.mb_logp[j] = self.buf_logp[k];
                     self.mb_adv[j] = self.buf_adv[k];
@@ -441,21 +390,15 @@ impl<E: VecEnv> Trainer<E> {
                     self.cfg.ent_coef,
                     &mut self.dz,
                 );
-                self.ac
-                    .actor
-                    .backward(&self.mb_x, mb, &mut self.ws_a, &self.dz, &mut self.grad_a);
+                self.ac.actor.backward(&self.mb_x, mb, &mut self.ws_a, &self.dz, &mut self.grad_a);
                 clip_grad_norm(&mut self.grad_a, self.cfg.max_grad_norm);
-                self.adam_actor
-                    .step(&mut self.ac.actor.params, &self.grad_a, lr_a);
+                self.adam_actor.step(&mut self.ac.actor.params, &self.grad_a, lr_a);
                 // Critic (eq. 21).
                 self.ac.critic.forward(&self.mb_x, mb, &mut self.ws_c);
                 let vl = critic_loss_grad(&self.ws_c.out, &self.mb_ret, &mut self.dv);
-                self.ac
-                    .critic
-                    .backward(&self.mb_x, mb, &mut self.ws_c, &self.dv, &mut self.grad_c);
+                self.ac.critic.backward(&self.mb_x, mb, &mut self.ws_c, &self.dv, &mut self.grad_c);
                 clip_grad_norm(&mut self.grad_c, self.cfg.max_grad_norm);
-                self.adam_critic
-                    .step(&mut self.ac.critic.params, &self.grad_c, lr_c);
+                self.adam_critic.step(&mut self.ac.critic.params, &self.grad_c, lr_c);
                 stats.actor.loss += st.loss;
                 stats.actor.entropy += st.entropy;
                 stats.actor.approx_kl += st.approx_kl;
@@ -474,12 +417,7 @@ impl<E: VecEnv> Trainer<E> {
 }
 
 /// Deterministic mean action of an f32 actor for one raw observation (used by quick evaluations).
-pub fn mean_action_of(
-    actor: &Mlp<Real>,
-    norm: &ObsNorm,
-    s: &[f64; IN],
-    ws: &mut Workspace<Real>,
-) -> [f64; ACT] {
+pub fn mean_action_of(actor: &Mlp<Real>, norm: &ObsNorm, s: &[f64; IN], ws: &mut Workspace<Real>) -> [f64; ACT] {
     let x = norm.apply(s);
     let mut xr = [0.0 as Real; IN];
     for k in 0..IN {

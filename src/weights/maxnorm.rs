@@ -54,13 +54,8 @@ use super::{clean, normalise, Weights, WeightsError, N_MODES};
 const CERT_TOL: f64 = 1e-9;
 
 /// Corners of the fundamental simplex `R`.
-const R_CORNERS: [[f64; 4]; 5] = [
-    [0.0, 0.0, 0.0, 0.0],
-    [0.5, 0.0, 0.0, 0.0],
-    [0.5, 0.5, 0.0, 0.0],
-    [0.5, 0.5, 0.5, 0.0],
-    [0.5, 0.5, 0.5, 0.5],
-];
+const R_CORNERS: [[f64; 4]; 5] =
+    [[0.0, 0.0, 0.0, 0.0], [0.5, 0.0, 0.0, 0.0], [0.5, 0.5, 0.0, 0.0], [0.5, 0.5, 0.5, 0.0], [0.5, 0.5, 0.5, 0.5]];
 
 /// The five linear inequalities `g(z) >= 0` defining `R`.
 fn r_constraints(z: &[f64; 4]) -> [f64; 5] {
@@ -89,12 +84,7 @@ fn meets_fundamental_simplex(b: &Basis) -> bool {
 /// The candidate bases for `z` in `R` (step 3 of the module doc).
 pub fn candidates() -> &'static [Basis] {
     static TABLE: OnceLock<Vec<Basis>> = OnceLock::new();
-    TABLE.get_or_init(|| {
-        all_bases()
-            .into_iter()
-            .filter(meets_fundamental_simplex)
-            .collect()
-    })
+    TABLE.get_or_init(|| all_bases().into_iter().filter(meets_fundamental_simplex).collect())
 }
 
 /// The per-cell candidate lists (step 4), built once on first use.
@@ -130,11 +120,7 @@ impl Reduction {
                 b -= 1;
             }
         }
-        Self {
-            z: perm.map(|i| w[i]),
-            perm,
-            flip,
-        }
+        Self { z: perm.map(|i| w[i]), perm, flip }
     }
 
     /// `map[r]` = original mode index of reduced corner `r`.
@@ -161,10 +147,7 @@ pub fn solve_normalised(u: &[f64; 4]) -> Weights {
     // 1 - z_1, z_1 - z_2, ..., z_4), so the bound test below can stop the scan early.
     let z = &red.z;
     let kuhn = [1.0 - z[0], z[0] - z[1], z[1] - z[2], z[2] - z[3], z[3]];
-    best.offer(
-        kuhn.iter().map(|x| x * x).sum(),
-        &scatter(&KUHN, &kuhn, &map),
-    );
+    best.offer(kuhn.iter().map(|x| x * x).sum(), &scatter(&KUHN, &kuhn, &map));
     for e in table.list(cell_of(&red.z)) {
         if f64::from(e.ub) < best.objective - STOP_SLACK {
             break;
@@ -216,10 +199,7 @@ mod tests {
         let n = candidates().len();
         let all = all_bases().len();
         let t = table();
-        let lens: Vec<usize> = (0..t.offsets.len() - 1)
-            .map(|c| t.list(c).len())
-            .filter(|&l| l > 0)
-            .collect();
+        let lens: Vec<usize> = (0..t.offsets.len() - 1).map(|c| t.list(c).len()).filter(|&l| l > 0).collect();
         eprintln!(
             "candidates {n} of {all} nonsingular bases; cells {} total entries {} max {}",
             lens.len(),

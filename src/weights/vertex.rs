@@ -8,12 +8,7 @@ pub const RANGE_TOL: f64 = 1e-9;
 /// Bits of mode `k = index + 1`: `bits[i]` is 1 when arm `i + 1` is at `l_max` (Table IV:
 /// the index is `L1 L2 L3 L4` in binary, `L1` most significant).
 pub const fn mode_bits(index: usize) -> [u8; 4] {
-    [
-        ((index >> 3) & 1) as u8,
-        ((index >> 2) & 1) as u8,
-        ((index >> 1) & 1) as u8,
-        (index & 1) as u8,
-    ]
+    [((index >> 3) & 1) as u8, ((index >> 2) & 1) as u8, ((index >> 1) & 1) as u8, (index & 1) as u8]
 }
 
 const fn vertices() -> [[f64; 4]; N_MODES] {
@@ -36,10 +31,7 @@ pub const VERTICES: [[f64; 4]; N_MODES] = vertices();
 
 /// Mode index (0-based) of a corner given as bits (`bits[0]` = arm 1).
 pub const fn mode_index(bits: [u8; 4]) -> usize {
-    ((bits[0] as usize) << 3)
-        | ((bits[1] as usize) << 2)
-        | ((bits[2] as usize) << 1)
-        | bits[3] as usize
+    ((bits[0] as usize) << 3) | ((bits[1] as usize) << 2) | ((bits[2] as usize) << 1) | bits[3] as usize
 }
 
 /// Arm lengths (m) of mode `index + 1`.
@@ -61,19 +53,11 @@ pub fn normalise(l: &[f64; 4], l_min: f64, l_max: f64) -> Result<[f64; 4], Weigh
     let mut u = [0.0; 4];
     for (i, (&li, ui)) in l.iter().zip(u.iter_mut()).enumerate() {
         if !li.is_finite() {
-            return Err(WeightsError::NotFinite {
-                arm: i + 1,
-                value: li,
-            });
+            return Err(WeightsError::NotFinite { arm: i + 1, value: li });
         }
         let x = (li - l_min) / span;
         if !(-RANGE_TOL..=1.0 + RANGE_TOL).contains(&x) {
-            return Err(WeightsError::OutOfRange {
-                arm: i + 1,
-                value: li,
-                l_min,
-                l_max,
-            });
+            return Err(WeightsError::OutOfRange { arm: i + 1, value: li, l_min, l_max });
         }
         *ui = x.clamp(0.0, 1.0);
     }
@@ -105,17 +89,11 @@ mod tests {
 
     #[test]
     fn lengths_outside_the_box_or_nan_are_errors() {
-        assert!(matches!(
-            normalise(&[0.26, 0.2, 0.2, 0.2], 0.15, 0.25),
-            Err(WeightsError::OutOfRange { arm: 1, .. })
-        ));
+        assert!(matches!(normalise(&[0.26, 0.2, 0.2, 0.2], 0.15, 0.25), Err(WeightsError::OutOfRange { arm: 1, .. })));
         assert!(matches!(
             normalise(&[0.2, 0.2, f64::NAN, 0.2], 0.15, 0.25),
             Err(WeightsError::NotFinite { arm: 3, .. })
         ));
-        assert!(matches!(
-            normalise(&[0.2; 4], 0.25, 0.15),
-            Err(WeightsError::BadRange { .. })
-        ));
+        assert!(matches!(normalise(&[0.2; 4], 0.25, 0.15), Err(WeightsError::BadRange { .. })));
     }
 }
