@@ -1,16 +1,80 @@
-//! Builds a controller from its name (`pid`, ...), the names used by `--controller` and TOML.
-use anyhow::{bail, Result};
+//! Builds a controller from its name, the names used by `--controller`, `--compare` and the
+//! service's TOML:
+//!
+//! | name | controller |
+//! |---|---|
+//! | `pid` | the geometry-aware cascaded PID of the simulator crate |
+//! | `single:K` | the mode-K policy alone (`single:1` is the paper's "RL" baseline) |
+//! | `ccdrl` | cc-DRL (Algorithm 3) with the default blend ([`ControllerOpts::blend`]) |
+//! | `maxnorm`, `simplex`, `multilinear`, `nearest`, `slsqp` | cc-DRL with that blend method |
+use crate::policy::blend::{mode_file, CcDrl};
+use crate::policy::controller::Policy;
+use crate::weights::BlendMethod;
+use anyhow::{bail, Context, Result};
 use ccdrl_sitl::controller::Controller;
 use ccdrl_sitl::pid::{GeometricPid, PidGains};
 use ccdrl_sitl::VehicleParams;
+use std::path::PathBuf;
+
+/// Where the shipped policies are, relative to the repository root.
+pub const DEFAULT_POLICIES: &str = "config/policies";
+
+/// The blend `ccdrl` means unless configured otherwise. Chosen on `morph_sweep.toml` by the
+/// largest rotor-command step between ticks and the reward (README, "Weight switching").
+pub const DEFAULT_BLEND: BlendMethod = BlendMethod::Simplex;
+
+/// What a controller name needs besides the vehicle.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerOpts {
+    /// Directory holding `mode01.safetensors` .. `mode16.safetensors`.
+    pub policies: PathBuf,
+    /// The blend method of `ccdrl`.
+    pub blend: BlendMethod,
+}
+
+impl Default for ControllerOpts {
+    fn default() -> Self {
+        Self { policies: PathBuf::from(DEFAULT_POLICIES), blend: DEFAULT_BLEND }
+    }
+}
+
+/// The controller names `--compare` flies, in table order.
+pub fn compare_names() -> Vec<String> {
+    let mut v = vec!["ccdrl".to_string(), "single:1".to_string(), "pid".to_string()];
+    v.extend(BlendMethod::ALL.iter().map(|m| m.name().to_string()));
+    v
+}
+
+/// Every accepted name pattern, for error messages.
+const KNOWN: &str = "pid, single:K (K = 1..16), ccdrl, maxnorm, simplex, multilinear, nearest, slsqp";
 
 /// The controller named `spec` for vehicle `params`.
 ///
 /// # Errors
-/// An unknown name, or a controller whose files cannot be loaded.
-pub fn build(spec: &str, params: &VehicleParams) -> Result<Box<dyn Controller>> {
-    match spec {
-        "pid" => Ok(Box::new(GeometricPid::new(*params, PidGains::default()))),
-        other => bail!("unknown controller `{other}`; known: pid"),
+/// An unknown name, or policy files that are missing, corrupt or do not match the vehicle.
+pub fn build(spec: &str, params: &VehicleParams, opts: &ControllerOpts) -> Result<Box<dyn Controller>> {
+    if spec == "pid" {
+        return Ok(Box::new(GeometricPid::new(*params, PidGains::default())));
     }
+    if let Some(k) = spec.strip_prefix("single:") {
+        let k: usize = match k.parse() {
+            Ok(k) if (1..=16).contains(&k) => k,
+            _ => bail!("controller `{spec}`: the mode after `single:` must be 1..16"),
+        };
+        let file = mode_file(&opts.policies, k);
+        let p = Policy::load(&file).with_context(|| format!("controller `{spec}`"))?;
+        if p.meta.mode != k {
+            bail!("controller `{spec}`: {} holds mode {}", file.display(), p.meta.mode);
+        }
+        return Ok(Box::new(p));
+    }
+    let method = match spec {
+        "ccdrl" => opts.blend,
+        other => match other.parse::<BlendMethod>() {
+            Ok(m) => m,
+            Err(_) => bail!("unknown controller `{spec}`; known: {KNOWN}"),
+        },
+    };
+    let c = CcDrl::load(&opts.policies, params, method).with_context(|| format!("controller `{spec}`"))?;
+    Ok(Box::new(c.named(spec)))
 }

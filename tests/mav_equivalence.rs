@@ -12,7 +12,8 @@ use ccdrl::sitl::VehicleParams;
 use common::*;
 
 fn in_process(p: &VehicleParams, m: &ccdrl::sitl::mission::Mission, quantise: bool) -> ccdrl::flight::FlightResult {
-    let mut pilot = Pilot::new(*p, m.reference, m.arms.clone(), ccdrl::controllers::build("pid", p).unwrap());
+    let mut pilot =
+        Pilot::new(*p, m.reference, m.arms.clone(), ccdrl::controllers::build("pid", p, &Default::default()).unwrap());
     fly(m, p, &mut pilot, FlyOptions { quantise })
 }
 

@@ -30,3 +30,36 @@ pub fn parse_four(s: &str) -> Result<[f64; 4], String> {
     }
     Ok(arr)
 }
+
+/// Which controller, and where its policies are.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ControllerArgs {
+    /// Controller: pid, single:K (K = 1..16), ccdrl, or a blend method (maxnorm, simplex,
+    /// multilinear, nearest, slsqp) for cc-DRL with that blend.
+    #[arg(long, default_value = "ccdrl")]
+    pub controller: String,
+    /// Directory of the 16 mode policies (mode01.safetensors .. mode16.safetensors).
+    #[arg(long, default_value = crate::controllers::DEFAULT_POLICIES)]
+    pub policies: PathBuf,
+    /// Blend method of `ccdrl` (default: the project's chosen default, see README).
+    #[arg(long)]
+    pub blend: Option<crate::weights::BlendMethod>,
+}
+
+impl ControllerArgs {
+    /// The options `controllers::build` takes.
+    pub fn opts(&self) -> crate::controllers::ControllerOpts {
+        crate::controllers::ControllerOpts {
+            policies: self.policies.clone(),
+            blend: self.blend.unwrap_or(crate::controllers::DEFAULT_BLEND),
+        }
+    }
+
+    /// Builds the named controller.
+    pub fn build(
+        &self,
+        params: &ccdrl_sitl::VehicleParams,
+    ) -> anyhow::Result<Box<dyn ccdrl_sitl::controller::Controller>> {
+        crate::controllers::build(&self.controller, params, &self.opts())
+    }
+}

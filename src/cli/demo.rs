@@ -33,9 +33,8 @@ pub struct Args {
     /// Output folder for CSV, .tlog and plots.
     #[arg(long, default_value = "out/demo")]
     pub out: PathBuf,
-    /// Controller.
-    #[arg(long, default_value = "pid")]
-    pub controller: String,
+    #[command(flatten)]
+    pub ctl: super::common::ControllerArgs,
     /// Run the simulator in real time instead of lockstep (takes the mission's duration).
     #[arg(long)]
     pub realtime: bool,
@@ -47,7 +46,7 @@ pub fn run(a: Args) -> Result<()> {
     let params = a.vehicle.load()?;
     let mission = crate::missions::load_mission(&a.mission, &params)?;
     let plan = crate::missions::plan_arms(&mission, &params)?;
-    let controller = crate::controllers::build(&a.controller, &params)?;
+    let controller = a.ctl.build(&params)?;
     let name = controller.name();
     let pilot = Pilot::new(params, mission.reference, plan.clone(), controller);
     let vehicle = start_vehicle(&mission, &pilot, &params);
@@ -71,7 +70,8 @@ pub fn run(a: Args) -> Result<()> {
 
         let mut sp = ServicePlan::new(params, mission.clone(), sitl_addr, PeerMode::Fixed(gcs.local_addr()?));
         sp.plan = plan.clone();
-        sp.controller = a.controller.clone();
+        sp.controller = a.ctl.controller.clone();
+        sp.controller_opts = a.ctl.opts();
         sp.lockstep = !a.realtime;
         sp.tlog = Some(a.out.join("service.tlog"));
         sp.csv = Some(a.out.join("service.csv"));

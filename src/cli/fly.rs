@@ -1,22 +1,28 @@
-//! `ccdrl fly <mission.toml> --controller NAME`: flies a mission in-process, prints the flight
-//! metrics (or `--json`), and writes the per-step CSV into `--out`.
-use super::common::VehicleArgs;
-use crate::flight::{fly, write_csv, FlyOptions, Pilot};
+//! `ccdrl fly <mission.toml> --controller NAME | --compare`: flies a mission in-process with one
+//! controller or with every controller, prints the flight metrics (or `--json`), and writes the
+//! per-step CSVs and the plots into `--out`.
+use super::common::{ControllerArgs, VehicleArgs};
+use crate::flight::plots::{max_command_step, write_all};
+use crate::flight::{fly, write_csv, FlightResult, FlyOptions, Pilot};
 use anyhow::{Context, Result};
 use ccdrl_sitl::metrics::FlightReport;
-use std::path::PathBuf;
+use ccdrl_sitl::mission::Mission;
+use ccdrl_sitl::VehicleParams;
+use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Mission file (config/missions/*.toml).
     pub mission: PathBuf,
-    /// Controller: pid.
-    #[arg(long, default_value = "pid")]
-    pub controller: String,
-    /// Output folder for the per-step CSV.
+    #[command(flatten)]
+    pub ctl: ControllerArgs,
+    /// Fly every controller (ccdrl, single:1, pid and each blend method) on the same mission.
+    #[arg(long)]
+    pub compare: bool,
+    /// Output folder for the per-step CSVs and the plots.
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
-    /// Print the metrics as one JSON object instead of a table.
+    /// Print the metrics as JSON (keyed by controller name with `--compare`).
     #[arg(long)]
     pub json: bool,
     /// Quantise state and commands to f32 as on MAVLink.
@@ -41,22 +47,98 @@ pub fn metrics_table(name: &str, r: &FlightReport) -> String {
     s
 }
 
+/// One controller's flight of the comparison.
+pub struct Flown {
+    /// Controller name.
+    pub name: String,
+    /// The flight.
+    pub result: FlightResult,
+}
+
+/// The comparison as a markdown table, one row per controller, every metric of MODEL.md plus
+/// the largest rotor-command step between ticks.
+pub fn compare_table(flights: &[Flown]) -> String {
+    let mut s = String::from(
+        "| controller | reward | RMSE (m) | max error (m) | P1 | P2 | P3 | P4 | crashed | passes | collisions | min clearance (m) | flown (s) | max cmd step (rad/s) |\n",
+    );
+    s += "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    for f in flights {
+        let r = &f.result.report;
+        s += &format!(
+            "| {} | {:.2} | {:.4} | {:.4} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {} | {} | {:.1} | {:.1} |\n",
+            f.name,
+            r.reward,
+            r.rmse,
+            r.max_error,
+            r.power[0],
+            r.power[1],
+            r.power[2],
+            r.power[3],
+            if r.crashed { "yes" } else { "no" },
+            r.channel_passes,
+            r.collisions,
+            r.min_clearance.map_or("-".to_string(), |c| format!("{c:.4}")),
+            r.duration,
+            max_command_step(&f.result.log),
+        );
+    }
+    s
+}
+
+/// Flies `mission` with the controller `name`.
+///
+/// # Errors
+/// A controller that cannot be built.
+pub fn fly_one(
+    mission: &Mission,
+    params: &VehicleParams,
+    ctl: &ControllerArgs,
+    name: &str,
+    quantise: bool,
+) -> Result<Flown> {
+    let c = crate::controllers::build(name, params, &ctl.opts())?;
+    let plan = crate::missions::plan_arms(mission, params)?;
+    let name = c.name();
+    let mut pilot = Pilot::new(*params, mission.reference, plan, c);
+    let result = fly(mission, params, &mut pilot, FlyOptions { quantise });
+    Ok(Flown { name, result })
+}
+
+fn csv_name(out: &Path, mission: &Mission, name: &str) -> PathBuf {
+    out.join(format!("{}_{}.csv", mission.name, name.replace(':', "")))
+}
+
 pub fn run(a: Args) -> Result<()> {
     let params = a.vehicle.load()?;
     let mission = crate::missions::load_mission(&a.mission, &params)?;
-    let plan = crate::missions::plan_arms(&mission, &params)?;
-    let controller = crate::controllers::build(&a.controller, &params)?;
-    let name = controller.name();
-    let mut pilot = Pilot::new(params, mission.reference, plan, controller);
-    let res = fly(&mission, &params, &mut pilot, FlyOptions { quantise: a.quantise });
+    let names = if a.compare { crate::controllers::compare_names() } else { vec![a.ctl.controller.clone()] };
+    let flights =
+        names.iter().map(|n| fly_one(&mission, &params, &a.ctl, n, a.quantise)).collect::<Result<Vec<_>>>()?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    let csv = a.out.join(format!("{}_{}.csv", mission.name, name.replace(':', "")));
-    write_csv(&csv, &res.log).with_context(|| format!("writing {}", csv.display()))?;
+    for f in &flights {
+        let csv = csv_name(&a.out, &mission, &f.name);
+        write_csv(&csv, &f.result.log).with_context(|| format!("writing {}", csv.display()))?;
+    }
+    let logs: Vec<_> = flights.iter().map(|f| (f.name.as_str(), f.result.log.as_slice())).collect();
+    let plots = write_all(&a.out, &mission.name, &mission, &logs)?;
     if a.json {
-        println!("{}", serde_json::to_string(&res.report)?);
+        if a.compare {
+            let m: serde_json::Map<String, serde_json::Value> = flights
+                .iter()
+                .map(|f| Ok((f.name.clone(), serde_json::to_value(&f.result.report)?)))
+                .collect::<Result<_>>()?;
+            println!("{}", serde_json::Value::Object(m));
+        } else {
+            println!("{}", serde_json::to_string(&flights[0].result.report)?);
+        }
+    } else if a.compare {
+        println!("mission {} ({:.0} s)\n", mission.name, mission.duration);
+        print!("{}", compare_table(&flights));
     } else {
-        print!("{}", metrics_table(&name, &res.report));
-        eprintln!("per-step log: {}", csv.display());
+        print!("{}", metrics_table(&flights[0].name, &flights[0].result.report));
+    }
+    if !a.json {
+        eprintln!("per-step logs and {} plots in {}", plots.len(), a.out.display());
     }
     Ok(())
 }

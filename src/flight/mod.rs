@@ -2,6 +2,7 @@
 //! service, and the in-process flight loop with its log.
 pub mod log;
 pub mod pilot;
+pub mod plots;
 pub mod run;
 
 pub use log::{write_csv, LogRow};

@@ -7,8 +7,10 @@
 //! - [`obs_norm`]: running mean/variance and the frozen normaliser.
 //! - [`net`]: the actor-critic pair and the f64 inference network.
 //! - [`file`]: safetensors policy files and checkpoints.
+//! - [`blend`]: [`blend::CcDrl`], the cc-DRL controller (Algorithm 3).
 //! - [`controller`]: [`controller::Policy`], a trained mode policy as a `Controller`.
 pub mod beta;
+pub mod blend;
 pub mod controller;
 pub mod file;
 pub mod float;

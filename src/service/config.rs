@@ -167,13 +167,24 @@ impl Default for LogConfig {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerConfig {
-    /// A name `ccdrl::controllers::build` knows (`pid`, ...).
+    /// A name `ccdrl::controllers::build` knows (`pid`, `ccdrl`, `single:K`, ...).
     pub kind: String,
+    /// Directory of the 16 mode policy files (relative to this file).
+    pub policies: PathBuf,
+    /// Blend method of `ccdrl` (`maxnorm`, `simplex`, `multilinear`, `nearest`, `slsqp`).
+    pub blend: crate::weights::BlendMethod,
 }
 
 impl Default for ControllerConfig {
     fn default() -> Self {
-        ControllerConfig { kind: "pid".into() }
+        ControllerConfig { kind: "pid".into(), policies: "policies".into(), blend: crate::controllers::DEFAULT_BLEND }
+    }
+}
+
+impl ControllerConfig {
+    /// The options `controllers::build` takes.
+    pub fn opts(&self) -> crate::controllers::ControllerOpts {
+        crate::controllers::ControllerOpts { policies: self.policies.clone(), blend: self.blend }
     }
 }
 
@@ -233,6 +244,7 @@ impl ServiceConfig {
         };
         rel(&mut c.mission);
         rel(&mut c.vehicle);
+        rel(&mut c.controller.policies);
         if let Some(s) = &mut c.signing {
             rel(&mut s.key_file);
         }

@@ -67,6 +67,8 @@ pub struct ControlSetup {
     pub plan: ArmPlan,
     /// The configured controller (`controllers::build` name).
     pub controller: String,
+    /// Its policies and blend.
+    pub controller_opts: crate::controllers::ControllerOpts,
     /// Lockstep simulator.
     pub lockstep: bool,
     /// Start the mission on the first valid state.
@@ -451,7 +453,8 @@ impl Control {
                     return Err("the mission is already running".into());
                 }
                 let kind = if self.tun.borrow().force_pid { "pid".to_string() } else { self.setup.controller.clone() };
-                let controller = crate::controllers::build(&kind, &self.setup.params).map_err(|e| e.to_string())?;
+                let controller = crate::controllers::build(&kind, &self.setup.params, &self.setup.controller_opts)
+                    .map_err(|e| e.to_string())?;
                 let name = controller.name();
                 let mut pilot =
                     Pilot::new(self.setup.params, self.setup.mission.reference, self.setup.plan.clone(), controller);

@@ -55,6 +55,8 @@ pub struct ServicePlan {
     pub plan: ArmPlan,
     /// Controller name.
     pub controller: String,
+    /// Where its policies are and its blend.
+    pub controller_opts: crate::controllers::ControllerOpts,
     /// Lockstep simulator.
     pub lockstep: bool,
     /// Start without MISSION_START.
@@ -86,7 +88,8 @@ impl ServicePlan {
         let mission =
             crate::missions::load_mission(&c.mission, &params).map_err(|e| bad("mission", format!("{e:#}")))?;
         let plan = crate::missions::plan_arms(&mission, &params).map_err(|e| bad("mission", format!("{e:#}")))?;
-        crate::controllers::build(&c.controller.kind, &params).map_err(|e| bad("controller.kind", format!("{e:#}")))?;
+        crate::controllers::build(&c.controller.kind, &params, &c.controller.opts())
+            .map_err(|e| bad("controller.kind", format!("{e:#}")))?;
         let mut table = ParamTable::new(params::SERVICE_PARAMS);
         for (key, id, v) in [
             ("failsafe.state_timeout", params::STATE_TMO, c.failsafe.state_timeout),
@@ -104,6 +107,7 @@ impl ServicePlan {
             mission,
             plan,
             controller: c.controller.kind.clone(),
+            controller_opts: c.controller.opts(),
             lockstep: c.sim.lockstep,
             autostart: c.autostart,
             vehicle_peer: c.sim.address,
@@ -127,6 +131,7 @@ impl ServicePlan {
             mission,
             plan,
             controller: "pid".into(),
+            controller_opts: crate::controllers::ControllerOpts::default(),
             lockstep: true,
             autostart: false,
             vehicle_peer,
@@ -213,6 +218,7 @@ pub async fn run_service(
         mission: plan.mission.clone(),
         plan: plan.plan.clone(),
         controller: plan.controller.clone(),
+        controller_opts: plan.controller_opts.clone(),
         lockstep: plan.lockstep,
         autostart: plan.autostart,
     };

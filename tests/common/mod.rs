@@ -127,7 +127,12 @@ pub fn figure8(p: &VehicleParams) -> Mission {
 
 /// The SITL config for `mission`, starting where the in-process flight starts.
 pub fn sitl_config(p: &VehicleParams, mission: &Mission) -> SitlConfig {
-    let pilot = Pilot::new(*p, mission.reference, mission.arms.clone(), ccdrl::controllers::build("pid", p).unwrap());
+    let pilot = Pilot::new(
+        *p,
+        mission.reference,
+        mission.arms.clone(),
+        ccdrl::controllers::build("pid", p, &Default::default()).unwrap(),
+    );
     SitlConfig::new(mission.clone(), start_vehicle(mission, &pilot, p))
 }
 

@@ -1,0 +1,166 @@
+//! The cc-DRL controller (paper Algorithm 3): the 16 mode policies blended online with convex
+//! weights of the *measured* arm lengths.
+//!
+//! Per tick: `chi = weights(l)` (Algorithm 2, recomputed only when `l` changes, as in lines 3-6
+//! of Algorithm 3), then `u = sum_{chi_i != 0} chi_i * a_mean,i(s) * n_max` (lines 8-16). Only the
+//! modes with nonzero weight are evaluated: at most 5 for `maxnorm`/`simplex`/`slsqp`, 1 for
+//! `nearest`, up to 16 for `multilinear`. Allocation-free per tick.
+use super::controller::Policy;
+use super::file::PolicyError;
+use crate::weights::{BlendMethod, Weights, N_MODES};
+use ccdrl_sitl::controller::{Controller, Measurement};
+use ccdrl_sitl::observation::observe;
+use ccdrl_sitl::trajectory::RefPoint;
+use ccdrl_sitl::VehicleParams;
+use std::path::{Path, PathBuf};
+
+/// Why a set of mode policies cannot make a cc-DRL controller.
+#[derive(Debug, thiserror::Error)]
+pub enum BlendError {
+    /// A policy file failed to load.
+    #[error(transparent)]
+    Policy(#[from] PolicyError),
+    /// A file holds a different mode or arm lengths than its name and the vehicle say.
+    #[error("{file}: {why}")]
+    Mismatch {
+        /// The policy file.
+        file: PathBuf,
+        /// What does not match.
+        why: String,
+    },
+}
+
+/// The file of mode `k` in a policy directory: `modeKK.safetensors`.
+pub fn mode_file(dir: &Path, k: usize) -> PathBuf {
+    dir.join(format!("mode{k:02}.safetensors"))
+}
+
+/// cc-DRL: 16 mode policies and a blend method.
+#[derive(Clone, Debug)]
+pub struct CcDrl {
+    modes: Vec<Policy>,
+    method: BlendMethod,
+    name: String,
+    l_min: f64,
+    l_max: f64,
+    n_max: f64,
+    /// Arm lengths the cached weights are for (NaN: none yet).
+    last_l: [f64; 4],
+    chi: Weights,
+}
+
+impl CcDrl {
+    /// Loads `mode01.safetensors` .. `mode16.safetensors` from `dir` and checks that each file's
+    /// mode and arm lengths are those of Table IV for `params` (within 1e-9 m).
+    ///
+    /// # Errors
+    /// [`BlendError`] naming the first file that is missing, corrupt or mismatched.
+    pub fn load(dir: &Path, params: &VehicleParams, method: BlendMethod) -> Result<Self, BlendError> {
+        let mut modes = Vec::with_capacity(N_MODES);
+        for k in 1..=N_MODES {
+            let file = mode_file(dir, k);
+            let p = Policy::load(&file)?;
+            let want = params.mode_arms(k);
+            let bad = |why: String| BlendError::Mismatch { file: file.clone(), why };
+            if p.meta.mode != k {
+                return Err(bad(format!("holds mode {}, expected mode {k}", p.meta.mode)));
+            }
+            if p.meta.arms.iter().zip(&want).any(|(a, b)| (a - b).abs() > 1e-9) {
+                return Err(bad(format!(
+                    "arm lengths {:?} m, but mode {k} of this vehicle is {want:?} m",
+                    p.meta.arms
+                )));
+            }
+            if (p.meta.n_max - params.n_max).abs() > 1e-9 {
+                return Err(bad(format!("n_max {} rad/s, but the vehicle's is {} rad/s", p.meta.n_max, params.n_max)));
+            }
+            modes.push(p);
+        }
+        Ok(Self::new(modes, params, method))
+    }
+
+    /// From 16 loaded policies in mode order.
+    ///
+    /// # Panics
+    /// If `modes.len() != 16`.
+    pub fn new(modes: Vec<Policy>, params: &VehicleParams, method: BlendMethod) -> Self {
+        assert_eq!(modes.len(), N_MODES, "cc-DRL needs the 16 mode policies");
+        Self {
+            modes,
+            method,
+            name: "ccdrl".into(),
+            l_min: params.l_min,
+            l_max: params.l_max,
+            n_max: params.n_max,
+            last_l: [f64::NAN; 4],
+            chi: [0.0; N_MODES],
+        }
+    }
+
+    /// Renames the controller (tables and logs), e.g. to the blend method's name.
+    pub fn named(mut self, name: impl Into<String>) -> Self {
+        self.name = name.into();
+        self
+    }
+
+    /// The blend method.
+    pub fn method(&self) -> BlendMethod {
+        self.method
+    }
+
+    /// The weights in use (those of the last tick's arm lengths).
+    pub fn weights(&self) -> &Weights {
+        &self.chi
+    }
+
+    /// Updates the cached weights for measured arm lengths `l` (Algorithm 3, lines 3-6).
+    /// Lengths are clamped into `[l_min, l_max]`: the wire's f32 rounding and actuator overshoot
+    /// can put a measurement a hair outside. A failed solve (SLSQP only) keeps the old weights,
+    /// or falls back to the exact max-norm weights if there are none yet.
+    fn refresh(&mut self, l: &[f64; 4]) {
+        let l = l.map(|x| x.clamp(self.l_min, self.l_max));
+        if l == self.last_l {
+            return;
+        }
+        match self.method.weights(&l, self.l_min, self.l_max) {
+            Ok(w) => self.chi = w,
+            Err(e) => {
+                tracing::warn!("cc-DRL weights ({}) failed at l = {l:?}: {e}", self.method.name());
+                if self.last_l[0].is_nan() {
+                    self.chi = BlendMethod::Maxnorm.weights(&l, self.l_min, self.l_max).unwrap_or(self.chi);
+                }
+            }
+        }
+        self.last_l = l;
+    }
+}
+
+impl Controller for CcDrl {
+    fn name(&self) -> String {
+        self.name.clone()
+    }
+
+    fn reset(&mut self) {
+        self.last_l = [f64::NAN; 4];
+        self.chi = [0.0; N_MODES];
+    }
+
+    fn update(&mut self, m: &Measurement, r: &RefPoint) -> [f64; 4] {
+        if !m.state.is_finite() || m.arms.iter().any(|x| !x.is_finite()) {
+            return [0.0; 4];
+        }
+        self.refresh(&m.arms);
+        let s = observe(&m.state, r);
+        let mut a = [0.0; 4];
+        for (chi, p) in self.chi.iter().zip(&self.modes) {
+            if *chi != 0.0 {
+                let am = p.mean_action(&s);
+                for (ai, x) in a.iter_mut().zip(am) {
+                    *ai += chi * x;
+                }
+            }
+        }
+        let n = self.n_max;
+        a.map(|x| (x * n).clamp(0.0, n))
+    }
+}
