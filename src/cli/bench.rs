@@ -1,5 +1,8 @@
-//! `ccdrl bench <what>`: prints measured figures. `sim`: environment steps per second
-//! (0.1 s control steps at the default 2 ms physics step), on one thread and batched.
+//! `ccdrl bench <what>`: prints measured figures.
+//! - `sim`: environment steps per second (0.1 s control steps, 2 ms physics), one thread and batched.
+//! - `weights`: time per solve of every blend method side by side (exact max-norm vs SLSQP, ...).
+//! - `tick`: one cc-DRL controller tick (weights, the nonzero-weight policies, blend) per method.
+//! - `train`: end-to-end PPO throughput (environment + learner), env steps per second.
 use anyhow::{bail, Result};
 use ccdrl_sitl::batch::{BatchEnv, BatchStep};
 use ccdrl_sitl::env::{Env, EnvConfig, StartDist};
@@ -8,8 +11,14 @@ use std::time::Instant;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// What to measure: sim.
+    /// What to measure: sim, weights, tick, train.
     pub what: String,
+    /// Directory of the 16 mode policies (`tick`).
+    #[arg(long, default_value = crate::controllers::DEFAULT_POLICIES)]
+    pub policies: std::path::PathBuf,
+    /// Samples for `weights` and `tick`; PPO updates (of 2048 steps) for `train`.
+    #[arg(long)]
+    pub n: Option<usize>,
     /// Environment steps per measurement.
     #[arg(long, default_value_t = 200_000)]
     pub steps: usize,
@@ -21,7 +30,10 @@ pub struct Args {
 pub fn run(a: Args) -> Result<()> {
     match a.what.as_str() {
         "sim" => bench_sim(a.steps, a.batch),
-        other => bail!("unknown benchmark `{other}`; known: sim"),
+        "weights" => bench_weights(a.n.unwrap_or(20_000)),
+        "tick" => super::bench_tick::run(&a.policies, a.n.unwrap_or(20_000)),
+        "train" => super::bench_tick::train(a.n.unwrap_or(60)),
+        other => bail!("unknown benchmark `{other}`; known: sim, weights, tick, train"),
     }
 }
 
@@ -66,5 +78,16 @@ pub fn bench_sim(steps: usize, batch: usize) -> Result<()> {
         p.physics_dt * 1e3,
         p.substeps()
     );
+    Ok(())
+}
+
+/// Every blend method's time per solve on the same seeded points, in one run.
+pub fn bench_weights(n: usize) -> Result<()> {
+    anyhow::ensure!(n > 0, "--n must be at least 1");
+    println!("time per weights solve, {n} seeded random l in [l_min, l_max]^4 (one solve per timing)");
+    println!("{:<12} {:>12} {:>12} {:>12}", "method", "median (us)", "p90 (us)", "max (us)");
+    for f in crate::weights::bench::run(n) {
+        println!("{:<12} {:>12.3} {:>12.3} {:>12.1}", f.method.name(), f.median_us, f.p90_us, f.max_us);
+    }
     Ok(())
 }

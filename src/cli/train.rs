@@ -41,6 +41,13 @@ pub struct Args {
     /// Modes trained at once with `--all` (each on its own single-thread pool).
     #[arg(long, default_value_t = 2)]
     pub jobs: usize,
+    /// With `--all`: continue every selected mode from its own policy file in `--out` (fresh Adam,
+    /// `warm_start` schedule, `--warm-steps`); the better of the old and new policy is kept.
+    #[arg(long, requires = "all")]
+    pub refine: bool,
+    /// Initial learning rate of warm-started and refined modes (default: config `warm_start.lr`).
+    #[arg(long)]
+    pub warm_lr: Option<f64>,
     /// Only these modes with `--all` (comma separated), e.g. to finish a partial run.
     #[arg(long, value_delimiter = ',')]
     pub only: Vec<usize>,
@@ -106,7 +113,11 @@ fn summary_line(r: &ModeResult, params: VehicleParams) -> String {
 const HEADER: &str = "| mode | arms L1 L2 L3 L4 (m) | nominal reward | crashes (20 random starts) | min random-start reward | PID reward | init | steps | seconds |\n|---|---|---|---|---|---|---|---|---|";
 
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let cfg = PpoConfig::load(&a.config).with_context(|| format!("loading {}", a.config.display()))?;
+    let mut cfg = PpoConfig::load(&a.config).with_context(|| format!("loading {}", a.config.display()))?;
+    if let Some(lr) = a.warm_lr {
+        anyhow::ensure!(lr.is_finite() && lr > 0.0, "--warm-lr must be a positive number, got {lr}");
+        cfg.warm_start.lr = lr;
+    }
     let params = VehicleParams::paper();
     let rev = source_revision();
     let mp = MultiProgress::new();
@@ -213,14 +224,24 @@ fn train_all(
                                 return;
                             }
                             let ready = g.pending.iter().position(|&k| {
-                                !warm
+                                a.refine
+                                    || !warm
                                     || cfg.warm_start.scratch_modes.contains(&k)
                                     || g.done.iter().any(|r| hamming(r.mode, k) == 1)
                                     || existing_neighbour(&a.out, k, modes).is_some()
                             });
                             if let Some(i) = ready {
                                 let k = g.pending.remove(i);
-                                let init = if !warm || cfg.warm_start.scratch_modes.contains(&k) {
+                                let init = if a.refine {
+                                    match PolicyFile::load(&crate::ppo::run::policy_path(&a.out, k)) {
+                                        Ok(file) => Init::WarmStart { from: k, file: Box::new(file) },
+                                        Err(e) => {
+                                            g.failed = Some(format!("--refine: {e}"));
+                                            cv.notify_all();
+                                            return;
+                                        }
+                                    }
+                                } else if !warm || cfg.warm_start.scratch_modes.contains(&k) {
                                     Init::Scratch
                                 } else {
                                     // The best trained neighbour of this run, else one on disk.

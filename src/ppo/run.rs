@@ -5,6 +5,8 @@
 //! The shipped policy is, among the final policy and the 3 best snapshots by nominal reward,
 //! the one with the highest nominal reward that has no crash in 20 seeded random starts (the
 //! fewest crashes if all crash). Every candidate is scored by the same deterministic episode.
+//! A refinement (a warm start of a mode from its own earlier policy, `ccdrl train --refine`) also
+//! counts the starting policy as a candidate, so refining never ships a worse policy.
 
 use super::config::PpoConfig;
 use super::curve::{plot_png, read_csv, write_csv, CurvePoint};
@@ -238,6 +240,11 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
     // Pick the shipped policy.
     let mut cands = vec![tr.ac.clone()];
     cands.extend(best.into_iter().map(|(_, b)| b));
+    if let Init::WarmStart { from, file } = &job.init {
+        if *from == job.mode {
+            cands.push(file.ac.clone());
+        }
+    }
     let mut pick: Option<(bool, f64, RandomStarts, ActorCritic<Real>)> = None;
     for ac in cands {
         let net = deterministic(&ac, cfg);

@@ -1,6 +1,6 @@
 """A shipped ccdrl policy file loads with Python's `safetensors` package and has the documented
-tensor names, shapes, dtypes and metadata (run: `pip install safetensors numpy pytest`, then
-`pytest tests/py`)."""
+tensor names, shapes, dtypes and metadata (run by tests/shipped_policies.rs as
+`.venv-test/bin/python tests/py/test_policy_file.py` after scripts/install-test-deps.sh)."""
 import json
 import pathlib
 
@@ -37,3 +37,9 @@ def test_every_shipped_policy_loads_with_the_documented_tensors_and_metadata():
             assert arms == [0.25 if bits >> (3 - i) & 1 else 0.15 for i in range(4)]
             assert float(md["eval_reward"]) > 0
             json.loads(md["hyperparameters"])
+
+
+if __name__ == "__main__":
+    test_every_shipped_policy_loads_with_the_documented_tensors_and_metadata()
+    n = len(list((ROOT / "config" / "policies").glob("mode*.safetensors")))
+    print(f"{n} policy files ok")

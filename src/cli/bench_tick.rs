@@ -1,0 +1,91 @@
+//! `ccdrl bench tick` and `ccdrl bench train` (see [`super::bench`]).
+use crate::policy::blend::CcDrl;
+use crate::ppo::config::PpoConfig;
+use crate::ppo::sitl_env::SitlVecEnv;
+use crate::ppo::trainer::Trainer;
+use crate::weights::BlendMethod;
+use anyhow::Result;
+use ccdrl_sitl::controller::{Controller, Measurement};
+use ccdrl_sitl::env::EnvConfig;
+use ccdrl_sitl::trajectory::Reference;
+use ccdrl_sitl::{hover_speeds, State, VehicleParams};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::hint::black_box;
+use std::path::Path;
+use std::time::Instant;
+
+fn quantile(t: &mut [f64], p: f64) -> f64 {
+    t.sort_by(f64::total_cmp);
+    t[((t.len() - 1) as f64 * p).round() as usize]
+}
+
+/// Times one cc-DRL tick (weights of new arm lengths, every nonzero-weight policy, blend) for
+/// each blend method. Every tick gets fresh arm lengths, so the weights are always re-solved
+/// (the worst case; in flight Algorithm 3 reuses them while the arms are still).
+pub fn run(policies: &Path, n: usize) -> Result<()> {
+    anyhow::ensure!(n > 0, "--n must be at least 1");
+    let p = VehicleParams::paper();
+    let reference = Reference::figure8();
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let inputs: Vec<(Measurement, f64)> = (0..n)
+        .map(|k| {
+            let t = (k % 200) as f64 * 0.1;
+            let mut s = State::at_rest(reference.sample(t).p);
+            for i in 0..3 {
+                s.p[i] += rng.gen_range(-0.05..0.05);
+                s.v[i] += rng.gen_range(-0.1..0.1);
+            }
+            let arms = std::array::from_fn(|_| rng.gen_range(p.l_min..p.l_max));
+            (Measurement { t, state: s, arms, rotors: [0.0; 4] }, t)
+        })
+        .collect();
+    println!("cc-DRL controller tick, {n} ticks with fresh random arm lengths each (weights re-solved every tick)");
+    println!("{:<12} {:>12} {:>12} {:>12} {:>14}", "blend", "median (us)", "p99 (us)", "max (us)", "modes/tick");
+    for m in BlendMethod::ALL {
+        let mut c = CcDrl::load(policies, &p, m)?;
+        let mut times = Vec::with_capacity(n);
+        let mut evals = 0usize;
+        for (meas, t) in &inputs {
+            let r = reference.sample(*t);
+            let s = Instant::now();
+            let u = c.update(black_box(meas), &r);
+            times.push(s.elapsed().as_secs_f64() * 1e6);
+            black_box(u);
+            evals += crate::weights::nonzero_count(c.weights());
+        }
+        let (med, p99, max) = (quantile(&mut times, 0.5), quantile(&mut times, 0.99), quantile(&mut times, 1.0));
+        println!("{:<12} {med:>12.2} {p99:>12.2} {max:>12.1} {:>14.2}", m.name(), evals as f64 / n as f64);
+    }
+    Ok(())
+}
+
+/// End-to-end PPO throughput with the shipped config (Table III sizes: 2048 steps per update,
+/// K = 10 epochs, minibatch 256): `updates` updates of mode 1 from scratch on the rayon pool.
+pub fn train(updates: usize) -> Result<()> {
+    anyhow::ensure!(updates > 0, "--n must be at least 1");
+    let cfg = PpoConfig::load(Path::new("config/ppo.toml")).unwrap_or_default();
+    let p = VehicleParams::paper();
+    let env_cfg = EnvConfig::for_mode(p, 1);
+    let venv = SitlVecEnv::new(env_cfg, cfg.n_envs, cfg.n_random_envs(), 1);
+    let hover = hover_speeds(&p, &env_cfg.arms).map(|x| x / p.n_max);
+    let mut tr = Trainer::new(cfg.clone(), venv, 1, hover);
+    tr.update(); // warm-up
+    let s0 = tr.steps_done;
+    let t0 = Instant::now();
+    for _ in 0..updates {
+        tr.update();
+    }
+    let dt = t0.elapsed().as_secs_f64();
+    let steps = (tr.steps_done - s0) as f64;
+    println!(
+        "PPO end to end: {steps:.0} env steps in {dt:.2} s = {:.0} env steps/s on {} threads ({} envs x {} steps per update, K = {}, minibatch {})",
+        steps / dt,
+        rayon::current_num_threads(),
+        cfg.n_envs,
+        cfg.n_steps,
+        cfg.epochs,
+        cfg.minibatch
+    );
+    Ok(())
+}

@@ -1,0 +1,57 @@
+//! The 16 shipped mode policies (issue 3, "Quality"): each loads, holds its own mode of Table IV,
+//! scores at least 179 deterministic nominal reward on its mode and more than the
+//! geometry-aware PID there, and does not crash from 20 seeded random starts. The files also
+//! load with Python's `safetensors` package with the documented tensor names.
+use ccdrl::policy::blend::mode_file;
+use ccdrl::policy::controller::Policy;
+use ccdrl::ppo::eval::{fly, nominal_reward, random_starts};
+use ccdrl::ppo::run::{EVAL_SEED, EVAL_STARTS};
+use ccdrl::sitl::env::EnvConfig;
+use ccdrl::sitl::pid::{GeometricPid, PidGains};
+use ccdrl::sitl::VehicleParams;
+use std::path::{Path, PathBuf};
+
+fn dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("config/policies")
+}
+
+#[test]
+fn every_shipped_policy_meets_the_quality_bar_on_its_mode() {
+    let p = VehicleParams::paper();
+    let mut failures = Vec::new();
+    for k in 1..=16 {
+        let pol = Policy::load(&mode_file(&dir(), k)).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(pol.meta.mode, k);
+        assert_eq!(pol.meta.arms, p.mode_arms(k), "mode {k} arms");
+        let cfg = EnvConfig::for_mode(p, k);
+        let nominal = nominal_reward(&cfg, |o| pol.mean_action(o));
+        let rs = random_starts(&cfg, EVAL_STARTS, EVAL_SEED, |o| pol.mean_action(o));
+        let pid = fly(&cfg, &mut GeometricPid::new(p, PidGains::default())).reward;
+        // The file records the reward it was shipped with; the evaluation reproduces it.
+        assert!((nominal - pol.meta.eval_reward).abs() < 1e-9, "mode {k}: {nominal} vs recorded {}", pol.meta.eval_reward);
+        if nominal < 179.0 || rs.crashes > 0 || nominal <= pid {
+            failures.push(format!("mode {k}: nominal {nominal:.3} (PID {pid:.3}), {} crashes in {EVAL_STARTS}", rs.crashes));
+        }
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+#[test]
+fn shipped_policies_load_with_python_safetensors() {
+    let py = ["CCDRL_VENV"]
+        .iter()
+        .filter_map(|v| std::env::var(v).ok().map(PathBuf::from))
+        .chain([Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv-test")])
+        .map(|v| v.join("bin/python"))
+        .find(|p| p.exists())
+        .expect("no test venv: run scripts/install-test-deps.sh (it installs safetensors and numpy)");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/py/test_policy_file.py");
+    let out = std::process::Command::new(py).arg(&script).output().expect("python runs");
+    assert!(
+        out.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("16 policy files ok"));
+}
