@@ -28,9 +28,16 @@ fn every_shipped_policy_meets_the_quality_bar_on_its_mode() {
         let rs = random_starts(&cfg, EVAL_STARTS, EVAL_SEED, |o| pol.mean_action(o));
         let pid = fly(&cfg, &mut GeometricPid::new(p, PidGains::default())).reward;
         // The file records the reward it was shipped with; the evaluation reproduces it.
-        assert!((nominal - pol.meta.eval_reward).abs() < 1e-9, "mode {k}: {nominal} vs recorded {}", pol.meta.eval_reward);
+        assert!(
+            (nominal - pol.meta.eval_reward).abs() < 1e-9,
+            "mode {k}: {nominal} vs recorded {}",
+            pol.meta.eval_reward
+        );
         if nominal < 179.0 || rs.crashes > 0 || nominal <= pid {
-            failures.push(format!("mode {k}: nominal {nominal:.3} (PID {pid:.3}), {} crashes in {EVAL_STARTS}", rs.crashes));
+            failures.push(format!(
+                "mode {k}: nominal {nominal:.3} (PID {pid:.3}), {} crashes in {EVAL_STARTS}",
+                rs.crashes
+            ));
         }
     }
     assert!(failures.is_empty(), "{failures:#?}");
@@ -47,11 +54,6 @@ fn shipped_policies_load_with_python_safetensors() {
         .expect("no test venv: run scripts/install-test-deps.sh (it installs safetensors and numpy)");
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/py/test_policy_file.py");
     let out = std::process::Command::new(py).arg(&script).output().expect("python runs");
-    assert!(
-        out.status.success(),
-        "{}\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
     assert!(String::from_utf8_lossy(&out.stdout).contains("16 policy files ok"));
 }

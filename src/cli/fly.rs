@@ -2,7 +2,7 @@
 //! controller or with every controller, prints the flight metrics (or `--json`), and writes the
 //! per-step CSVs and the plots into `--out`.
 use super::common::{ControllerArgs, VehicleArgs};
-use crate::flight::plots::{max_command_step, write_all};
+use crate::flight::plots::{max_command_step, write_all, AFTER_TAKEOFF};
 use crate::flight::{fly, write_csv, FlightResult, FlyOptions, Pilot};
 use anyhow::{Context, Result};
 use ccdrl_sitl::metrics::FlightReport;
@@ -56,16 +56,16 @@ pub struct Flown {
 }
 
 /// The comparison as a markdown table, one row per controller, every metric of MODEL.md plus
-/// the largest rotor-command step between ticks.
+/// the largest rotor-command step between ticks, over the whole flight and from `AFTER_TAKEOFF` on.
 pub fn compare_table(flights: &[Flown]) -> String {
     let mut s = String::from(
-        "| controller | reward | RMSE (m) | max error (m) | P1 | P2 | P3 | P4 | crashed | passes | collisions | min clearance (m) | flown (s) | max cmd step (rad/s) |\n",
+        "| controller | reward | RMSE (m) | max error (m) | P1 | P2 | P3 | P4 | crashed | passes | collisions | min clearance (m) | flown (s) | max cmd step (rad/s) | max cmd step after 2 s (rad/s) |\n",
     );
-    s += "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    s += "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for f in flights {
         let r = &f.result.report;
         s += &format!(
-            "| {} | {:.2} | {:.4} | {:.4} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {} | {} | {:.1} | {:.1} |\n",
+            "| {} | {:.2} | {:.4} | {:.4} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {} | {} | {:.1} | {:.1} | {:.1} |\n",
             f.name,
             r.reward,
             r.rmse,
@@ -79,7 +79,8 @@ pub fn compare_table(flights: &[Flown]) -> String {
             r.collisions,
             r.min_clearance.map_or("-".to_string(), |c| format!("{c:.4}")),
             r.duration,
-            max_command_step(&f.result.log),
+            max_command_step(&f.result.log, 0.0),
+            max_command_step(&f.result.log, AFTER_TAKEOFF),
         );
     }
     s
@@ -125,7 +126,12 @@ pub fn run(a: Args) -> Result<()> {
         if a.compare {
             let m: serde_json::Map<String, serde_json::Value> = flights
                 .iter()
-                .map(|f| Ok((f.name.clone(), serde_json::to_value(&f.result.report)?)))
+                .map(|f| {
+                    let mut v = serde_json::to_value(&f.result.report)?;
+                    v["max_command_step"] = max_command_step(&f.result.log, 0.0).into();
+                    v["max_command_step_after_takeoff"] = max_command_step(&f.result.log, AFTER_TAKEOFF).into();
+                    Ok((f.name.clone(), v))
+                })
                 .collect::<Result<_>>()?;
             println!("{}", serde_json::Value::Object(m));
         } else {

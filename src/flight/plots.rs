@@ -97,8 +97,16 @@ pub fn write_all(out: &Path, stem: &str, mission: &Mission, flights: &[Flight]) 
     Ok(files)
 }
 
-/// The largest change of any rotor command between consecutive control ticks, rad/s: how hard
-/// the controller switches (the weight-switching measure of issue 4).
-pub fn max_command_step(rows: &[LogRow]) -> f64 {
-    rows.windows(2).flat_map(|w| (0..4).map(move |i| (w[1].rotors[i] - w[0].rotors[i]).abs())).fold(0.0, f64::max)
+/// The largest change of any rotor command between consecutive control ticks whose later tick
+/// is at `t >= t_from`, rad/s: how hard the controller switches (the weight-switching measure
+/// of issue 4). `t_from = 0` covers the whole flight, including the take-off transient.
+pub fn max_command_step(rows: &[LogRow], t_from: f64) -> f64 {
+    rows.windows(2)
+        .filter(|w| w[1].t >= t_from)
+        .flat_map(|w| (0..4).map(move |i| (w[1].rotors[i] - w[0].rotors[i]).abs()))
+        .fold(0.0, f64::max)
 }
+
+/// Start of the "after take-off" window of the command-step measure, s: the first ticks pull
+/// the vehicle from rest onto the reference and dominate the whole-flight maximum.
+pub const AFTER_TAKEOFF: f64 = 2.0;
