@@ -44,6 +44,8 @@ pub fn run(policies: &Path, n: usize) -> Result<()> {
     println!("{:<12} {:>12} {:>12} {:>12} {:>14}", "blend", "median (us)", "p99 (us)", "max (us)", "modes/tick");
     for m in BlendMethod::ALL {
         let mut c = CcDrl::load(policies, &p, m)?;
+        // Warm-up outside the timings: builds the max-norm lookup table once per process.
+        let _ = c.update(&inputs[0].0, &reference.sample(0.0));
         let mut times = Vec::with_capacity(n);
         let mut evals = 0usize;
         for (meas, t) in &inputs {

@@ -45,6 +45,12 @@ pub struct Args {
     /// `warm_start` schedule, `--warm-steps`); the better of the old and new policy is kept.
     #[arg(long, requires = "all")]
     pub refine: bool,
+    /// With `--all`: warm-start every selected mode from mode K's policy file in `--out`.
+    #[arg(long, requires = "all", conflicts_with = "refine", value_name = "K")]
+    pub from: Option<usize>,
+    /// Keep an existing policy file in `--out` when it scores better than this run's result.
+    #[arg(long)]
+    pub keep_better: bool,
     /// Initial learning rate of warm-started and refined modes (default: config `warm_start.lr`).
     #[arg(long)]
     pub warm_lr: Option<f64>,
@@ -136,6 +142,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             init: Init::Scratch,
             resume: a.resume,
             source_revision: rev,
+            keep_better: a.keep_better,
         };
         let b = bar(&mp, job.steps);
         let r = train_mode(&job, &|p| report(&b, &p)).with_context(|| format!("training mode {k}"))?;
@@ -145,6 +152,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         return Ok(());
     }
     let modes: Vec<usize> = if a.only.is_empty() { (1..=16).collect() } else { a.only.clone() };
+    if let Some(f) = a.from.filter(|f| !(1..=16).contains(f)) {
+        bail!("--from: mode {f} is not in 1..=16");
+    }
     if let Some(k) = modes.iter().find(|k| !(1..=16).contains(*k)) {
         bail!("--only: mode {k} is not in 1..=16");
     }
@@ -225,6 +235,7 @@ fn train_all(
                             }
                             let ready = g.pending.iter().position(|&k| {
                                 a.refine
+                                    || a.from.is_some()
                                     || !warm
                                     || cfg.warm_start.scratch_modes.contains(&k)
                                     || g.done.iter().any(|r| hamming(r.mode, k) == 1)
@@ -232,11 +243,12 @@ fn train_all(
                             });
                             if let Some(i) = ready {
                                 let k = g.pending.remove(i);
-                                let init = if a.refine {
-                                    match PolicyFile::load(&crate::ppo::run::policy_path(&a.out, k)) {
-                                        Ok(file) => Init::WarmStart { from: k, file: Box::new(file) },
+                                let init = if a.refine || a.from.is_some() {
+                                    let f = a.from.unwrap_or(k);
+                                    match PolicyFile::load(&crate::ppo::run::policy_path(&a.out, f)) {
+                                        Ok(file) => Init::WarmStart { from: f, file: Box::new(file) },
                                         Err(e) => {
-                                            g.failed = Some(format!("--refine: {e}"));
+                                            g.failed = Some(format!("warm start from mode {f}: {e}"));
                                             cv.notify_all();
                                             return;
                                         }
@@ -291,6 +303,7 @@ fn train_all(
                         init,
                         resume: a.resume,
                         source_revision: rev.to_string(),
+                        keep_better: a.keep_better,
                     };
                     b.reset();
                     let r = pool.install(|| train_mode(&job, &|p| report(&b, &p)));

@@ -55,13 +55,20 @@ impl<F: Float> ActorCritic<F> {
 
 /// The deterministic policy network in f64 with fixed-size storage: observation -> normalise ->
 /// actor -> Beta mean alpha / (alpha + beta) per rotor (Section III-A).
+///
+/// Hand-written rather than a tensor framework: at 12 -> 64 -> 64 -> 8 the per-call overhead
+/// of a general library dominates (PITFALLS.md, "Speed"). The weights are stored transposed
+/// (input-major), so each layer is `h += x_k * W[k, :]` over contiguous 64-wide rows: the
+/// 64 accumulators are independent and the compiler vectorises the loop, where the row-major
+/// dot product is one serial dependency chain per neuron. Measured with `ccdrl bench tick`
+/// (README, "cc-DRL").
 #[derive(Clone, Debug)]
 pub struct PolicyNet {
-    w1: Box<[[f64; IN]; HIDDEN]>,
+    w1: Box<[[f64; HIDDEN]; IN]>,
     b1: [f64; HIDDEN],
     w2: Box<[[f64; HIDDEN]; HIDDEN]>,
     b2: [f64; HIDDEN],
-    w3: Box<[[f64; HIDDEN]; 2 * ACT]>,
+    w3: Box<[[f64; 2 * ACT]; HIDDEN]>,
     b3: [f64; 2 * ACT],
     /// Frozen observation normaliser.
     pub norm: ObsNorm,
@@ -72,23 +79,24 @@ impl PolicyNet {
     pub fn new<F: Float>(actor: &Mlp<F>, norm: ObsNorm) -> Self {
         assert_eq!(actor.out, 2 * ACT);
         let p: Vec<f64> = actor.params.iter().map(|x| x.to_f64()).collect();
-        let mut w1 = Box::new([[0.0; IN]; HIDDEN]);
+        // The parameter vector holds each layer row-major (out x in), then its bias.
+        let mut w1 = Box::new([[0.0; HIDDEN]; IN]);
         let mut w2 = Box::new([[0.0; HIDDEN]; HIDDEN]);
-        let mut w3 = Box::new([[0.0; HIDDEN]; 2 * ACT]);
+        let mut w3 = Box::new([[0.0; 2 * ACT]; HIDDEN]);
         let mut b1 = [0.0; HIDDEN];
         let mut b2 = [0.0; HIDDEN];
         let mut b3 = [0.0; 2 * ACT];
         let mut it = p.into_iter();
-        for row in w1.iter_mut() {
-            row.iter_mut().for_each(|x| *x = it.next().unwrap_or(0.0));
+        for j in 0..HIDDEN {
+            (0..IN).for_each(|k| w1[k][j] = it.next().unwrap_or(0.0));
         }
         b1.iter_mut().for_each(|x| *x = it.next().unwrap_or(0.0));
-        for row in w2.iter_mut() {
-            row.iter_mut().for_each(|x| *x = it.next().unwrap_or(0.0));
+        for j in 0..HIDDEN {
+            (0..HIDDEN).for_each(|k| w2[k][j] = it.next().unwrap_or(0.0));
         }
         b2.iter_mut().for_each(|x| *x = it.next().unwrap_or(0.0));
-        for row in w3.iter_mut() {
-            row.iter_mut().for_each(|x| *x = it.next().unwrap_or(0.0));
+        for j in 0..2 * ACT {
+            (0..HIDDEN).for_each(|k| w3[k][j] = it.next().unwrap_or(0.0));
         }
         b3.iter_mut().for_each(|x| *x = it.next().unwrap_or(0.0));
         Self { w1, b1, w2, b2, w3, b3, norm }
@@ -98,34 +106,9 @@ impl PolicyNet {
     #[inline]
     pub fn head(&self, s: &[f64; IN]) -> [f64; 2 * ACT] {
         let x = self.norm.apply(s);
-        let mut h1 = self.b1;
-        for (j, h) in h1.iter_mut().enumerate() {
-            let w = &self.w1[j];
-            let mut acc = 0.0;
-            for k in 0..IN {
-                acc += w[k] * x[k];
-            }
-            *h = (*h + acc).tanh();
-        }
-        let mut h2 = self.b2;
-        for (j, h) in h2.iter_mut().enumerate() {
-            let w = &self.w2[j];
-            let mut acc = 0.0;
-            for k in 0..HIDDEN {
-                acc += w[k] * h1[k];
-            }
-            *h = (*h + acc).tanh();
-        }
-        let mut z = self.b3;
-        for (j, o) in z.iter_mut().enumerate() {
-            let w = &self.w3[j];
-            let mut acc = 0.0;
-            for k in 0..HIDDEN {
-                acc += w[k] * h2[k];
-            }
-            *o += acc;
-        }
-        z
+        let h1 = layer(&self.w1, &x, &self.b1).map(f64::tanh);
+        let h2 = layer(&self.w2, &h1, &self.b2).map(f64::tanh);
+        layer(&self.w3, &h2, &self.b3)
     }
 
     /// The deterministic action a0 in (0,1)^4: the Beta mean of each rotor.
@@ -140,6 +123,21 @@ impl PolicyNet {
         }
         a
     }
+}
+
+/// `W^T x + b` with `W` stored input-major (`w[k]` is input k's row over the outputs).
+#[inline(always)]
+fn layer<const I: usize, const O: usize>(w: &[[f64; O]; I], x: &[f64; I], b: &[f64; O]) -> [f64; O] {
+    let mut acc = [0.0; O];
+    for (row, &xk) in w.iter().zip(x) {
+        for (a, &wkj) in acc.iter_mut().zip(row) {
+            *a += wkj * xk;
+        }
+    }
+    for (a, &bj) in acc.iter_mut().zip(b) {
+        *a += bj;
+    }
+    acc
 }
 
 #[cfg(test)]

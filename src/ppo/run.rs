@@ -60,6 +60,9 @@ pub struct ModeJob {
     pub resume: bool,
     /// `git describe` of the source.
     pub source_revision: String,
+    /// Keep an existing policy file of this mode in `out_dir` if it scores better than every
+    /// candidate of this run (the file is then left untouched).
+    pub keep_better: bool,
 }
 
 /// Progress report during training.
@@ -188,6 +191,9 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
         warm_start_from: warm_from,
         hyperparameters: serde_json::to_string(cfg).unwrap_or_default(),
     };
+    // With `keep_better` the existing policy's curve stays in place until this run replaces it.
+    let run_curve =
+        if job.keep_better { curve_path(out, job.mode).with_extension("run.csv") } else { curve_path(out, job.mode) };
     let t0 = Instant::now();
     let wall0 = curve.last().map(|p| p.wall_s).unwrap_or(0.0);
     let start_steps = tr.steps_done;
@@ -223,8 +229,7 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
         }
         if updates % 100 == 0 {
             save_checkpoint(&tr, &ckpt, meta(tr.steps_done, last_eval.unwrap_or(f64::NAN)))?;
-            write_csv(&curve_path(out, job.mode), &curve)
-                .map_err(|e| RunError::Output(format!("curve of mode {}: {e}", job.mode)))?;
+            write_csv(&run_curve, &curve).map_err(|e| RunError::Output(format!("curve of mode {}: {e}", job.mode)))?;
         }
         let el = t0.elapsed().as_secs_f64().max(1e-9);
         progress(Progress {
@@ -238,16 +243,21 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
     }
     save_checkpoint(&tr, &ckpt, meta(tr.steps_done, last_eval.unwrap_or(f64::NAN)))?;
     // Pick the shipped policy.
-    let mut cands = vec![tr.ac.clone()];
-    cands.extend(best.into_iter().map(|(_, b)| b));
+    let mut cands = vec![(tr.ac.clone(), false)];
+    cands.extend(best.into_iter().map(|(_, b)| (b, false)));
     if let Init::WarmStart { from, file } = &job.init {
         if *from == job.mode {
-            cands.push(file.ac.clone());
+            cands.push((file.ac.clone(), false));
         }
     }
-    let mut pick: Option<(bool, f64, RandomStarts, ActorCritic<Real>)> = None;
+    let file = policy_path(out, job.mode);
+    let existing = if job.keep_better && file.exists() { Some(PolicyFile::load(&file)?) } else { None };
+    if let Some(f) = &existing {
+        cands.push((f.ac.clone(), true));
+    }
+    let mut pick: Option<(bool, f64, RandomStarts, (ActorCritic<Real>, bool))> = None;
     for ac in cands {
-        let net = deterministic(&ac, cfg);
+        let net = deterministic(&ac.0, cfg);
         let nom = nominal_reward(&env_cfg, |o| net.mean_action(o));
         let rs = random_starts(&env_cfg, EVAL_STARTS, EVAL_SEED, |o| net.mean_action(o));
         let safe = rs.crashes == 0;
@@ -259,8 +269,20 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
             pick = Some((safe, nom, rs, ac));
         }
     }
-    let (_, nominal, random, ac) = pick.ok_or_else(|| RunError::Output("no candidate policy".into()))?;
-    let file = policy_path(out, job.mode);
+    let (_, nominal, random, (ac, kept)) = pick.ok_or_else(|| RunError::Output("no candidate policy".into()))?;
+    write_csv(&run_curve, &curve).map_err(|e| RunError::Output(format!("curve of mode {}: {e}", job.mode)))?;
+    if kept {
+        // The existing file stays, with its own curve; this run's curve is kept beside it.
+        return Ok(ModeResult {
+            mode: job.mode,
+            file,
+            nominal,
+            random,
+            steps: tr.steps_done - start_steps,
+            seconds: t0.elapsed().as_secs_f64(),
+            warm_start_from: existing.and_then(|f| f.meta.warm_start_from),
+        });
+    }
     let mut ac_out = ac;
     if !cfg.obs_norm {
         ac_out.obs_rms = Default::default();
