@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Installs the Python test client's dependency (pymavlink) into a project venv at .venv-test
+# Installs the Python test dependencies (pymavlink for the ground-station client, safetensors
+# and numpy for the policy-file check) into a project venv at .venv-test
 # (override with CCDRL_VENV). CI calls this before `cargo test`; tests/mav_pymavlink.rs uses
 # $CCDRL_VENV/bin/python if it exists, else `python3`.
 set -euo pipefail
@@ -8,5 +9,5 @@ PY="${PYTHON:-python3}"
 if [ ! -x "$VENV/bin/python" ]; then
   "$PY" -m venv "$VENV"
 fi
-"$VENV/bin/python" -m pip install --quiet --disable-pip-version-check "pymavlink>=2.4.40"
-"$VENV/bin/python" -c "import pymavlink, sys; print('pymavlink', pymavlink.__version__, 'in', sys.prefix)"
+"$VENV/bin/python" -m pip install --quiet --disable-pip-version-check "pymavlink>=2.4.40" safetensors numpy
+"$VENV/bin/python" -c "import pymavlink, safetensors, numpy, sys; print('pymavlink', pymavlink.__version__, 'safetensors', safetensors.__version__, 'numpy', numpy.__version__, 'in', sys.prefix)"

@@ -1,5 +1,7 @@
 //! `ccdrl bench <what>`: prints measured figures. `sim`: environment steps per second
 //! (0.1 s control steps at the default 2 ms physics step), on one thread and batched.
+//! `mavlink`: the companion service's state-in -> actuator-out latency on loopback and the
+//! lockstep mission's real-time factor over MAVLink ([`super::bench_mavlink`]).
 use anyhow::{bail, Result};
 use ccdrl_sitl::batch::{BatchEnv, BatchStep};
 use ccdrl_sitl::env::{Env, EnvConfig, StartDist};
@@ -8,7 +10,7 @@ use std::time::Instant;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// What to measure: sim.
+    /// What to measure: sim or mavlink.
     pub what: String,
     /// Environment steps per measurement.
     #[arg(long, default_value_t = 200_000)]
@@ -16,12 +18,41 @@ pub struct Args {
     /// Batch size for the batched measurement.
     #[arg(long, default_value_t = 64)]
     pub batch: usize,
+    /// mavlink: the mission flown.
+    #[arg(long, default_value = super::demo::DEFAULT_MISSION)]
+    pub mission: std::path::PathBuf,
+    /// mavlink: latency runs (each the whole mission, one sample per control step).
+    #[arg(long, default_value_t = 10)]
+    pub runs: usize,
+    /// mavlink: the controller (see `ccdrl fly --controller`).
+    #[arg(long, default_value = "pid")]
+    pub controller: String,
+    /// mavlink: directory of the mode policies.
+    #[arg(long, default_value = crate::controllers::DEFAULT_POLICIES)]
+    pub policies: std::path::PathBuf,
+    /// mavlink: blend method of `ccdrl`.
+    #[arg(long)]
+    pub blend: Option<crate::weights::BlendMethod>,
+    #[command(flatten)]
+    pub vehicle: super::common::VehicleArgs,
 }
 
 pub fn run(a: Args) -> Result<()> {
     match a.what.as_str() {
         "sim" => bench_sim(a.steps, a.batch),
-        other => bail!("unknown benchmark `{other}`; known: sim"),
+        "mavlink" => {
+            let params = a.vehicle.load()?;
+            let mission = crate::missions::load_mission(&a.mission, &params)?;
+            let plan = crate::missions::plan_arms(&mission, &params)?;
+            let opts = crate::controllers::ControllerOpts {
+                policies: a.policies.clone(),
+                blend: a.blend.unwrap_or(crate::controllers::DEFAULT_BLEND),
+            };
+            crate::controllers::build(&a.controller, &params, &opts)?;
+            let s = super::bench_mavlink::Setup { params, mission, plan, controller: a.controller.clone(), opts };
+            super::bench_mavlink::run(&s, a.runs)
+        }
+        other => bail!("unknown benchmark `{other}`; known: sim, mavlink"),
     }
 }
 

@@ -3,8 +3,8 @@
 //! prints the mission's STATUSTEXTs and the flight metrics, and leaves the CSV logs, the .tlog
 //! and SVG plots in the output folder.
 use std::net::SocketAddr;
-use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::path::PathBuf;
+use std::time::Duration;
 
 use anyhow::{bail, Context, Result};
 use ccdrl_sitl::frames::euler_zyx;
@@ -13,14 +13,14 @@ use ccdrl_sitl::mav::link::PeerMode;
 use ccdrl_sitl::mav::messages::text_of;
 use ccdrl_sitl::mav::msgs::*;
 use ccdrl_sitl::mav::node::{run_sitl, SitlConfig, SitlReport};
-use ccdrl_sitl::mission::Mission;
+use ccdrl_sitl::mission::{ArmPlan, Mission};
+use ccdrl_sitl::VehicleParams;
 use mavlink::MavHeader;
 use tokio::net::UdpSocket;
 
 use super::common::VehicleArgs;
 use crate::flight::{run::start_vehicle, write_csv, LogRow, Pilot};
-use crate::plot::{line_chart, Series};
-use crate::service::{run_service, ServicePlan};
+use crate::service::{run_service, ServicePlan, ServiceReport};
 
 /// The paper's narrow-channel mission, the demo's default.
 pub const DEFAULT_MISSION: &str = "config/missions/paper_asym.toml";
@@ -42,68 +42,116 @@ pub struct Args {
     pub vehicle: VehicleArgs,
 }
 
+/// One mission flown over MAVLink on loopback: the bundled SITL, the companion service and a
+/// minimal ground station that sends MAV_CMD_MISSION_START, as in-process tasks.
+pub struct MavFlight {
+    /// Vehicle parameters.
+    pub params: VehicleParams,
+    /// The mission.
+    pub mission: Mission,
+    /// Its arm plan, planned.
+    pub plan: ArmPlan,
+    /// Controller name (`controllers::build`).
+    pub controller: String,
+    /// Its policies and blend.
+    pub controller_opts: crate::controllers::ControllerOpts,
+    /// Real-time simulator instead of lockstep.
+    pub realtime: bool,
+    /// The service's .tlog and CSV (None: no logs).
+    pub logs: Option<(PathBuf, PathBuf)>,
+    /// Print the STATUSTEXTs.
+    pub verbose: bool,
+}
+
+/// What a [`MavFlight`] gave.
+pub struct MavFlown {
+    /// The SITL's report (true trajectory, metrics).
+    pub sim: SitlReport,
+    /// The service's report.
+    pub svc: ServiceReport,
+    /// Wall time from MISSION_START to "mission complete".
+    pub wall: Duration,
+}
+
+/// Flies `f` and returns both sides' reports.
+///
+/// # Errors
+/// A socket cannot be bound, the service fails, or the mission does not complete in time.
+pub async fn fly_over_mavlink(f: &MavFlight) -> Result<MavFlown> {
+    let pilot = Pilot::new(
+        f.params,
+        f.mission.reference,
+        f.plan.clone(),
+        crate::controllers::build("pid", &f.params, &Default::default())?,
+    );
+    let vehicle = start_vehicle(&f.mission, &pilot, &f.params);
+    let sitl_sock = UdpSocket::bind("127.0.0.1:0").await?;
+    let sitl_addr = sitl_sock.local_addr()?;
+    let gcs = UdpSocket::bind("127.0.0.1:0").await?;
+    let v = UdpSocket::bind("127.0.0.1:0").await?;
+    let g = UdpSocket::bind("127.0.0.1:0").await?;
+    let svc_gcs = g.local_addr()?;
+
+    let mut sc = SitlConfig::new(f.mission.clone(), vehicle);
+    sc.lockstep = !f.realtime;
+    let (stop_sim, sim_rx) = tokio::sync::oneshot::channel::<()>();
+    let sim = tokio::spawn(run_sitl(sc, sitl_sock, async {
+        let _ = sim_rx.await;
+    }));
+
+    let mut sp = ServicePlan::new(f.params, f.mission.clone(), sitl_addr, PeerMode::Fixed(gcs.local_addr()?));
+    sp.plan = f.plan.clone();
+    sp.controller = f.controller.clone();
+    sp.controller_opts = f.controller_opts.clone();
+    sp.lockstep = !f.realtime;
+    if let Some((tlog, csv)) = &f.logs {
+        sp.tlog = Some(tlog.clone());
+        sp.csv = Some(csv.clone());
+    }
+    let (stop_svc, svc_rx) = tokio::sync::oneshot::channel::<()>();
+    let svc = tokio::spawn(run_service(sp, v, g, async {
+        let _ = svc_rx.await;
+    }));
+    if f.verbose {
+        eprintln!(
+            "demo: SITL on {sitl_addr} ({}), companion ground-station port {svc_gcs}",
+            if f.realtime { "real time" } else { "lockstep" }
+        );
+    }
+    let limit = Duration::from_secs_f64(f.mission.duration + 30.0);
+    let done = ground_station(&gcs, svc_gcs, limit, f.verbose).await;
+    let _ = stop_svc.send(());
+    let _ = stop_sim.send(());
+    let svc = svc.await?.context("companion service")?;
+    let sim = sim.await?;
+    Ok(MavFlown { sim, svc, wall: done? })
+}
+
 pub fn run(a: Args) -> Result<()> {
     let params = a.vehicle.load()?;
     let mission = crate::missions::load_mission(&a.mission, &params)?;
     let plan = crate::missions::plan_arms(&mission, &params)?;
-    let controller = a.ctl.build(&params)?;
-    let name = controller.name();
-    let pilot = Pilot::new(params, mission.reference, plan.clone(), controller);
-    let vehicle = start_vehicle(&mission, &pilot, &params);
+    let name = a.ctl.build(&params)?.name();
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-
+    let flight = MavFlight {
+        params,
+        mission: mission.clone(),
+        plan,
+        controller: a.ctl.controller.clone(),
+        controller_opts: a.ctl.opts(),
+        realtime: a.realtime,
+        logs: Some((a.out.join("service.tlog"), a.out.join("service.csv"))),
+        verbose: true,
+    };
     let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
-    let (sim, svc, wall) = rt.block_on(async {
-        let sitl_sock = UdpSocket::bind("127.0.0.1:0").await?;
-        let sitl_addr = sitl_sock.local_addr()?;
-        let gcs = UdpSocket::bind("127.0.0.1:0").await?;
-        let v = UdpSocket::bind("127.0.0.1:0").await?;
-        let g = UdpSocket::bind("127.0.0.1:0").await?;
-        let svc_gcs = g.local_addr()?;
-
-        let mut sc = SitlConfig::new(mission.clone(), vehicle);
-        sc.lockstep = !a.realtime;
-        let (stop_sim, sim_rx) = tokio::sync::oneshot::channel::<()>();
-        let sim = tokio::spawn(run_sitl(sc, sitl_sock, async {
-            let _ = sim_rx.await;
-        }));
-
-        let mut sp = ServicePlan::new(params, mission.clone(), sitl_addr, PeerMode::Fixed(gcs.local_addr()?));
-        sp.plan = plan.clone();
-        sp.controller = a.ctl.controller.clone();
-        sp.controller_opts = a.ctl.opts();
-        sp.lockstep = !a.realtime;
-        sp.tlog = Some(a.out.join("service.tlog"));
-        sp.csv = Some(a.out.join("service.csv"));
-        let (stop_svc, svc_rx) = tokio::sync::oneshot::channel::<()>();
-        let svc = tokio::spawn(run_service(sp, v, g, async {
-            let _ = svc_rx.await;
-        }));
-
-        eprintln!(
-            "demo: SITL on {sitl_addr} ({}), companion ground-station port {svc_gcs}",
-            if a.realtime { "real time" } else { "lockstep" }
-        );
-        let t0 = Instant::now();
-        let limit = Duration::from_secs_f64(mission.duration + 30.0);
-        let done = ground_station(&gcs, svc_gcs, limit).await;
-        let wall = t0.elapsed();
-        let _ = stop_svc.send(());
-        let _ = stop_sim.send(());
-        let svc = svc.await?.context("companion service")?;
-        let sim = sim.await?;
-        if let Err(e) = done {
-            bail!("{e}");
-        }
-        anyhow::Ok((sim, svc, wall))
-    })?;
+    let MavFlown { sim, svc, wall } = rt.block_on(fly_over_mavlink(&flight))?;
 
     let rows = truth_rows(&mission, &sim);
     let stem = mission.name.clone();
     let csv = a.out.join(format!("{stem}_mavlink.csv"));
     write_csv(&csv, &rows).with_context(|| format!("writing {}", csv.display()))?;
     std::fs::write(a.out.join(format!("{stem}_metrics.json")), serde_json::to_string_pretty(&sim.report)?)?;
-    let plots = write_plots(&a.out, &stem, &mission, &rows)?;
+    let plots = crate::flight::plots::write_all(&a.out, &stem, &mission, &[(name.as_str(), &rows)])?;
     print!("{}", super::fly::metrics_table(&name, &sim.report));
     println!(
         "mission             {} over MAVLink ({})",
@@ -122,15 +170,15 @@ pub fn run(a: Args) -> Result<()> {
         csv.display(),
         a.out.join("service.csv").display(),
         a.out.join("service.tlog").display(),
-        plots,
+        plots.len(),
         a.out.display()
     );
     Ok(())
 }
 
 /// A minimal ground station: waits for the companion, starts the mission, prints STATUSTEXTs
-/// until "mission complete".
-async fn ground_station(sock: &UdpSocket, companion: SocketAddr, limit: Duration) -> Result<()> {
+/// until "mission complete"; returns the wall time from the accepted MISSION_START to then.
+async fn ground_station(sock: &UdpSocket, companion: SocketAddr, limit: Duration, verbose: bool) -> Result<Duration> {
     let end = tokio::time::Instant::now() + limit;
     let mut buf = [0u8; 2048];
     let mut started = false;
@@ -153,11 +201,13 @@ async fn ground_station(sock: &UdpSocket, companion: SocketAddr, limit: Duration
             _ => {}
         });
         for (comp, t) in &texts {
-            eprintln!("  [{}] {t}", if *comp == 1 { "vehicle" } else { "companion" });
-            if t.contains("mission complete") {
-                return Ok(());
+            if verbose {
+                eprintln!("  [{}] {t}", if *comp == 1 { "vehicle" } else { "companion" });
             }
-            if t.contains("crash") && *comp == 191 {
+            if t.contains("mission complete") {
+                return Ok(start_sent.map_or(Duration::ZERO, |t| t.elapsed()));
+            }
+            if verbose && t.contains("crash") && *comp == 191 {
                 eprintln!("demo: the companion aborted the mission");
             }
         }
@@ -199,86 +249,4 @@ fn truth_rows(mission: &Mission, sim: &SitlReport) -> Vec<LogRow> {
             }
         })
         .collect()
-}
-
-fn write_plots(out: &Path, stem: &str, mission: &Mission, rows: &[LogRow]) -> Result<usize> {
-    let xz = |f: &dyn Fn(&LogRow) -> (f64, f64)| rows.iter().map(f).collect::<Vec<_>>();
-    let mut path = vec![
-        Series { name: "flown", points: xz(&|r| (r.p[0], r.p[2])), dashed: false },
-        Series { name: "reference", points: xz(&|r| (r.p_ref[0], r.p_ref[2])), dashed: true },
-    ];
-    for (i, c) in mission.channels.iter().enumerate() {
-        // The slot's box seen from the side (x-z): the walls' extent.
-        let (x, z, hl, hh) = (c.center[0], c.center[2], c.length / 2.0, c.height / 2.0);
-        let name = if i == 0 { "channel walls" } else { "" };
-        path.push(Series {
-            name,
-            points: vec![(x - hl, z - hh), (x + hl, z - hh), (x + hl, z + hh), (x - hl, z + hh), (x - hl, z - hh)],
-            dashed: false,
-        });
-    }
-    let charts = [
-        (
-            format!("{stem}_xz.svg"),
-            line_chart(&format!("{stem}: path in the x-z plane"), "x (m)", "z (m)", &path, true),
-        ),
-        (
-            format!("{stem}_error.svg"),
-            line_chart(
-                &format!("{stem}: position error"),
-                "t (s)",
-                "|p - p_ref| (m)",
-                &[Series {
-                    name: "error",
-                    points: xz(&|r| {
-                        (
-                            r.t,
-                            ((r.p[0] - r.p_ref[0]).powi(2)
-                                + (r.p[1] - r.p_ref[1]).powi(2)
-                                + (r.p[2] - r.p_ref[2]).powi(2))
-                            .sqrt(),
-                        )
-                    }),
-                    dashed: false,
-                }],
-                false,
-            ),
-        ),
-        (
-            format!("{stem}_arms.svg"),
-            line_chart(
-                &format!("{stem}: arm lengths"),
-                "t (s)",
-                "m",
-                &(0..4)
-                    .map(|i| Series {
-                        name: ["l1", "l2", "l3", "l4"][i],
-                        points: xz(&|r| (r.t, r.arms[i])),
-                        dashed: false,
-                    })
-                    .collect::<Vec<_>>(),
-                false,
-            ),
-        ),
-        (
-            format!("{stem}_rotors.svg"),
-            line_chart(
-                &format!("{stem}: rotor commands"),
-                "t (s)",
-                "rad/s",
-                &(0..4)
-                    .map(|i| Series {
-                        name: ["n1", "n2", "n3", "n4"][i],
-                        points: xz(&|r| (r.t, r.rotors[i])),
-                        dashed: false,
-                    })
-                    .collect::<Vec<_>>(),
-                false,
-            ),
-        ),
-    ];
-    for (f, svg) in &charts {
-        std::fs::write(out.join(f), svg).with_context(|| format!("writing {}", out.join(f).display()))?;
-    }
-    Ok(charts.len())
 }

@@ -1,5 +1,6 @@
 //! Subcommands of the `ccdrl` binary, one per file. Each has a clap `Args` and a `run`.
 pub mod bench;
+pub mod bench_mavlink;
 pub mod common;
 pub mod demo;
 pub mod eval;

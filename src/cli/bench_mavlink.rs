@@ -1,0 +1,172 @@
+//! `ccdrl bench mavlink`: the companion service's state-in -> actuator-out latency on loopback,
+//! and the lockstep mission's real-time factor over MAVLink.
+//!
+//! Latency: this process plays a lockstep vehicle on its own thread (blocking std socket, the
+//! bundled physics between steps). Per control step it sends ACTUATOR_OUTPUT_STATUS,
+//! LOCAL_POSITION_NED and ATTITUDE_QUATERNION, then ODOMETRY (which completes the state), and
+//! times from just before the ODOMETRY datagram is sent until the HIL_ACTUATOR_CONTROLS for that
+//! step is received. The first sample of each run (it includes building the controller) is
+//! left out. Real-time factor: the mission flown by the bundled SITL, the service and a ground
+//! station (as `ccdrl demo`), sim seconds over wall seconds from MISSION_START to "mission
+//! complete".
+use std::net::{SocketAddr, UdpSocket as StdUdp};
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context, Result};
+use ccdrl_sitl::controller::Measurement;
+use ccdrl_sitl::mav::codec;
+use ccdrl_sitl::mav::link::PeerMode;
+use ccdrl_sitl::mav::msgs::{MavMessage, MavModeFlag};
+use ccdrl_sitl::mav::telemetry;
+use ccdrl_sitl::mission::{ArmPlan, Mission};
+use ccdrl_sitl::{wire, State, Vehicle, VehicleParams};
+use mavlink::MavHeader;
+
+use super::demo::{fly_over_mavlink, MavFlight};
+use crate::service::{run_service, ServicePlan};
+
+/// What to fly.
+pub struct Setup {
+    /// Vehicle parameters.
+    pub params: VehicleParams,
+    /// The mission.
+    pub mission: Mission,
+    /// Its arm plan.
+    pub plan: ArmPlan,
+    /// Controller name.
+    pub controller: String,
+    /// Its options.
+    pub opts: crate::controllers::ControllerOpts,
+}
+
+/// Runs both measurements and prints them.
+///
+/// # Errors
+/// Sockets, the service, or a flight that does not complete.
+pub fn run(s: &Setup, runs: usize) -> Result<()> {
+    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
+    let mut lat = Vec::new();
+    for _ in 0..runs.max(1) {
+        lat.extend(rt.block_on(latency_run(s))?);
+    }
+    lat.sort_by(f64::total_cmp);
+    let q = |f: f64| lat[((lat.len() - 1) as f64 * f).round() as usize];
+    println!(
+        "state-in -> actuator-out latency over {} steps ({} runs of {}, {}): p50 {:.0} us, p99 {:.0} us, max {:.0} us \
+         (target p99 <= 1000 us: {})",
+        lat.len(),
+        runs.max(1),
+        s.mission.name,
+        s.controller,
+        q(0.5),
+        q(0.99),
+        lat[lat.len() - 1],
+        if q(0.99) <= 1000.0 { "met" } else { "NOT met" }
+    );
+    let flight = MavFlight {
+        params: s.params,
+        mission: s.mission.clone(),
+        plan: s.plan.clone(),
+        controller: s.controller.clone(),
+        controller_opts: s.opts.clone(),
+        realtime: false,
+        logs: None,
+        verbose: false,
+    };
+    let f = rt.block_on(fly_over_mavlink(&flight))?;
+    let wall = f.wall.as_secs_f64();
+    println!(
+        "lockstep mission {} over MAVLink (SITL + service + ground station, {}): {:.1} sim s in {:.3} wall s, \
+         real-time factor {:.0}, {} commands",
+        s.mission.name,
+        s.controller,
+        f.sim.report.duration,
+        wall,
+        f.sim.report.duration / wall.max(1e-9),
+        f.svc.control.commands
+    );
+    Ok(())
+}
+
+/// One mission against the service with this thread's fake lockstep vehicle; latencies in µs.
+async fn latency_run(s: &Setup) -> Result<Vec<f64>> {
+    let vsock = StdUdp::bind("127.0.0.1:0").context("binding the bench vehicle socket")?;
+    let gcs_sink = StdUdp::bind("127.0.0.1:0").context("binding the bench ground-station socket")?;
+    let v = tokio::net::UdpSocket::bind("127.0.0.1:0").await?;
+    let g = tokio::net::UdpSocket::bind("127.0.0.1:0").await?;
+    let svc_addr = v.local_addr()?;
+    let mut plan =
+        ServicePlan::new(s.params, s.mission.clone(), vsock.local_addr()?, PeerMode::Fixed(gcs_sink.local_addr()?));
+    plan.plan = s.plan.clone();
+    plan.controller = s.controller.clone();
+    plan.controller_opts = s.opts.clone();
+    plan.autostart = true;
+    let (stop, rx) = tokio::sync::oneshot::channel::<()>();
+    let svc = tokio::spawn(run_service(plan, v, g, async {
+        let _ = rx.await;
+    }));
+    let (p, m, arm_plan) = (s.params, s.mission.clone(), s.plan.clone());
+    let lat = tokio::task::spawn_blocking(move || fake_vehicle(&vsock, svc_addr, &p, &m, &arm_plan)).await?;
+    let _ = stop.send(());
+    svc.await?.context("companion service")?;
+    drop(gcs_sink);
+    lat
+}
+
+fn fake_vehicle(sock: &StdUdp, svc: SocketAddr, p: &VehicleParams, m: &Mission, plan: &ArmPlan) -> Result<Vec<f64>> {
+    sock.set_read_timeout(Some(Duration::from_secs(2)))?;
+    let mut v = Vehicle::new(*p, State::at_rest(m.reference.sample(0.0).p), plan.initial(p.l_min));
+    let mut seq = 0u8;
+    let mut send = |msg: &MavMessage| -> Result<()> {
+        let f = codec::encode(MavHeader { system_id: 1, component_id: 1, sequence: seq }, msg, None);
+        seq = seq.wrapping_add(1);
+        sock.send_to(f.as_slice(), svc)?;
+        Ok(())
+    };
+    let mut buf = [0u8; 2048];
+    let mut out = Vec::with_capacity(m.steps(p) + 1);
+    for k in 0..=m.steps(p) {
+        let w = wire::encode_state(&Measurement {
+            t: k as f64 * p.control_dt,
+            state: v.state,
+            arms: v.arms,
+            rotors: v.rotors,
+        });
+        send(&telemetry::actuator_status(&w))?;
+        send(&telemetry::local_position(&w))?;
+        send(&telemetry::attitude(&w))?;
+        let t0 = Instant::now();
+        send(&telemetry::odometry(&w))?;
+        let c = loop {
+            let n = match sock.recv_from(&mut buf) {
+                Ok((n, _)) => n,
+                Err(e) => bail!("no HIL_ACTUATOR_CONTROLS for step {k} within 2 s: {e}"),
+            };
+            let mut got = None;
+            codec::decode_datagram(&buf[..n], None, |f| {
+                if let Ok(MavMessage::HIL_ACTUATOR_CONTROLS(c)) = f.msg {
+                    if c.time_usec == w.time_usec {
+                        got = Some(c);
+                    }
+                }
+            });
+            if let Some(c) = got {
+                break c;
+            }
+        };
+        if k > 0 {
+            out.push(t0.elapsed().as_secs_f64() * 1e6);
+        }
+        if !c.mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED) {
+            break; // mission complete: disarmed
+        }
+        let Some(cmd) = wire::decode_command(&c.controls[..8], p) else {
+            bail!("the service sent an invalid actuator command at step {k}: {:?}", &c.controls[..8]);
+        };
+        v.step(&cmd);
+    }
+    if out.is_empty() {
+        bail!("no latency samples");
+    }
+    Ok(out)
+}
