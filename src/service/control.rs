@@ -209,7 +209,7 @@ impl Control {
         let age = self.latest.map(|l| now.duration_since(l.2).as_secs_f64());
         if self.mode != FlightMode::Idle && !self.stale && age.is_some_and(|a| a > tmo) {
             self.stale = true;
-            let text = format!("vehicle state stale ({tmo:.2}s without state): not commanding");
+            let text = format!("state stale ({tmo:.2}s): not commanding");
             self.say(MavSeverity::MAV_SEVERITY_CRITICAL, text).await;
             self.publish_status();
         }
@@ -223,7 +223,7 @@ impl Control {
                 if first {
                     self.say(
                         MavSeverity::MAV_SEVERITY_CRITICAL,
-                        "invalid vehicle state (NaN or bad attitude): not commanding".into(),
+                        "invalid state (NaN/bad attitude): not commanding".into(),
                     )
                     .await;
                     self.publish_status();
@@ -231,25 +231,21 @@ impl Control {
                 return;
             }
             Verdict::Jumped { from, to } => {
-                let text = format!("vehicle time jumped {from:.2}s -> {to:.2}s: not commanding");
+                let text = format!("time jumped {from:.1}->{to:.1}s: not commanding");
                 self.say(MavSeverity::MAV_SEVERITY_CRITICAL, text).await;
                 self.latest = None;
                 self.publish_status();
                 return;
             }
             Verdict::Restarted { from, to } => {
-                let text = format!("vehicle time went back {from:.2}s -> {to:.2}s (restarted?): mission stopped");
+                let text = format!("time went back {from:.1}->{to:.1}s: mission stopped");
                 self.say(MavSeverity::MAV_SEVERITY_CRITICAL, text).await;
                 self.mode = FlightMode::Idle;
                 self.active = Active::None;
                 self.sent_for = None;
             }
             Verdict::Recovered(what) => {
-                self.say(
-                    MavSeverity::MAV_SEVERITY_NOTICE,
-                    format!("vehicle state valid again after {what}: commanding"),
-                )
-                .await;
+                self.say(MavSeverity::MAV_SEVERITY_NOTICE, format!("state valid again ({what}): commanding")).await;
             }
             Verdict::Ok => {}
         }
@@ -330,8 +326,7 @@ impl Control {
                 let reference = self.setup.mission.reference.sample(tm);
                 let err = (m.state.p - reference.p).norm();
                 if !(err <= tun.crash_distance) {
-                    let text =
-                        format!("tracking error {err:.2} m > {:.2} m: aborting to PID hover", tun.crash_distance);
+                    let text = format!("abort: error {err:.2} m > {:.2} m, PID hover", tun.crash_distance);
                     self.say(MavSeverity::MAV_SEVERITY_CRITICAL, text).await;
                     self.enter_hold(&m).await;
                     return Box::pin(self.tick(w, m)).await;
@@ -413,11 +408,9 @@ impl Control {
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .map(|(i, _)| i);
         let text = match next {
-            Some(i) if dir == "retracting" => format!(
-                "arms retracting for channel {i}: {:.2} {:.2} {:.2} {:.2} m at t={t:.1}s",
-                sp[0], sp[1], sp[2], sp[3]
-            ),
-            _ => format!("arms {dir}: {:.2} {:.2} {:.2} {:.2} m at t={t:.1}s", sp[0], sp[1], sp[2], sp[3]),
+            // STATUSTEXT holds 50 characters: the lengths are in ACTUATOR_OUTPUT_STATUS.
+            Some(i) if dir == "retracting" => format!("arms retracting for channel {i} at t={t:.1}s"),
+            _ => format!("arms {dir}: {:.2} {:.2} {:.2} {:.2} m t={t:.1}s", sp[0], sp[1], sp[2], sp[3]),
         };
         self.say(MavSeverity::MAV_SEVERITY_INFO, text).await;
     }

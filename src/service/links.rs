@@ -122,7 +122,7 @@ pub async fn gcs_rx(
                             gcs.send_payload(id, crc, &command_ack_payload(cmd, MavResult::MAV_RESULT_DENIED)).await;
                         }
                         if refused.is_power_of_two() {
-                            let text = format!("refused {refused} unsigned message(s): signing required");
+                            let text = format!("refused {refused} unsigned: signing required");
                             tracing::warn!("{text}");
                             gcs.send(&statustext(MavSeverity::MAV_SEVERITY_WARNING, &text)).await;
                         }

@@ -153,7 +153,7 @@ impl Ops {
                                 self.gcs
                                     .send(&statustext(
                                         MavSeverity::MAV_SEVERITY_WARNING,
-                                        &format!("command {cmd} rejected: {why}"),
+                                        &format!("cmd {cmd} rejected: {why}"),
                                     ))
                                     .await;
                             }

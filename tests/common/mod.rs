@@ -195,3 +195,139 @@ pub async fn rig(p: &VehicleParams, mission: &Mission) -> (SitlTask, ServiceTask
     gcs.peer = Some(svc.gcs_addr);
     (sitl, svc, gcs)
 }
+
+impl SitlTask {
+    /// Starts a SITL on a given address (e.g. the one a killed SITL had).
+    pub async fn start_at(cfg: SitlConfig, addr: SocketAddr) -> SitlTask {
+        let sock = UdpSocket::bind(addr).await.unwrap();
+        let (stop, rx) = oneshot::channel();
+        let handle = tokio::spawn(run_sitl(cfg, sock, async {
+            let _ = rx.await;
+        }));
+        SitlTask { addr, stop, handle }
+    }
+}
+
+/// A UDP relay between the service and the SITL that can be closed: while closed, nothing
+/// passes either way, which is what the service sees of a paused simulator.
+pub struct Gate {
+    /// Where the service sends (its vehicle peer).
+    pub addr: SocketAddr,
+    open: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    close_at: std::sync::Arc<std::sync::atomic::AtomicU64>,
+    task: JoinHandle<()>,
+}
+
+impl Gate {
+    pub async fn start(sitl: SocketAddr) -> Gate {
+        use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+        let front = UdpSocket::bind("127.0.0.1:0").await.unwrap();
+        let back = UdpSocket::bind("127.0.0.1:0").await.unwrap();
+        let addr = front.local_addr().unwrap();
+        let open = std::sync::Arc::new(AtomicBool::new(true));
+        let close_at = std::sync::Arc::new(AtomicU64::new(u64::MAX));
+        let (o, c) = (open.clone(), close_at.clone());
+        let task = tokio::spawn(async move {
+            let (mut a, mut b) = ([0u8; 2048], [0u8; 2048]);
+            let mut svc = None;
+            loop {
+                tokio::select! {
+                    Ok((n, from)) = front.recv_from(&mut a) => {
+                        svc = Some(from);
+                        if o.load(Ordering::Relaxed) {
+                            let _ = back.send_to(&a[..n], sitl).await;
+                        }
+                    }
+                    Ok((n, _)) = back.recv_from(&mut b) => {
+                        let at = c.load(Ordering::Relaxed);
+                        codec::decode_datagram(&b[..n], None, |f| {
+                            if let Ok(MavMessage::ODOMETRY(od)) = &f.msg {
+                                if od.time_usec >= at {
+                                    o.store(false, Ordering::Relaxed);
+                                    c.store(u64::MAX, Ordering::Relaxed);
+                                }
+                            }
+                        });
+                        if let (true, Some(s)) = (o.load(Ordering::Relaxed), svc) {
+                            let _ = front.send_to(&b[..n], s).await;
+                        }
+                    }
+                }
+            }
+        });
+        Gate { addr, open, close_at, task }
+    }
+
+    pub fn set_open(&self, open: bool) {
+        self.open.store(open, std::sync::atomic::Ordering::Relaxed);
+    }
+
+    /// Closes the gate when the SITL's state reaches vehicle time `t` s (that state is held
+    /// back): a pause at an exact point of a lockstep flight, however fast it runs.
+    pub fn close_at(&self, t: f64) {
+        self.close_at.store((t * 1e6).round() as u64, std::sync::atomic::Ordering::Relaxed);
+    }
+}
+
+impl Drop for Gate {
+    fn drop(&mut self) {
+        self.task.abort();
+    }
+}
+
+/// Like [`rig`], with a [`Gate`] between the service and the SITL and the service's .tlog at
+/// `tlog` (if given).
+pub async fn rig_gated(
+    p: &VehicleParams,
+    mission: &Mission,
+    tlog: Option<std::path::PathBuf>,
+) -> (SitlTask, Gate, ServiceTask, Gcs) {
+    let sitl = SitlTask::start(sitl_config(p, mission)).await;
+    let gate = Gate::start(sitl.addr).await;
+    let mut gcs = Gcs::bind().await;
+    let mut plan = ServicePlan::new(*p, mission.clone(), gate.addr, PeerMode::Fixed(gcs.addr()));
+    plan.tlog = tlog;
+    let svc = ServiceTask::start(plan).await;
+    gcs.peer = Some(svc.gcs_addr);
+    (sitl, gate, svc, gcs)
+}
+
+/// A fresh temporary folder for one test.
+pub fn temp_dir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("ccdrl-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Waits for telemetry from the vehicle with time >= `t` s (forwarded ODOMETRY).
+pub async fn until_vehicle_time(gcs: &mut Gcs, t: f64, timeout: Duration) -> Option<f64> {
+    gcs.until(timeout, |g| match &g.msg {
+        MavMessage::ODOMETRY(o) if o.time_usec as f64 * 1e-6 >= t => Some(o.time_usec as f64 * 1e-6),
+        _ => None,
+    })
+    .await
+}
+
+/// Receives raw frames (id, header, payload) until `f` returns Some or `timeout` passes (for
+/// replies the dialect cannot decode, e.g. an ack of an unknown command).
+pub async fn until_raw<T>(
+    sock: &UdpSocket,
+    timeout: Duration,
+    mut f: impl FnMut(u32, &MavHeader, &[u8]) -> Option<T>,
+) -> Option<T> {
+    let end = tokio::time::Instant::now() + timeout;
+    let mut buf = [0u8; 2048];
+    loop {
+        let Ok((n, _)) = tokio::time::timeout_at(end, sock.recv_from(&mut buf)).await.ok()? else { continue };
+        let mut out = None;
+        codec::decode_datagram(&buf[..n], None, |fr| {
+            if out.is_none() {
+                out = f(fr.msg_id, &fr.header, fr.payload);
+            }
+        });
+        if out.is_some() {
+            return out;
+        }
+    }
+}

@@ -366,7 +366,7 @@ impl Sitl {
         let Some(cmd) = wire::decode_command(&c.controls[..8], &self.v.params) else {
             self.rejected += 1;
             if self.rejected.is_power_of_two() {
-                let text = format!("refused actuator command (NaN or out of range), {} so far", self.rejected);
+                let text = format!("refused bad actuator command ({} so far)", self.rejected);
                 self.say(MavSeverity::MAV_SEVERITY_WARNING, text).await;
             }
             return;
@@ -441,7 +441,7 @@ impl Sitl {
         {
             self.stalled_reported = true;
             let text = format!(
-                "lockstep: no actuator command for {:.1}s, holding t={:.1}s",
+                "lockstep: no command for {:.1}s, holding t={:.1}s",
                 self.cfg.failsafe_timeout,
                 self.measurement().t
             );
@@ -453,7 +453,7 @@ impl Sitl {
         let mut dt = gap.as_secs_f64();
         if gap > self.cfg.max_gap {
             if !matches!(self.phase, Phase::Idle | Phase::Landed) {
-                let text = format!("simulator stalled for {:.2}s; the gap is not simulated", dt);
+                let text = format!("sim stalled {dt:.2}s: the gap is not simulated");
                 self.say(MavSeverity::MAV_SEVERITY_WARNING, text).await;
             }
             dt = self.cfg.rt_period.as_secs_f64();
@@ -466,10 +466,7 @@ impl Sitl {
                     self.phase = Phase::Failsafe { since: now, from: self.v.state.p };
                     self.pid.reset();
                     self.fs_next = self.v.t;
-                    let text = format!(
-                        "failsafe: no actuator command for {:.1}s, hover then descend",
-                        self.cfg.failsafe_timeout
-                    );
+                    let text = format!("failsafe: no command for {:.1}s, hover+descend", self.cfg.failsafe_timeout);
                     self.say(MavSeverity::MAV_SEVERITY_CRITICAL, text).await;
                 }
             }

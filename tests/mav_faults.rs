@@ -1,0 +1,257 @@
+//! Fault integration tests of the companion service and the SITL (issue 5, "Faults"), each on
+//! loopback with ephemeral ports: the SITL paused and resumed, the SITL killed and restarted,
+//! a crash-distance abort to the PID hover, out-of-range and unknown commands, and signing.
+mod common;
+use std::time::Duration;
+
+use ccdrl::sitl::mav::codec;
+use ccdrl::sitl::mav::msgs::*;
+use ccdrl::sitl::VehicleParams;
+use common::*;
+use mavlink::MavHeader;
+
+const S: Duration = Duration::from_secs(1);
+
+/// A short version of the shipped figure-8 (the faults happen in its first seconds).
+fn short_mission(p: &VehicleParams, duration: f64) -> ccdrl::sitl::mission::Mission {
+    let mut m = figure8(p);
+    m.duration = duration;
+    m
+}
+
+async fn start_mission(gcs: &mut Gcs) {
+    until_vehicle_time(gcs, 0.0, 5 * S).await.expect("vehicle telemetry forwarded");
+    assert_eq!(gcs.command(MavCmd::MAV_CMD_MISSION_START, p7(0.0, 0.0)).await, Some(MavResult::MAV_RESULT_ACCEPTED));
+}
+
+/// The companion's HEARTBEAT system_status, next one.
+async fn companion_status(gcs: &mut Gcs) -> Option<MavState> {
+    gcs.until(3 * S, |g| match &g.msg {
+        MavMessage::HEARTBEAT(h) if g.header.component_id == 191 => Some(h.system_status),
+        _ => None,
+    })
+    .await
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_paused_sitl_makes_the_service_fail_safe_and_say_so_then_it_recovers_and_completes() {
+    let p = VehicleParams::paper();
+    let m = short_mission(&p, 6.0);
+    let (sitl, gate, svc, mut gcs) = rig_gated(&p, &m, None).await;
+    gate.close_at(2.0);
+    start_mission(&mut gcs).await;
+    let text = gcs.statustext("stale", 3 * S).await.expect("the service says the state is stale");
+    assert!(text.contains("not commanding"), "{text}");
+    assert_eq!(companion_status(&mut gcs).await, Some(MavState::MAV_STATE_CRITICAL));
+    tokio::time::sleep(S).await;
+    gate.set_open(true);
+    gcs.statustext("fresh again", 3 * S).await.expect("the service says it commands again");
+    gcs.statustext("mission complete", 30 * S).await.expect("the mission completes after the pause");
+    let svc = svc.stop().await;
+    let sim = sitl.stop().await;
+    assert_eq!(sim.trajectory.len(), m.steps(&p), "every interval flown exactly once");
+    assert!(!sim.report.crashed, "no crash: {:?}", sim.report);
+    assert!(svc.control.events.iter().any(|e| e.contains("stale")));
+    let long: Vec<_> = svc.control.events.iter().chain(&sim.events).filter(|e| e.len() > 50).collect();
+    assert!(long.is_empty(), "longer than a STATUSTEXT holds: {long:?}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_killed_sitl_makes_the_service_stop_commanding_and_a_restarted_one_flies_again() {
+    let p = VehicleParams::paper();
+    let m = short_mission(&p, 4.0);
+    let dir = temp_dir("sitl-killed");
+    let tlog = dir.join("service.tlog");
+    let (sitl, gate, svc, mut gcs) = rig_gated(&p, &m, Some(tlog.clone())).await;
+    let addr = sitl.addr;
+    gate.close_at(1.0);
+    start_mission(&mut gcs).await;
+    gcs.statustext("stale", 3 * S).await.expect("the service says the state is stale");
+    let flown = sitl.stop().await.steps;
+    assert_eq!(companion_status(&mut gcs).await, Some(MavState::MAV_STATE_CRITICAL));
+    tokio::time::sleep(S).await;
+
+    // A new simulator on the same port: time starts again at 0.
+    let sitl = SitlTask::start_at(sitl_config(&p, &m), addr).await;
+    gate.set_open(true);
+    gcs.statustext("went back", 3 * S).await.expect("the service notices the restart");
+    start_mission(&mut gcs).await;
+    gcs.statustext("mission complete", 30 * S).await.expect("the second flight completes");
+    let svc = svc.stop().await;
+    let sim = sitl.stop().await;
+    assert_eq!(sim.steps, m.steps(&p));
+    assert!(flown > 0 && flown < m.steps(&p), "the first flight was cut short ({flown} steps)");
+
+    // From the "stale" statement to the restart, not one actuator command went out.
+    let recs = ccdrl::tlog::read(&tlog).unwrap();
+    let text_at = |needle: &str| {
+        recs.iter().position(|(_, f)| {
+            let mut hit = false;
+            codec::decode_datagram(f, None, |fr| {
+                if let Ok(MavMessage::STATUSTEXT(s)) = &fr.msg {
+                    hit |= fr.header.component_id == 191 && ccdrl::sitl::mav::messages::text_of(s).contains(needle);
+                }
+            });
+            hit
+        })
+    };
+    let (stale, back) = (text_at("stale").expect("logged"), text_at("went back").expect("logged"));
+    let commands_between = recs[stale..back]
+        .iter()
+        .filter(|(_, f)| f.len() > 9 && u32::from_le_bytes([f[7], f[8], f[9], 0]) == 93 && f[6] == 191)
+        .count();
+    assert_eq!(commands_between, 0, "HIL_ACTUATOR_CONTROLS sent while the vehicle was gone");
+    assert!(svc.control.commands as usize >= flown + sim.steps);
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn exceeding_the_crash_distance_aborts_to_the_pid_hover_which_holds_the_vehicle() {
+    let p = VehicleParams::paper();
+    let m = short_mission(&p, 20.0);
+    let (sitl, svc, mut gcs) = rig(&p, &m).await;
+    let mut id = [0u8; 16];
+    id[..13].copy_from_slice(b"FS_CRASH_DIST");
+    gcs.send(&MavMessage::PARAM_SET(PARAM_SET_DATA {
+        param_value: 0.05,
+        target_system: 1,
+        target_component: 191,
+        param_id: id.into(),
+        param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
+    }))
+    .await;
+    let echo = gcs
+        .until(5 * S, |g| match &g.msg {
+            MavMessage::PARAM_VALUE(v) if g.header.component_id == 191 && v.param_id[..13] == id[..13] => {
+                Some(v.param_value)
+            }
+            _ => None,
+        })
+        .await;
+    assert_eq!(echo, Some(0.05), "PARAM_VALUE echoes the new crash distance");
+    start_mission(&mut gcs).await;
+    let text = gcs.statustext("PID hover", 10 * S).await.expect("abort announced");
+    assert!(text.contains("0.05"), "{text}");
+    let mode = gcs
+        .until(3 * S, |g| match &g.msg {
+            MavMessage::HEARTBEAT(h) if g.header.component_id == 191 => Some(h.custom_mode),
+            _ => None,
+        })
+        .await;
+    assert_eq!(mode, Some(2), "companion in Hold (custom_mode 2)");
+    // Hover for a few seconds of vehicle time, then land.
+    let at = until_vehicle_time(&mut gcs, 0.0, 3 * S).await.unwrap();
+    until_vehicle_time(&mut gcs, at + 3.0, 10 * S).await.expect("the hover keeps the lockstep going");
+    assert_eq!(gcs.command(MavCmd::MAV_CMD_NAV_LAND, p7(0.0, 0.0)).await, Some(MavResult::MAV_RESULT_ACCEPTED));
+    gcs.statustext("landed", 10 * S).await.expect("lands");
+    let svc = svc.stop().await;
+    let sim = sitl.stop().await;
+    assert!(!sim.report.crashed, "the hover did not crash: {:?}", sim.report);
+    // The last second of the hover stayed within a few cm of one point.
+    let hover: Vec<_> = sim.trajectory.iter().filter(|s| s.t > at + 2.0 && s.t <= at + 3.0).collect();
+    assert!(!hover.is_empty());
+    let c = hover[0].state.p;
+    let spread = hover.iter().map(|s| (s.state.p - c).norm()).fold(0.0, f64::max);
+    assert!(spread < 0.05, "hover spread {spread} m");
+    assert!(svc.ops.param_changes.iter().any(|(k, v)| k == "FS_CRASH_DIST" && *v == 0.05));
+    let long: Vec<_> = svc.control.events.iter().chain(&sim.events).filter(|e| e.len() > 50).collect();
+    assert!(long.is_empty(), "longer than a STATUSTEXT holds: {long:?}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn out_of_range_command_parameters_are_denied_and_unknown_commands_unsupported() {
+    let p = VehicleParams::paper();
+    let m = short_mission(&p, 2.0);
+    let (sitl, svc, mut gcs) = rig(&p, &m).await;
+    until_vehicle_time(&mut gcs, 0.0, 5 * S).await.unwrap();
+    use MavResult::*;
+    for (cmd, a, b) in [
+        (MavCmd::MAV_CMD_MISSION_START, 3.0, 0.0),
+        (MavCmd::MAV_CMD_DO_SET_MODE, 1.0, 9.0),
+        (MavCmd::MAV_CMD_REQUEST_MESSAGE, -1.0, 0.0),
+        (MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL, 331.0, f32::NAN),
+    ] {
+        assert_eq!(gcs.command(cmd, p7(a, b)).await, Some(MAV_RESULT_DENIED), "{cmd:?} {a} {b}");
+    }
+    // A command the dialect knows but the companion does not handle.
+    assert_eq!(gcs.command(MavCmd::MAV_CMD_NAV_TAKEOFF, p7(0.0, 0.0)).await, Some(MAV_RESULT_UNSUPPORTED));
+    // A command id no dialect knows, as raw bytes: the ack is decoded by hand.
+    let mut payload = [0u8; 33];
+    payload[28..30].copy_from_slice(&31_999u16.to_le_bytes());
+    payload[30] = 1;
+    payload[31] = 191;
+    let (id, crc) = (76, <MavMessage as mavlink::Message>::extra_crc(76));
+    let h = MavHeader { system_id: 255, component_id: 190, sequence: 99 };
+    gcs.send_raw(codec::encode_payload(h, id, crc, &payload, None).as_slice()).await;
+    let ack = until_raw(&gcs.sock, 5 * S, |id, h, pl| {
+        let mut full = [0u8; 3];
+        full[..pl.len().min(3)].copy_from_slice(&pl[..pl.len().min(3)]);
+        (id == 77 && h.component_id == 191 && u16::from_le_bytes([full[0], full[1]]) == 31_999).then_some(full[2])
+    })
+    .await;
+    assert_eq!(ack, Some(MAV_RESULT_UNSUPPORTED as u8));
+    // The good commands still work.
+    assert_eq!(gcs.command(MavCmd::MAV_CMD_REQUEST_MESSAGE, p7(148.0, 0.0)).await, Some(MAV_RESULT_ACCEPTED));
+    let svc = svc.stop().await;
+    sitl.stop().await;
+    let denied = svc.ops.acks.iter().filter(|a| a.1 == 2).count();
+    let unsupported = svc.ops.acks.iter().filter(|a| a.1 == 3).count();
+    assert_eq!((denied, unsupported), (4, 2), "{:?}", svc.ops.acks);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn with_signing_on_unsigned_and_wrongly_signed_commands_are_refused_and_signed_ones_accepted() {
+    let p = VehicleParams::paper();
+    let m = short_mission(&p, 2.0);
+    let key = ccdrl::service::signing::key_from_text("correct horse battery staple").unwrap();
+    let sitl = SitlTask::start(sitl_config(&p, &m)).await;
+    let mut gcs = Gcs::bind().await;
+    let mut plan =
+        ccdrl::service::ServicePlan::new(p, m.clone(), sitl.addr, ccdrl::sitl::mav::link::PeerMode::Fixed(gcs.addr()));
+    plan.signing = Some((key, 1));
+    let svc = ServiceTask::start(plan).await;
+    gcs.peer = Some(svc.gcs_addr);
+    until_vehicle_time(&mut gcs, 0.0, 5 * S).await.unwrap();
+
+    let req = p7(148.0, 0.0);
+    let r = gcs.command(MavCmd::MAV_CMD_REQUEST_MESSAGE, req).await;
+    assert_eq!(r, Some(MavResult::MAV_RESULT_DENIED), "unsigned command refused");
+    gcs.statustext("signing required", 3 * S).await.expect("the refusal is explained");
+
+    gcs.signing = Some(ccdrl::service::signing::signing_data([9u8; 32], 2));
+    gcs.send(&MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        command: MavCmd::MAV_CMD_MISSION_START,
+        target_system: 1,
+        target_component: 191,
+        ..Default::default()
+    }))
+    .await;
+    let r = gcs
+        .until(S, |g| match &g.msg {
+            MavMessage::COMMAND_ACK(a) => Some(a.result),
+            _ => None,
+        })
+        .await;
+    assert_eq!(r, None, "a command signed with another key is dropped unanswered");
+
+    gcs.signing = Some(ccdrl::service::signing::signing_data(key, 2));
+    gcs.send(&MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        param1: 148.0,
+        command: MavCmd::MAV_CMD_REQUEST_MESSAGE,
+        target_system: 1,
+        target_component: 191,
+        ..Default::default()
+    }))
+    .await;
+    let version = gcs
+        .until(5 * S, |g| match &g.msg {
+            MavMessage::AUTOPILOT_VERSION(_) => Some(g.signature),
+            _ => None,
+        })
+        .await;
+    assert_eq!(version, Some(codec::Signature::Valid), "signed command answered, and the answer is signed");
+    let svc = svc.stop().await;
+    sitl.stop().await;
+    assert!(svc.gcs.refused_unsigned >= 2, "{:?}", svc.gcs);
+    assert!(svc.ops.acks.contains(&(512, 0)));
+}
