@@ -248,6 +248,9 @@ impl ServiceConfig {
         if let Some(s) = &mut c.signing {
             rel(&mut s.key_file);
         }
+        for p in [&mut c.log.tlog, &mut c.log.csv].into_iter().flatten() {
+            rel(p);
+        }
         Ok(c)
     }
 
@@ -314,6 +317,19 @@ mod tests {
     fn an_out_of_range_value_is_an_error_naming_the_key() {
         let e = parse("mission = \"m.toml\"\n[failsafe]\nstate_timeout = -1.0").unwrap_err().to_string();
         assert!(e.contains("failsafe.state_timeout"), "{e}");
+    }
+
+    #[test]
+    fn relative_paths_are_relative_to_the_config_file() {
+        let dir = std::env::temp_dir().join(format!("ccdrl-cfg-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("s.toml");
+        std::fs::write(&f, "mission = \"m.toml\"\n[log]\ntlog = \"logs/a.tlog\"\ncsv = \"/abs/a.csv\"").unwrap();
+        let c = ServiceConfig::load(&f).unwrap();
+        assert_eq!(c.mission, dir.join("m.toml"));
+        assert_eq!(c.log.tlog, Some(dir.join("logs/a.tlog")));
+        assert_eq!(c.log.csv, Some(PathBuf::from("/abs/a.csv")));
+        let _ = std::fs::remove_dir_all(dir);
     }
 
     #[test]

@@ -222,7 +222,7 @@ impl Link {
                 true
             }
             Err(e) => {
-                if self.stats.send_errors.fetch_add(1, Ordering::Relaxed) % 1000 == 0 {
+                if self.stats.send_errors.fetch_add(1, Ordering::Relaxed).is_multiple_of(1000) {
                     tracing::debug!(link = self.name, error = %e, "send failed");
                 }
                 false

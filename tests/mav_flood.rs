@@ -1,0 +1,169 @@
+//! 10,000 random or truncated datagrams thrown at each port of a lockstep flight (the SITL's,
+//! the service's vehicle port and its ground-station port) while the mission flies: nothing
+//! panics, every rejected datagram is counted and logged, and the flight is exactly the
+//! undisturbed one (the quantised in-process flight of the same mission).
+mod common;
+use std::io::Write;
+use std::net::SocketAddr;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use ccdrl::flight::{fly, FlyOptions, Pilot};
+use ccdrl::sitl::mav::codec;
+use ccdrl::sitl::mav::msgs::*;
+use ccdrl::sitl::mav::telemetry;
+use ccdrl::sitl::VehicleParams;
+use common::*;
+use mavlink::MavHeader;
+use rand::{Rng, SeedableRng};
+
+const N: usize = 10_000;
+
+/// Captures everything the process logs (the links log rejected input through `tracing`).
+#[derive(Clone, Default)]
+struct Capture(Arc<Mutex<Vec<u8>>>);
+
+impl Write for Capture {
+    fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+        self.0.lock().unwrap().extend_from_slice(b);
+        Ok(b.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+/// One bad datagram: random bytes without a frame start, a truncated valid frame, or a valid
+/// frame with one bit flipped in its payload or checksum (so its CRC cannot match).
+fn junk(rng: &mut rand_chacha::ChaCha8Rng, frame: &[u8]) -> Vec<u8> {
+    match rng.gen_range(0..3) {
+        0 => {
+            let n = rng.gen_range(1..300);
+            (0..n).map(|_| rng.gen::<u8>()).map(|b| if b == 0xFD || b == 0xFE { 0 } else { b }).collect()
+        }
+        1 => frame[..rng.gen_range(1..frame.len())].to_vec(),
+        _ => {
+            let mut f = frame.to_vec();
+            let i = rng.gen_range(10..f.len());
+            f[i] ^= 1 << rng.gen_range(0..8);
+            f
+        }
+    }
+}
+
+async fn flood(to: SocketAddr, seed: u64, progress: Arc<AtomicUsize>) -> usize {
+    let sock = tokio::net::UdpSocket::bind("127.0.0.1:0").await.unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let w = ccdrl::sitl::wire::WireState {
+        time_usec: 1_000_000,
+        pos_ned: [1.0, 2.0, -3.0],
+        q_ned: [1.0, 0.0, 0.0, 0.0],
+        vel_frd: [0.0; 3],
+        rates_frd: [0.0; 3],
+        rotors: [500.0; 4],
+        arms: [0.15; 4],
+    };
+    let h = MavHeader { system_id: 1, component_id: 1, sequence: 0 };
+    let frames: Vec<Vec<u8>> = [
+        telemetry::odometry(&w),
+        telemetry::actuator_controls(1_000_000, &[0.5; 8], true, true),
+        MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            command: MavCmd::MAV_CMD_MISSION_START,
+            target_system: 1,
+            target_component: 191,
+            ..Default::default()
+        }),
+    ]
+    .iter()
+    .map(|m| codec::encode(h, m, None).as_slice().to_vec())
+    .collect();
+    let mut sent = 0;
+    for k in 0..N {
+        let d = junk(&mut rng, &frames[k % frames.len()]);
+        if sock.send_to(&d, to).await.is_ok() {
+            sent += 1;
+        }
+        progress.store(k + 1, Ordering::Relaxed);
+        // Paced, so the receiver's socket buffer does not overflow (the kernel would drop
+        // datagrams before they can be counted).
+        if k % 16 == 15 {
+            tokio::time::sleep(Duration::from_millis(1)).await;
+        }
+    }
+    sent
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn ten_thousand_bad_datagrams_at_each_port_are_counted_and_logged_and_the_flight_is_unchanged() {
+    let log = Capture::default();
+    let l = log.clone();
+    let sub = tracing_subscriber::fmt().with_writer(move || l.clone()).with_ansi(false).finish();
+    tracing::subscriber::set_global_default(sub).unwrap();
+
+    let p = VehicleParams::paper();
+    let mut m = figure8(&p);
+    m.duration = 10.0;
+    let (sitl, svc, mut gcs) = rig(&p, &m).await;
+    until_vehicle_time(&mut gcs, 0.0, Duration::from_secs(5)).await.expect("telemetry");
+    // Telemetry forwarding off (SET_MESSAGE_INTERVAL -1): at the lockstep's speed it would
+    // overflow this ground station's socket while it is busy, and the STATUSTEXTs with it.
+    for id in ccdrl::service::commands::STREAMS.into_iter().filter(|&i| i != 1) {
+        let r = gcs.command(MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL, p7(id as f32, -1.0)).await;
+        assert_eq!(r, Some(MavResult::MAV_RESULT_ACCEPTED), "stream {id}");
+    }
+    let progress: Vec<_> = (0..3).map(|_| Arc::new(AtomicUsize::new(0))).collect();
+    let floods: Vec<_> = [sitl.addr, svc.vehicle_addr, svc.gcs_addr]
+        .into_iter()
+        .enumerate()
+        .map(|(i, a)| tokio::spawn(flood(a, i as u64 + 1, progress[i].clone())))
+        .collect();
+    // Start once every flood is well under way, and check they still are at the end.
+    while progress.iter().any(|p| p.load(Ordering::Relaxed) < N / 10) {
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
+    assert_eq!(gcs.command(MavCmd::MAV_CMD_MISSION_START, p7(0.0, 0.0)).await, Some(MavResult::MAV_RESULT_ACCEPTED));
+    let done = gcs.statustext("mission complete", Duration::from_secs(60)).await;
+    let at_end: Vec<_> = progress.iter().map(|p| p.load(Ordering::Relaxed)).collect();
+    let mut sent = Vec::new();
+    for f in floods {
+        sent.push(f.await.unwrap());
+    }
+    eprintln!("datagrams thrown per port when the mission completed: {at_end:?}");
+    let svc = svc.stop().await;
+    let sim = sitl.stop().await;
+    assert!(
+        done.is_some(),
+        "the flight did not complete: {} steps, {:?}, {:?}",
+        sim.steps,
+        sim.events,
+        svc.control.events
+    );
+    assert!(at_end.iter().all(|&k| k < N), "the whole flight flew under the flood: {at_end:?}");
+
+    let counted = [sim.stats.bad_datagrams, svc.vehicle.bad_datagrams, svc.gcs.bad_datagrams];
+    eprintln!("sent {sent:?} bad datagrams; counted (sitl, service vehicle port, service gcs port) {counted:?}");
+    for (i, (&s, &c)) in sent.iter().zip(&counted).enumerate() {
+        assert_eq!(s, N, "port {i}: all sent");
+        // Every datagram that reached the socket is counted as bad (none of them is valid); a
+        // loaded machine may drop a few in the kernel before they arrive.
+        assert!(c as usize <= s && c as usize >= s * 95 / 100, "port {i}: counted {c} of {s}");
+    }
+    let text = String::from_utf8_lossy(&log.0.lock().unwrap()).into_owned();
+    for link in ["sitl", "vehicle", "gcs"] {
+        assert!(
+            text.lines()
+                .any(|l| l.contains("rejected malformed MAVLink input") && l.contains(&format!("link=\"{link}\""))),
+            "no log line for link {link}"
+        );
+    }
+
+    let mut pilot =
+        Pilot::new(p, m.reference, m.arms.clone(), ccdrl::controllers::build("pid", &p, &Default::default()).unwrap());
+    let q = fly(&m, &p, &mut pilot, FlyOptions { quantise: true });
+    assert_eq!(sim.trajectory.len(), m.steps(&p));
+    assert_eq!(sim.report, q.report, "the flooded flight is the undisturbed one");
+    for i in 0..3 {
+        assert_eq!(sim.final_state.p[i].to_bits(), q.final_state.p[i].to_bits());
+    }
+}
