@@ -40,10 +40,10 @@ impl FlightMode {
     /// From DO_SET_MODE's custom mode.
     pub fn from_param(v: f32) -> Option<Self> {
         match v {
-            x if x == 0.0 => Some(FlightMode::Idle),
-            x if x == 1.0 => Some(FlightMode::Mission),
-            x if x == 2.0 => Some(FlightMode::Hold),
-            x if x == 3.0 => Some(FlightMode::Land),
+            0.0 => Some(FlightMode::Idle),
+            1.0 => Some(FlightMode::Mission),
+            2.0 => Some(FlightMode::Hold),
+            3.0 => Some(FlightMode::Land),
             _ => None,
         }
     }
@@ -158,7 +158,7 @@ pub fn decide(cmd: u16, p: [f32; 7]) -> Decision {
                 Interval::Off
             } else if iv == 0.0 {
                 Interval::Default
-            } else if iv.is_finite() && iv >= 1000.0 && iv <= 60e6 {
+            } else if (1000.0..=60e6).contains(&iv) {
                 Interval::Every(iv as u32)
             } else {
                 return Decision::Ack(DENIED);

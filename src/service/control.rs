@@ -325,7 +325,7 @@ impl Control {
                 }
                 let reference = self.setup.mission.reference.sample(tm);
                 let err = (m.state.p - reference.p).norm();
-                if !(err <= tun.crash_distance) {
+                if err.is_nan() || err > tun.crash_distance {
                     let text = format!("abort: error {err:.2} m > {:.2} m, PID hover", tun.crash_distance);
                     self.say(MavSeverity::MAV_SEVERITY_CRITICAL, text).await;
                     self.enter_hold(&m).await;
@@ -337,8 +337,8 @@ impl Control {
                 if tun.arm_rate > 0.0 {
                     if let Some(last) = self.last_sp {
                         let d = tun.arm_rate * p.control_dt;
-                        for i in 0..4 {
-                            cmd.arm_setpoints[i] = cmd.arm_setpoints[i].clamp(last[i] - d, last[i] + d);
+                        for (sp, l) in cmd.arm_setpoints.iter_mut().zip(last) {
+                            *sp = sp.clamp(l - d, l + d);
                         }
                     }
                 }

@@ -212,10 +212,8 @@ impl Ops {
                     }
                 }
             }
-            MavMessage::COMMAND_INT(c) => {
-                if c.target_component == COMPANION.1 {
-                    self.ack(rep, c.command as u16, result::UNSUPPORTED).await;
-                }
+            MavMessage::COMMAND_INT(c) if c.target_component == COMPANION.1 => {
+                self.ack(rep, c.command as u16, result::UNSUPPORTED).await;
             }
             _ => {}
         }
