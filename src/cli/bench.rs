@@ -1,7 +1,10 @@
-//! `ccdrl bench <what>`: prints measured figures. `sim`: environment steps per second
-//! (0.1 s control steps at the default 2 ms physics step), on one thread and batched.
-//! `mavlink`: the companion service's state-in -> actuator-out latency on loopback and the
-//! lockstep mission's real-time factor over MAVLink ([`super::bench_mavlink`]).
+//! `ccdrl bench <what>`: prints measured figures.
+//! - `sim`: environment steps per second (0.1 s control steps, 2 ms physics), one thread and batched.
+//! - `weights`: time per solve of every blend method side by side (exact max-norm vs SLSQP, ...).
+//! - `tick`: one cc-DRL controller tick (weights, the nonzero-weight policies, blend) per method.
+//! - `train`: end-to-end PPO throughput (environment + learner), env steps per second.
+//! - `mavlink`: the companion service's state-in -> actuator-out latency on loopback and the
+//!   lockstep mission's real-time factor over MAVLink ([`super::bench_mavlink`]).
 use anyhow::{bail, Result};
 use ccdrl_sitl::batch::{BatchEnv, BatchStep};
 use ccdrl_sitl::env::{Env, EnvConfig, StartDist};
@@ -10,8 +13,14 @@ use std::time::Instant;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// What to measure: sim or mavlink.
+    /// What to measure: sim, weights, tick, train, mavlink.
     pub what: String,
+    /// Directory of the 16 mode policies (`tick`, `mavlink`).
+    #[arg(long, default_value = crate::controllers::DEFAULT_POLICIES)]
+    pub policies: std::path::PathBuf,
+    /// Samples for `weights` and `tick`; PPO updates (of 2048 steps) for `train`.
+    #[arg(long)]
+    pub n: Option<usize>,
     /// Environment steps per measurement.
     #[arg(long, default_value_t = 200_000)]
     pub steps: usize,
@@ -27,9 +36,6 @@ pub struct Args {
     /// mavlink: the controller (see `ccdrl fly --controller`).
     #[arg(long, default_value = "pid")]
     pub controller: String,
-    /// mavlink: directory of the mode policies.
-    #[arg(long, default_value = crate::controllers::DEFAULT_POLICIES)]
-    pub policies: std::path::PathBuf,
     /// mavlink: blend method of `ccdrl`.
     #[arg(long)]
     pub blend: Option<crate::weights::BlendMethod>,
@@ -52,7 +58,10 @@ pub fn run(a: Args) -> Result<()> {
             let s = super::bench_mavlink::Setup { params, mission, plan, controller: a.controller.clone(), opts };
             super::bench_mavlink::run(&s, a.runs)
         }
-        other => bail!("unknown benchmark `{other}`; known: sim, mavlink"),
+        "weights" => bench_weights(a.n.unwrap_or(20_000)),
+        "tick" => super::bench_tick::run(&a.policies, a.n.unwrap_or(20_000)),
+        "train" => super::bench_tick::train(a.n.unwrap_or(60)),
+        other => bail!("unknown benchmark `{other}`; known: sim, weights, tick, train, mavlink"),
     }
 }
 
@@ -97,5 +106,16 @@ pub fn bench_sim(steps: usize, batch: usize) -> Result<()> {
         p.physics_dt * 1e3,
         p.substeps()
     );
+    Ok(())
+}
+
+/// Every blend method's time per solve on the same seeded points, in one run.
+pub fn bench_weights(n: usize) -> Result<()> {
+    anyhow::ensure!(n > 0, "--n must be at least 1");
+    println!("time per weights solve, {n} seeded random l in [l_min, l_max]^4 (one solve per timing)");
+    println!("{:<12} {:>12} {:>12} {:>12}", "method", "median (us)", "p90 (us)", "max (us)");
+    for f in crate::weights::bench::run(n) {
+        println!("{:<12} {:>12.3} {:>12.3} {:>12.1}", f.method.name(), f.median_us, f.p90_us, f.max_us);
+    }
     Ok(())
 }

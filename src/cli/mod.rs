@@ -1,6 +1,7 @@
 //! Subcommands of the `ccdrl` binary, one per file. Each has a clap `Args` and a `run`.
 pub mod bench;
 pub mod bench_mavlink;
+pub mod bench_tick;
 pub mod common;
 pub mod demo;
 pub mod eval;
