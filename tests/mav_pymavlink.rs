@@ -1,7 +1,8 @@
 //! A real MAVLink client (issue 5, "A real client"): `tests/py/gcs_client.py`, a pymavlink
 //! ground station, against the SITL and the companion service on loopback. The service's
 //! ground-station port runs in server mode (it replies to whoever sends, as `udpin:`), the
-//! client connects with `udpout:`. See the client's docstring for what it checks.
+//! client connects with `udpout:`. The SITL and the service run in real time (5 s mission).
+//! See the client's docstring for what it checks.
 //!
 //! Python: `$CCDRL_VENV/bin/python`, else `.venv-test/bin/python`, else `python3`; pymavlink
 //! must be installed (`scripts/install-test-deps.sh`, which CI runs).
@@ -42,11 +43,17 @@ async fn a_pymavlink_ground_station_flies_the_mission_and_reads_the_tlog_back() 
 
     let p = VehicleParams::paper();
     let mut m = figure8(&p);
-    m.duration = 10.0;
+    m.duration = 5.0;
     let dir = temp_dir("pymavlink");
     let tlog = dir.join("service.tlog");
-    let sitl = SitlTask::start(sitl_config(&p, &m)).await;
+    // Real time, as a ground station sees a flight: a lockstep flight sends its telemetry
+    // ~1000 times faster, more than a Python client reads before its socket buffer overflows.
+    let mut cfg = sitl_config(&p, &m);
+    cfg.lockstep = false;
+    cfg.record = false;
+    let sitl = SitlTask::start(cfg).await;
     let mut plan = ServicePlan::new(p, m.clone(), sitl.addr, PeerMode::Learn);
+    plan.lockstep = false;
     plan.tlog = Some(tlog.clone());
     let svc = ServiceTask::start(plan).await;
 
@@ -74,7 +81,8 @@ async fn a_pymavlink_ground_station_flies_the_mission_and_reads_the_tlog_back() 
     let texts = summary["statustexts"].as_array().unwrap();
     assert!(texts.iter().any(|t| t.as_str().unwrap().contains("mission complete")));
     // The client's view agrees with the service's and the SITL's.
-    assert_eq!(sim.steps, m.steps(&p));
+    assert_eq!(sim.failsafes, 0, "{:?}", sim.events);
+    assert!(!sim.report.crashed, "{:?}", sim.report);
     assert!(svc.ops.param_changes.iter().any(|(k, _)| k == "FS_STATE_TMO"));
     let tlog_hil = summary["tlog_counts"]["HIL_ACTUATOR_CONTROLS"].as_u64().unwrap();
     assert!(tlog_hil >= m.steps(&p) as u64, "{tlog_hil} commands in the tlog");
