@@ -114,6 +114,8 @@ pub struct Control {
     latest: Option<(WireState, Measurement, Instant)>,
     sent_for: Option<(u64, [f32; 8], bool)>,
     last_sp: Option<[f64; 4]>,
+    /// Direction of the arm movement in progress (announced once per movement).
+    arm_motion: Option<&'static str>,
     stale: bool,
     report: ControlReport,
 }
@@ -139,6 +141,7 @@ impl Control {
             latest: None,
             sent_for: None,
             last_sp: None,
+            arm_motion: None,
             stale: false,
             report: ControlReport::default(),
         }
@@ -393,9 +396,13 @@ impl Control {
         let prev = self.last_sp.replace(*sp);
         let Some(prev) = prev else { return };
         if prev == *sp {
+            self.arm_motion = None;
             return;
         }
         let dir = if sp.iter().sum::<f64>() < prev.iter().sum::<f64>() { "retracting" } else { "extending" };
+        if self.arm_motion.replace(dir) == Some(dir) {
+            return; // the same movement, one more step of its ramp
+        }
         // The channel nearest to the vehicle is the one the arms move for.
         let here = self.latest.map_or(Vector3::zeros(), |l| l.1.state.p);
         let next = self
