@@ -3,6 +3,8 @@
 //! - `weights`: time per solve of every blend method side by side (exact max-norm vs SLSQP, ...).
 //! - `tick`: one cc-DRL controller tick (weights, the nonzero-weight policies, blend) per method.
 //! - `train`: end-to-end PPO throughput (environment + learner), env steps per second.
+//! - `mavlink`: the companion service's state-in -> actuator-out latency on loopback and the
+//!   lockstep mission's real-time factor over MAVLink ([`super::bench_mavlink`]).
 use anyhow::{bail, Result};
 use ccdrl_sitl::batch::{BatchEnv, BatchStep};
 use ccdrl_sitl::env::{Env, EnvConfig, StartDist};
@@ -11,9 +13,9 @@ use std::time::Instant;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// What to measure: sim, weights, tick, train.
+    /// What to measure: sim, weights, tick, train, mavlink.
     pub what: String,
-    /// Directory of the 16 mode policies (`tick`).
+    /// Directory of the 16 mode policies (`tick`, `mavlink`).
     #[arg(long, default_value = crate::controllers::DEFAULT_POLICIES)]
     pub policies: std::path::PathBuf,
     /// Samples for `weights` and `tick`; PPO updates (of 2048 steps) for `train`.
@@ -25,15 +27,41 @@ pub struct Args {
     /// Batch size for the batched measurement.
     #[arg(long, default_value_t = 64)]
     pub batch: usize,
+    /// mavlink: the mission flown.
+    #[arg(long, default_value = super::demo::DEFAULT_MISSION)]
+    pub mission: std::path::PathBuf,
+    /// mavlink: latency runs (each the whole mission, one sample per control step).
+    #[arg(long, default_value_t = 10)]
+    pub runs: usize,
+    /// mavlink: the controller (see `ccdrl fly --controller`).
+    #[arg(long, default_value = "pid")]
+    pub controller: String,
+    /// mavlink: blend method of `ccdrl`.
+    #[arg(long)]
+    pub blend: Option<crate::weights::BlendMethod>,
+    #[command(flatten)]
+    pub vehicle: super::common::VehicleArgs,
 }
 
 pub fn run(a: Args) -> Result<()> {
     match a.what.as_str() {
         "sim" => bench_sim(a.steps, a.batch),
+        "mavlink" => {
+            let params = a.vehicle.load()?;
+            let mission = crate::missions::load_mission(&a.mission, &params)?;
+            let plan = crate::missions::plan_arms(&mission, &params)?;
+            let opts = crate::controllers::ControllerOpts {
+                policies: a.policies.clone(),
+                blend: a.blend.unwrap_or(crate::controllers::DEFAULT_BLEND),
+            };
+            crate::controllers::build(&a.controller, &params, &opts)?;
+            let s = super::bench_mavlink::Setup { params, mission, plan, controller: a.controller.clone(), opts };
+            super::bench_mavlink::run(&s, a.runs)
+        }
         "weights" => bench_weights(a.n.unwrap_or(20_000)),
         "tick" => super::bench_tick::run(&a.policies, a.n.unwrap_or(20_000)),
         "train" => super::bench_tick::train(a.n.unwrap_or(60)),
-        other => bail!("unknown benchmark `{other}`; known: sim, weights, tick, train"),
+        other => bail!("unknown benchmark `{other}`; known: sim, weights, tick, train, mavlink"),
     }
 }
 
