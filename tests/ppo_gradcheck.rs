@@ -1,3 +1,4 @@
+#![allow(clippy::needless_range_loop)] // index loops mirror the math of the finite differences
 //! The analytic gradient of the full PPO loss (eq. 23 clipped surrogate with entropy bonus, plus
 //! the eq. 21 critic MSE) w.r.t. every actor and critic parameter matches central finite
 //! differences, in f64.

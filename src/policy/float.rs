@@ -64,8 +64,9 @@ pub trait Float:
 }
 
 /// tanh for f32 by the 13/6 rational approximation used by Eigen (`generic_fast_tanh_float`):
-/// branch-free, so loops over it vectorise.
+/// branch-free, so loops over it vectorise. The coefficients are Eigen's, digit for digit.
 #[inline(always)]
+#[allow(clippy::excessive_precision)]
 pub fn tanh_f32(x: f32) -> f32 {
     const CLAMP: f32 = 7.905_311;
     let x = x.clamp(-CLAMP, CLAMP);

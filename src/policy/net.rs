@@ -167,8 +167,8 @@ mod tests {
         let mut ws = Workspace::new(1, 8);
         ac.actor.forward(&s, 1, &mut ws);
         let z = net.head(&s);
-        for k in 0..8 {
-            assert!((z[k] - ws.out[k]).abs() < 1e-12);
+        for (zk, ok) in z.iter().zip(&ws.out) {
+            assert!((zk - ok).abs() < 1e-12);
         }
     }
 }

@@ -199,7 +199,7 @@ impl PpoConfig {
         if self.epochs == 0 {
             return bad("epochs", "must be >= 1".into());
         }
-        if self.minibatch == 0 || self.batch() % self.minibatch != 0 {
+        if self.minibatch == 0 || !self.batch().is_multiple_of(self.minibatch) {
             return bad(
                 "minibatch",
                 format!("must divide n_envs * n_steps = {}, got {}", self.batch(), self.minibatch),

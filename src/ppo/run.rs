@@ -206,7 +206,7 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
     while tr.steps_done < job.steps {
         last = tr.update();
         updates += 1;
-        if updates % cfg.eval_every == 0 || tr.steps_done >= job.steps {
+        if updates.is_multiple_of(cfg.eval_every) || tr.steps_done >= job.steps {
             let net = deterministic(&tr.ac, cfg);
             let r = nominal_reward(&env_cfg, |o| net.mean_action(o));
             last_eval = Some(r);
@@ -227,7 +227,7 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
                 value_loss: last.value_loss,
             });
         }
-        if updates % 100 == 0 {
+        if updates.is_multiple_of(100) {
             save_checkpoint(&tr, &ckpt, meta(tr.steps_done, last_eval.unwrap_or(f64::NAN)))?;
             write_csv(&run_curve, &curve).map_err(|e| RunError::Output(format!("curve of mode {}: {e}", job.mode)))?;
         }
@@ -255,7 +255,9 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
     if let Some(f) = &existing {
         cands.push((f.ac.clone(), true));
     }
-    let mut pick: Option<(bool, f64, RandomStarts, (ActorCritic<Real>, bool))> = None;
+    // (safe, nominal, random starts, (candidate, is the existing file))
+    type Pick = (bool, f64, RandomStarts, (ActorCritic<Real>, bool));
+    let mut pick: Option<Pick> = None;
     for ac in cands {
         let net = deterministic(&ac.0, cfg);
         let nom = nominal_reward(&env_cfg, |o| net.mean_action(o));

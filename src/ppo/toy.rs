@@ -83,9 +83,9 @@ impl VecEnv for ToyEnv {
     }
 
     fn reset_all(&mut self, obs: &mut [[f64; IN]]) {
-        for i in 0..self.p.len() {
+        for (i, o) in obs.iter_mut().enumerate().take(self.p.len()) {
             self.reset(i);
-            obs[i] = self.obs(i);
+            *o = self.obs(i);
         }
     }
 
@@ -93,8 +93,8 @@ impl VecEnv for ToyEnv {
         for i in 0..self.p.len() {
             let a = actions[i];
             let acc = [GAIN * (a[0] - a[1]), GAIN * (a[2] - a[3]), GAIN * ((a[0] + a[1] + a[2] + a[3]) / 4.0 - HOVER)];
-            for d in 0..3 {
-                self.v[i][d] += acc[d] * DT;
+            for (d, ad) in acc.iter().enumerate() {
+                self.v[i][d] += ad * DT;
                 self.p[i][d] += self.v[i][d] * DT;
             }
             self.k[i] += 1;
