@@ -15,7 +15,7 @@ use std::sync::{Condvar, Mutex};
 #[derive(clap::Args)]
 pub struct Args {
     /// Mode to train (1..=16, Table IV).
-    #[arg(long, conflicts_with = "all", required_unless_present = "all")]
+    #[arg(long, conflicts_with = "all", required_unless_present_any = ["all", "plot_only"])]
     pub mode: Option<usize>,
     /// Train all 16 modes (warm starts per config).
     #[arg(long)]
@@ -48,6 +48,9 @@ pub struct Args {
     /// With `--all`: warm-start every selected mode from mode K's policy file in `--out`.
     #[arg(long, requires = "all", conflicts_with = "refine", value_name = "K")]
     pub from: Option<usize>,
+    /// Only redraw `<out>/curves/all_modes.png` (the Fig. 5 analogue) from the curve CSVs.
+    #[arg(long, conflicts_with_all = ["mode", "all"])]
+    pub plot_only: bool,
     /// Keep an existing policy file in `--out` when it scores better than this run's result.
     #[arg(long)]
     pub keep_better: bool,
@@ -158,6 +161,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     if let Some(k) = modes.iter().find(|k| !(1..=16).contains(*k)) {
         bail!("--only: mode {k} is not in 1..=16");
     }
+    if a.plot_only {
+        return plot_all(&a.out);
+    }
     let results = train_all(&a, &cfg, params, &rev, &modes, &mp)?;
     let mut lines = vec![HEADER.to_string()];
     let mut sorted = results.clone();
@@ -172,11 +178,15 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let summary = a.out.join("curves").join("summary.md");
     std::fs::write(&summary, format!("{table}\n\nwall time {wall:.0} s\n"))
         .with_context(|| format!("writing {}", summary.display()))?;
-    // Fig. 5 analogue: every mode's curve in one plot.
+    plot_all(&a.out)
+}
+
+/// Fig. 5 analogue: every mode's curve in one plot, `<out>/curves/all_modes.png`.
+fn plot_all(out: &Path) -> anyhow::Result<()> {
     let curves: Vec<(String, Vec<_>)> =
-        (1..=16).map(|k| (format!("mode {k}"), read_csv(&curve_path(&a.out, k)))).collect();
+        (1..=16).map(|k| (format!("mode {k}"), read_csv(&curve_path(out, k)))).collect();
     let refs: Vec<(String, &[_])> = curves.iter().map(|(n, c)| (n.clone(), c.as_slice())).collect();
-    plot_png(&a.out.join("curves").join("all_modes.png"), "reward curves of the 16 modes", &refs)
+    plot_png(&out.join("curves").join("all_modes.png"), "reward curves of the 16 modes", &refs)
         .map_err(anyhow::Error::msg)?;
     Ok(())
 }
