@@ -34,7 +34,7 @@ pub struct Args {
     #[arg(long, default_value_t = 10)]
     pub runs: usize,
     /// mavlink: the controller (see `ccdrl fly --controller`).
-    #[arg(long, default_value = "pid")]
+    #[arg(long, default_value = "ccdrl")]
     pub controller: String,
     /// mavlink: blend method of `ccdrl`.
     #[arg(long)]

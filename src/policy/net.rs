@@ -106,8 +106,8 @@ impl PolicyNet {
     #[inline]
     pub fn head(&self, s: &[f64; IN]) -> [f64; 2 * ACT] {
         let x = self.norm.apply(s);
-        let h1 = layer(&self.w1, &x, &self.b1).map(f64::tanh);
-        let h2 = layer(&self.w2, &h1, &self.b2).map(f64::tanh);
+        let h1 = layer(&self.w1, &x, &self.b1).map(tanh);
+        let h2 = layer(&self.w2, &h1, &self.b2).map(tanh);
         layer(&self.w3, &h2, &self.b3)
     }
 
@@ -123,6 +123,14 @@ impl PolicyNet {
         }
         a
     }
+}
+
+/// tanh through one `exp`: `1 - 2 / (e^{2x} + 1)`. libm's `tanh` was the largest cost of a
+/// policy evaluation (128 calls); this form is about twice as fast and within a few 1e-16 of it
+/// (absolute), which `tests::fast_tanh_matches_libm` checks. Saturates to +-1, passes NaN.
+#[inline(always)]
+fn tanh(x: f64) -> f64 {
+    1.0 - 2.0 / ((2.0 * x).exp() + 1.0)
 }
 
 /// `W^T x + b` with `W` stored input-major (`w[k]` is input k's row over the outputs).
@@ -156,6 +164,19 @@ mod tests {
         for (got, want) in a.iter().zip([0.374, 0.40, 0.34, 0.374]) {
             assert!((got - want).abs() < 1e-3, "{got} vs {want}");
         }
+    }
+
+    #[test]
+    fn fast_tanh_matches_libm() {
+        let mut worst: f64 = 0.0;
+        for i in -200_000..=200_000 {
+            let x = i as f64 * 1e-4;
+            worst = worst.max((tanh(x) - x.tanh()).abs());
+        }
+        assert!(worst < 1e-15, "{worst}");
+        assert_eq!(tanh(1e3), 1.0);
+        assert_eq!(tanh(-1e3), -1.0);
+        assert!(tanh(f64::NAN).is_nan());
     }
 
     #[test]
