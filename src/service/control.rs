@@ -403,17 +403,8 @@ impl Control {
         if self.arm_motion.replace(dir) == Some(dir) {
             return; // the same movement, one more step of its ramp
         }
-        // The channel nearest to the vehicle is the one the arms move for.
-        let here = self.latest.map_or(Vector3::zeros(), |l| l.1.state.p);
-        let next = self
-            .setup
-            .mission
-            .channels
-            .iter()
-            .enumerate()
-            .map(|(i, c)| (i + 1, (Vector3::from(c.center) - here).norm()))
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-            .map(|(i, _)| i);
+        // The arms retract for the channel the reference enters next.
+        let next = next_channel(&self.setup.mission, t);
         let text = match next {
             // STATUSTEXT holds 50 characters: the lengths are in ACTUATOR_OUTPUT_STATUS.
             Some(i) if dir == "retracting" => format!("arms retracting for channel {i} at t={t:.1}s"),
@@ -452,9 +443,14 @@ impl Control {
                 if self.mode == FlightMode::Mission {
                     return Err("the mission is already running".into());
                 }
-                let kind = if self.tun.borrow().force_pid { "pid".to_string() } else { self.setup.controller.clone() };
-                let controller = crate::controllers::build(&kind, &self.setup.params, &self.setup.controller_opts)
-                    .map_err(|e| e.to_string())?;
+                let tun = *self.tun.borrow();
+                let kind = if tun.force_pid { "pid".to_string() } else { self.setup.controller.clone() };
+                let mut opts = self.setup.controller_opts.clone();
+                if let Some(b) = tun.blend_method() {
+                    opts.blend = b;
+                }
+                let controller =
+                    crate::controllers::build(&kind, &self.setup.params, &opts).map_err(|e| e.to_string())?;
                 let name = controller.name();
                 let mut pilot =
                     Pilot::new(self.setup.params, self.setup.mission.reference, self.setup.plan.clone(), controller);
@@ -519,4 +515,18 @@ impl Control {
 pub fn controls_in_range(c: &[f32; 8]) -> bool {
     c[..4].iter().all(|x| x.is_finite() && (0.0..=1.0).contains(x))
         && c[4..].iter().all(|x| x.is_finite() && (-1.0..=1.0).contains(x))
+}
+
+/// The 1-based number of the channel whose slot the mission's reference enters first after
+/// time `t` (looking 10 s ahead in 0.02 s steps), if any.
+fn next_channel(mission: &Mission, t: f64) -> Option<usize> {
+    (0..500)
+        .map(|k| t + 0.02 * k as f64)
+        .find_map(|tk| {
+            let p = mission.reference.sample(tk).p;
+            mission.channels.iter().position(|c| {
+                (p.x - c.center[0]).abs() <= c.length / 2.0 && (p.z - c.center[2]).abs() <= c.height / 2.0
+            })
+        })
+        .map(|i| i + 1)
 }

@@ -33,10 +33,10 @@ pub static SERVICE_PARAMS: &[ParamDef] = &[
         id: BLEND,
         default: 0.0,
         min: 0.0,
-        max: 1.0,
+        max: 5.0,
         integer: true,
         unit: "",
-        doc: "cc-DRL blend: 0 = convex weights from measured arm lengths, 1 = nearest mode",
+        doc: "cc-DRL blend at the next MISSION_START: 0 = controller.blend, 1 maxnorm, 2 simplex, 3 multilinear, 4 nearest, 5 slsqp",
     },
     ParamDef {
         id: ARM_RATE,
@@ -95,6 +95,12 @@ pub struct Tunables {
 }
 
 impl Tunables {
+    /// The blend method CC_BLEND selects (`None`: the configured one).
+    pub fn blend_method(&self) -> Option<crate::weights::BlendMethod> {
+        use crate::weights::BlendMethod::*;
+        [Maxnorm, Simplex, Multilinear, Nearest, Slsqp].get((self.blend as usize).checked_sub(1)?).copied()
+    }
+
     /// Reads the table.
     pub fn from_table(t: &ccdrl_sitl::mav::params::ParamTable) -> Self {
         Tunables {
@@ -105,5 +111,30 @@ impl Tunables {
             max_time_jump: t.get(TJUMP) as f64,
             crash_distance: t.get(CRASH_DIST) as f64,
         }
+    }
+}
+
+#[cfg(test)]
+mod blend_tests {
+    use super::*;
+    use crate::weights::BlendMethod;
+
+    #[test]
+    fn cc_blend_selects_the_blend_method_and_zero_keeps_the_configured_one() {
+        let mut t = Tunables::from_table(&ccdrl_sitl::mav::params::ParamTable::new(SERVICE_PARAMS));
+        assert_eq!(t.blend_method(), None);
+        let want = [
+            BlendMethod::Maxnorm,
+            BlendMethod::Simplex,
+            BlendMethod::Multilinear,
+            BlendMethod::Nearest,
+            BlendMethod::Slsqp,
+        ];
+        for (i, m) in want.iter().enumerate() {
+            t.blend = i as u8 + 1;
+            assert_eq!(t.blend_method(), Some(*m));
+        }
+        t.blend = 6;
+        assert_eq!(t.blend_method(), None);
     }
 }
