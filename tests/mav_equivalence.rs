@@ -70,3 +70,40 @@ async fn a_lockstep_mavlink_flight_is_the_quantised_in_process_flight_bit_for_bi
     eprintln!("largest deviation from the unquantised flight: {worst:.3e} m");
     assert!(worst < 1e-4, "{worst}");
 }
+
+/// The same bit-for-bit equivalence with the deployed controller, cc-DRL (default blend, the
+/// shipped policies), on `morph_sweep.toml`, where the arms move all the time and the blend
+/// weights change every tick.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_lockstep_mavlink_ccdrl_flight_with_moving_arms_is_the_quantised_in_process_flight() {
+    let p = VehicleParams::paper();
+    let mission = ccdrl::missions::load_mission(std::path::Path::new("config/missions/morph_sweep.toml"), &p).unwrap();
+    let (sitl, svc, mut gcs) = rig_with(&p, &mission, "ccdrl").await;
+    gcs.until(Duration::from_secs(5), |g| {
+        matches!(g.msg, ccdrl::sitl::mav::msgs::MavMessage::ODOMETRY(_)).then_some(())
+    })
+    .await
+    .expect("telemetry forwarded");
+    assert_eq!(
+        gcs.command(MavCmd::MAV_CMD_MISSION_START, p7(0.0, 0.0)).await,
+        Some(ccdrl::sitl::mav::msgs::MavResult::MAV_RESULT_ACCEPTED)
+    );
+    gcs.statustext("mission complete", Duration::from_secs(60)).await.expect("mission completes");
+    let _ = svc.stop().await;
+    let sim = sitl.stop().await;
+
+    let c = ccdrl::controllers::build("ccdrl", &p, &Default::default()).unwrap();
+    let mut pilot = Pilot::new(p, mission.reference, mission.arms.clone(), c);
+    let q = fly(&mission, &p, &mut pilot, FlyOptions { quantise: true });
+    assert_eq!(sim.trajectory.len(), q.log.len());
+    for (k, (a, b)) in sim.trajectory.iter().zip(&q.log).enumerate() {
+        for i in 0..3 {
+            assert_eq!(a.state.p[i].to_bits(), b.p[i].to_bits(), "step {k} axis {i}");
+        }
+        for i in 0..4 {
+            assert_eq!(a.cmd.rotors[i].to_bits(), b.rotors[i].to_bits(), "step {k} rotor {i}");
+        }
+    }
+    assert_eq!(sim.report, q.report, "same metrics");
+    assert!(!q.report.crashed && q.report.reward > 182.0, "{:?}", q.report);
+}

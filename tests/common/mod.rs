@@ -188,9 +188,16 @@ impl ServiceTask {
 
 /// SITL + service + ground station on loopback, lockstep, the PID flying `mission`.
 pub async fn rig(p: &VehicleParams, mission: &Mission) -> (SitlTask, ServiceTask, Gcs) {
+    rig_with(p, mission, "pid").await
+}
+
+/// As [`rig`], with the controller named `controller` (shipped policies in config/policies).
+/// `mission`'s arm plan must not need scheduling.
+pub async fn rig_with(p: &VehicleParams, mission: &Mission, controller: &str) -> (SitlTask, ServiceTask, Gcs) {
     let sitl = SitlTask::start(sitl_config(p, mission)).await;
     let mut gcs = Gcs::bind().await;
-    let plan = ServicePlan::new(*p, mission.clone(), sitl.addr, PeerMode::Fixed(gcs.addr()));
+    let mut plan = ServicePlan::new(*p, mission.clone(), sitl.addr, PeerMode::Fixed(gcs.addr()));
+    plan.controller = controller.into();
     let svc = ServiceTask::start(plan).await;
     gcs.peer = Some(svc.gcs_addr);
     (sitl, svc, gcs)
