@@ -12,7 +12,9 @@ pub struct Series<'a> {
     pub dashed: bool,
 }
 
-const COLORS: [&str; 6] = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#7f7f7f"];
+/// Matplotlib's tab10, so up to 10 named series have distinct colours.
+const COLORS: [&str; 10] =
+    ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#7f7f7f", "#8c564b", "#e377c2", "#bcbd22", "#17becf"];
 
 fn ticks(lo: f64, hi: f64) -> Vec<f64> {
     let span = (hi - lo).max(1e-12);
@@ -93,7 +95,12 @@ pub fn line_chart(title: &str, xlabel: &str, ylabel: &str, series: &[Series], eq
         mt + ph / 2.0,
         mt + ph / 2.0
     );
-    for (i, se) in series.iter().enumerate() {
+    // A series with an empty name continues the previous one: same colour, no legend entry.
+    let mut i = 0usize;
+    for (k, se) in series.iter().enumerate() {
+        if k > 0 && !se.name.is_empty() {
+            i += 1;
+        }
         let c = COLORS[i % COLORS.len()];
         let mut d = String::new();
         for (j, &(x, y)) in se.points.iter().filter(|p| p.0.is_finite() && p.1.is_finite()).enumerate() {
@@ -101,6 +108,9 @@ pub fn line_chart(title: &str, xlabel: &str, ylabel: &str, series: &[Series], eq
         }
         let dash = if se.dashed { r#" stroke-dasharray="6 4""# } else { "" };
         let _ = write!(s, r#"<path d="{d}" fill="none" stroke="{c}" stroke-width="1.6"{dash}/>"#);
+        if se.name.is_empty() {
+            continue;
+        }
         let ly = mt + 16.0 + 18.0 * i as f64;
         let _ = write!(
             s,
