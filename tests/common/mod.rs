@@ -34,8 +34,19 @@ pub struct Got {
 }
 
 impl Gcs {
+    /// A ground-station socket on an ephemeral loopback port. Its receive buffer is raised to
+    /// 4 MiB (the kernel caps it at `net.core.rmem_max`): in lockstep the vehicle's telemetry
+    /// arrives about 1000x faster than real time, and with the default ~200 KiB a test task that
+    /// is not scheduled for a few ms under parallel tests loses datagrams (a lost
+    /// "mission complete" STATUSTEXT failed a CI run).
     pub async fn bind() -> Gcs {
-        Gcs { sock: UdpSocket::bind("127.0.0.1:0").await.unwrap(), peer: None, seq: 0, signing: None }
+        use socket2::{Domain, Protocol, Socket, Type};
+        let s = Socket::new(Domain::IPV4, Type::DGRAM, Some(Protocol::UDP)).unwrap();
+        let _ = s.set_recv_buffer_size(4 << 20);
+        s.set_nonblocking(true).unwrap();
+        s.bind(&SocketAddr::from(([127, 0, 0, 1], 0)).into()).unwrap();
+        let sock = UdpSocket::from_std(s.into()).unwrap();
+        Gcs { sock, peer: None, seq: 0, signing: None }
     }
 
     pub fn addr(&self) -> SocketAddr {
