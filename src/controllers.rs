@@ -7,8 +7,7 @@
 //! | `single:K` | the mode-K policy alone (`single:1` is the paper's "RL" baseline) |
 //! | `ccdrl` | cc-DRL (Algorithm 3) with the default blend ([`ControllerOpts::blend`]) |
 //! | `maxnorm`, `simplex`, `multilinear`, `nearest`, `slsqp` | cc-DRL with that blend method |
-use crate::policy::blend::{mode_file, CcDrl};
-use crate::policy::controller::Policy;
+use crate::policy::blend::{load_mode, CcDrl};
 use crate::weights::BlendMethod;
 use anyhow::{bail, Context, Result};
 use ccdrl_sitl::controller::Controller;
@@ -61,11 +60,7 @@ pub fn build(spec: &str, params: &VehicleParams, opts: &ControllerOpts) -> Resul
             Ok(k) if (1..=16).contains(&k) => k,
             _ => bail!("controller `{spec}`: the mode after `single:` must be 1..16"),
         };
-        let file = mode_file(&opts.policies, k);
-        let p = Policy::load(&file).with_context(|| format!("controller `{spec}`"))?;
-        if p.meta.mode != k {
-            bail!("controller `{spec}`: {} holds mode {}", file.display(), p.meta.mode);
-        }
+        let p = load_mode(&opts.policies, k, params).with_context(|| format!("controller `{spec}`"))?;
         return Ok(Box::new(p));
     }
     let method = match spec {

@@ -16,6 +16,7 @@ pub mod policy;
 pub mod ppo;
 pub mod scheduler;
 pub mod service;
+pub mod stats;
 pub mod tlog;
 pub mod weights;
 pub use ccdrl_sitl as sitl;

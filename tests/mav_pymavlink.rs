@@ -53,7 +53,7 @@ async fn a_pymavlink_ground_station_flies_the_mission_and_reads_the_tlog_back() 
     cfg.record = false;
     let sitl = SitlTask::start(cfg).await;
     let mut plan = ServicePlan::new(p, m.clone(), sitl.addr, PeerMode::Learn);
-    plan.lockstep = false;
+    plan.flight.lockstep = false;
     plan.tlog = Some(tlog.clone());
     let svc = ServiceTask::start(plan).await;
 

@@ -50,7 +50,7 @@ pub fn run(s: &Setup, runs: usize) -> Result<()> {
         lat.extend(rt.block_on(latency_run(s))?);
     }
     lat.sort_by(f64::total_cmp);
-    let q = |f: f64| lat[((lat.len() - 1) as f64 * f).round() as usize];
+    let q = |f: f64| crate::stats::quantile(&lat, f);
     println!(
         "state-in -> actuator-out latency over {} steps ({} runs of {}, {}): p50 {:.0} us, p99 {:.0} us, max {:.0} us \
          (target p99 <= 1000 us: {})",
@@ -97,10 +97,10 @@ async fn latency_run(s: &Setup) -> Result<Vec<f64>> {
     let svc_addr = v.local_addr()?;
     let mut plan =
         ServicePlan::new(s.params, s.mission.clone(), vsock.local_addr()?, PeerMode::Fixed(gcs_sink.local_addr()?));
-    plan.plan = s.plan.clone();
-    plan.controller = s.controller.clone();
-    plan.controller_opts = s.opts.clone();
-    plan.autostart = true;
+    plan.flight.plan = s.plan.clone();
+    plan.flight.controller = s.controller.clone();
+    plan.flight.controller_opts = s.opts.clone();
+    plan.flight.autostart = true;
     let (stop, rx) = tokio::sync::oneshot::channel::<()>();
     let svc = tokio::spawn(run_service(plan, v, g, async {
         let _ = rx.await;

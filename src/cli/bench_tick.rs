@@ -3,6 +3,7 @@ use crate::policy::blend::CcDrl;
 use crate::ppo::config::PpoConfig;
 use crate::ppo::sitl_env::SitlVecEnv;
 use crate::ppo::trainer::Trainer;
+use crate::stats::quantile;
 use crate::weights::BlendMethod;
 use anyhow::Result;
 use ccdrl_sitl::controller::{Controller, Measurement};
@@ -14,11 +15,6 @@ use rand_chacha::ChaCha8Rng;
 use std::hint::black_box;
 use std::path::Path;
 use std::time::Instant;
-
-fn quantile(t: &mut [f64], p: f64) -> f64 {
-    t.sort_by(f64::total_cmp);
-    t[((t.len() - 1) as f64 * p).round() as usize]
-}
 
 /// Times one cc-DRL tick (weights of new arm lengths, every nonzero-weight policy, blend) for
 /// each blend method. Every tick gets fresh arm lengths, so the weights are always re-solved
@@ -56,7 +52,8 @@ pub fn run(policies: &Path, n: usize) -> Result<()> {
             black_box(u);
             evals += crate::weights::nonzero_count(c.weights());
         }
-        let (med, p99, max) = (quantile(&mut times, 0.5), quantile(&mut times, 0.99), quantile(&mut times, 1.0));
+        times.sort_by(f64::total_cmp);
+        let (med, p99, max) = (quantile(&times, 0.5), quantile(&times, 0.99), quantile(&times, 1.0));
         println!("{:<12} {med:>12.2} {p99:>12.2} {max:>12.1} {:>14.2}", m.name(), evals as f64 / n as f64);
     }
     Ok(())
@@ -66,7 +63,7 @@ pub fn run(policies: &Path, n: usize) -> Result<()> {
 /// K = 10 epochs, minibatch 256): `updates` updates of mode 1 from scratch on the rayon pool.
 pub fn train(updates: usize) -> Result<()> {
     anyhow::ensure!(updates > 0, "--n must be at least 1");
-    let cfg = PpoConfig::load(Path::new("config/ppo.toml")).unwrap_or_default();
+    let cfg = PpoConfig::load(Path::new("config/ppo.toml"))?;
     let p = VehicleParams::paper();
     let env_cfg = EnvConfig::for_mode(p, 1);
     let venv = SitlVecEnv::new(env_cfg, cfg.n_envs, cfg.n_random_envs(), 1);

@@ -100,10 +100,10 @@ pub async fn fly_over_mavlink(f: &MavFlight) -> Result<MavFlown> {
     }));
 
     let mut sp = ServicePlan::new(f.params, f.mission.clone(), sitl_addr, PeerMode::Fixed(gcs.local_addr()?));
-    sp.plan = f.plan.clone();
-    sp.controller = f.controller.clone();
-    sp.controller_opts = f.controller_opts.clone();
-    sp.lockstep = !f.realtime;
+    sp.flight.plan = f.plan.clone();
+    sp.flight.controller = f.controller.clone();
+    sp.flight.controller_opts = f.controller_opts.clone();
+    sp.flight.lockstep = !f.realtime;
     if let Some((tlog, csv)) = &f.logs {
         sp.tlog = Some(tlog.clone());
         sp.csv = Some(csv.clone());

@@ -6,7 +6,7 @@ use crate::flight::plots::{max_command_step, write_all, AFTER_TAKEOFF};
 use crate::flight::{fly, write_csv, FlightResult, FlyOptions, Pilot};
 use anyhow::{Context, Result};
 use ccdrl_sitl::metrics::FlightReport;
-use ccdrl_sitl::mission::Mission;
+use ccdrl_sitl::mission::{ArmPlan, Mission};
 use ccdrl_sitl::VehicleParams;
 use std::path::{Path, PathBuf};
 
@@ -86,21 +86,21 @@ pub fn compare_table(flights: &[Flown]) -> String {
     s
 }
 
-/// Flies `mission` with the controller `name`.
+/// Flies `mission` with its arm plan `plan` and the controller `name`.
 ///
 /// # Errors
 /// A controller that cannot be built.
 pub fn fly_one(
     mission: &Mission,
+    plan: &ArmPlan,
     params: &VehicleParams,
     ctl: &ControllerArgs,
     name: &str,
     quantise: bool,
 ) -> Result<Flown> {
     let c = crate::controllers::build(name, params, &ctl.opts())?;
-    let plan = crate::missions::plan_arms(mission, params)?;
     let name = c.name();
-    let mut pilot = Pilot::new(*params, mission.reference, plan, c);
+    let mut pilot = Pilot::new(*params, mission.reference, plan.clone(), c);
     let result = fly(mission, params, &mut pilot, FlyOptions { quantise });
     Ok(Flown { name, result })
 }
@@ -113,8 +113,9 @@ pub fn run(a: Args) -> Result<()> {
     let params = a.vehicle.load()?;
     let mission = crate::missions::load_mission(&a.mission, &params)?;
     let names = if a.compare { crate::controllers::compare_names() } else { vec![a.ctl.controller.clone()] };
+    let plan = crate::missions::plan_arms(&mission, &params)?;
     let flights =
-        names.iter().map(|n| fly_one(&mission, &params, &a.ctl, n, a.quantise)).collect::<Result<Vec<_>>>()?;
+        names.iter().map(|n| fly_one(&mission, &plan, &params, &a.ctl, n, a.quantise)).collect::<Result<Vec<_>>>()?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     for f in &flights {
         let csv = csv_name(&a.out, &mission, &f.name);

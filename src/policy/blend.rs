@@ -35,6 +35,28 @@ pub fn mode_file(dir: &Path, k: usize) -> PathBuf {
     dir.join(format!("mode{k:02}.safetensors"))
 }
 
+/// Loads mode `k`'s policy from `dir` and checks that the file holds mode `k` with its arm
+/// lengths of Table IV for `params` (within 1e-9 m) and the vehicle's n_max.
+///
+/// # Errors
+/// [`BlendError`] naming the file if it is missing, corrupt or mismatched.
+pub fn load_mode(dir: &Path, k: usize, params: &VehicleParams) -> Result<Policy, BlendError> {
+    let file = mode_file(dir, k);
+    let p = Policy::load(&file)?;
+    let want = params.mode_arms(k);
+    let bad = |why: String| BlendError::Mismatch { file: file.clone(), why };
+    if p.meta.mode != k {
+        return Err(bad(format!("holds mode {}, expected mode {k}", p.meta.mode)));
+    }
+    if p.meta.arms.iter().zip(&want).any(|(a, b)| (a - b).abs() > 1e-9) {
+        return Err(bad(format!("arm lengths {:?} m, but mode {k} of this vehicle is {want:?} m", p.meta.arms)));
+    }
+    if (p.meta.n_max - params.n_max).abs() > 1e-9 {
+        return Err(bad(format!("n_max {} rad/s, but the vehicle's is {} rad/s", p.meta.n_max, params.n_max)));
+    }
+    Ok(p)
+}
+
 /// cc-DRL: 16 mode policies and a blend method.
 #[derive(Clone, Debug)]
 pub struct CcDrl {
@@ -50,32 +72,12 @@ pub struct CcDrl {
 }
 
 impl CcDrl {
-    /// Loads `mode01.safetensors` .. `mode16.safetensors` from `dir` and checks that each file's
-    /// mode and arm lengths are those of Table IV for `params` (within 1e-9 m).
+    /// Loads `mode01.safetensors` .. `mode16.safetensors` from `dir`, each checked by [`load_mode`].
     ///
     /// # Errors
     /// [`BlendError`] naming the first file that is missing, corrupt or mismatched.
     pub fn load(dir: &Path, params: &VehicleParams, method: BlendMethod) -> Result<Self, BlendError> {
-        let mut modes = Vec::with_capacity(N_MODES);
-        for k in 1..=N_MODES {
-            let file = mode_file(dir, k);
-            let p = Policy::load(&file)?;
-            let want = params.mode_arms(k);
-            let bad = |why: String| BlendError::Mismatch { file: file.clone(), why };
-            if p.meta.mode != k {
-                return Err(bad(format!("holds mode {}, expected mode {k}", p.meta.mode)));
-            }
-            if p.meta.arms.iter().zip(&want).any(|(a, b)| (a - b).abs() > 1e-9) {
-                return Err(bad(format!(
-                    "arm lengths {:?} m, but mode {k} of this vehicle is {want:?} m",
-                    p.meta.arms
-                )));
-            }
-            if (p.meta.n_max - params.n_max).abs() > 1e-9 {
-                return Err(bad(format!("n_max {} rad/s, but the vehicle's is {} rad/s", p.meta.n_max, params.n_max)));
-            }
-            modes.push(p);
-        }
+        let modes = (1..=N_MODES).map(|k| load_mode(dir, k, params)).collect::<Result<Vec<_>, _>>()?;
         Ok(Self::new(modes, params, method))
     }
 

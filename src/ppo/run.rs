@@ -272,18 +272,20 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
         }
     }
     let (_, nominal, random, (ac, kept)) = pick.ok_or_else(|| RunError::Output("no candidate policy".into()))?;
-    write_csv(&run_curve, &curve).map_err(|e| RunError::Output(format!("curve of mode {}: {e}", job.mode)))?;
+    let curve_err = |e| RunError::Output(format!("curve of mode {}: {e}", job.mode));
+    write_csv(&run_curve, &curve).map_err(curve_err)?;
+    let result = |file: PathBuf, warm_start_from| ModeResult {
+        mode: job.mode,
+        file,
+        nominal,
+        random,
+        steps: tr.steps_done - start_steps,
+        seconds: t0.elapsed().as_secs_f64(),
+        warm_start_from,
+    };
     if kept {
         // The existing file stays, with its own curve; this run's curve is kept beside it.
-        return Ok(ModeResult {
-            mode: job.mode,
-            file,
-            nominal,
-            random,
-            steps: tr.steps_done - start_steps,
-            seconds: t0.elapsed().as_secs_f64(),
-            warm_start_from: existing.and_then(|f| f.meta.warm_start_from),
-        });
+        return Ok(result(file, existing.and_then(|f| f.meta.warm_start_from)));
     }
     let mut ac_out = ac;
     if !cfg.obs_norm {
@@ -291,20 +293,13 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
         ac_out.obs_rms.var = [1.0 - 1e-8; 12];
     }
     PolicyFile { meta: meta(tr.steps_done, nominal), ac: ac_out, opt: None }.save(&file)?;
-    write_csv(&curve_path(out, job.mode), &curve)
-        .map_err(|e| RunError::Output(format!("curve of mode {}: {e}", job.mode)))?;
+    if run_curve != curve_path(out, job.mode) {
+        write_csv(&curve_path(out, job.mode), &curve).map_err(curve_err)?;
+    }
     let png = curve_path(out, job.mode).with_extension("png");
     plot_png(&png, &format!("mode {} reward curve", job.mode), &[(format!("mode {}", job.mode), &curve)])
         .map_err(RunError::Output)?;
-    Ok(ModeResult {
-        mode: job.mode,
-        file,
-        nominal,
-        random,
-        steps: tr.steps_done - start_steps,
-        seconds: t0.elapsed().as_secs_f64(),
-        warm_start_from: warm_from,
-    })
+    Ok(result(file, warm_from))
 }
 
 fn save_checkpoint<E: super::vec_env::VecEnv>(tr: &Trainer<E>, path: &Path, meta: PolicyMeta) -> Result<(), RunError> {

@@ -58,6 +58,7 @@ pub struct ControlStatus {
 }
 
 /// What the control task needs to fly.
+#[derive(Debug, Clone)]
 pub struct ControlSetup {
     /// Vehicle parameters.
     pub params: VehicleParams,

@@ -31,7 +31,7 @@ use std::path::PathBuf;
 
 use ccdrl_sitl::mav::link::{Link, PeerMode, StatsSnapshot};
 use ccdrl_sitl::mav::params::ParamTable;
-use ccdrl_sitl::mission::{ArmPlan, Mission};
+use ccdrl_sitl::mission::Mission;
 use ccdrl_sitl::VehicleParams;
 use tokio::net::UdpSocket;
 use tokio::sync::{broadcast, mpsc, watch};
@@ -47,20 +47,8 @@ pub const COMPANION: (u8, u8) = (1, 191);
 /// A resolved configuration: everything loaded and checked, ready to fly.
 #[derive(Debug, Clone)]
 pub struct ServicePlan {
-    /// Vehicle parameters.
-    pub params: VehicleParams,
-    /// The mission.
-    pub mission: Mission,
-    /// Its arm plan, planned.
-    pub plan: ArmPlan,
-    /// Controller name.
-    pub controller: String,
-    /// Where its policies are and its blend.
-    pub controller_opts: crate::controllers::ControllerOpts,
-    /// Lockstep simulator.
-    pub lockstep: bool,
-    /// Start without MISSION_START.
-    pub autostart: bool,
+    /// What the control task flies: vehicle, mission, arm plan, controller, lockstep, autostart.
+    pub flight: ControlSetup,
     /// The simulator's address (client mode).
     pub vehicle_peer: SocketAddr,
     /// The ground station: where to send (client) or learn from replies (server).
@@ -103,13 +91,15 @@ impl ServicePlan {
             None => None,
         };
         Ok(ServicePlan {
-            params,
-            mission,
-            plan,
-            controller: c.controller.kind.clone(),
-            controller_opts: c.controller.opts(),
-            lockstep: c.sim.lockstep,
-            autostart: c.autostart,
+            flight: ControlSetup {
+                params,
+                mission,
+                plan,
+                controller: c.controller.kind.clone(),
+                controller_opts: c.controller.opts(),
+                lockstep: c.sim.lockstep,
+                autostart: c.autostart,
+            },
             vehicle_peer: c.sim.address,
             gcs_peer: match c.gcs.mode {
                 LinkMode::Client => PeerMode::Fixed(c.gcs.address),
@@ -127,13 +117,15 @@ impl ServicePlan {
     pub fn new(params: VehicleParams, mission: Mission, vehicle_peer: SocketAddr, gcs_peer: PeerMode) -> Self {
         let plan = mission.arms.clone();
         ServicePlan {
-            params,
-            mission,
-            plan,
-            controller: "pid".into(),
-            controller_opts: crate::controllers::ControllerOpts::default(),
-            lockstep: true,
-            autostart: false,
+            flight: ControlSetup {
+                params,
+                mission,
+                plan,
+                controller: "pid".into(),
+                controller_opts: crate::controllers::ControllerOpts::default(),
+                lockstep: true,
+                autostart: false,
+            },
             vehicle_peer,
             gcs_peer,
             tunables: Tunables::from_table(&ParamTable::new(params::SERVICE_PARAMS)),
@@ -213,15 +205,7 @@ pub async fn run_service(
     let _ = table.set(params::TJUMP, t.max_time_jump as f32);
     let _ = table.set(params::CRASH_DIST, t.crash_distance as f32);
 
-    let setup = ControlSetup {
-        params: plan.params,
-        mission: plan.mission.clone(),
-        plan: plan.plan.clone(),
-        controller: plan.controller.clone(),
-        controller_opts: plan.controller_opts.clone(),
-        lockstep: plan.lockstep,
-        autostart: plan.autostart,
-    };
+    let setup = plan.flight.clone();
     let control = Control::new(setup, vehicle.clone(), gcs.clone(), tun_rx, status_tx);
     let control = tokio::spawn(control.run(state_rx, mode_rx, stop.subscribe()));
     let ops = Ops {
@@ -239,7 +223,7 @@ pub async fn run_service(
     tracing::info!(
         vehicle = %vehicle.local_addr().map_or("?".into(), |a| a.to_string()),
         gcs = %gcs.local_addr().map_or("?".into(), |a| a.to_string()),
-        lockstep = plan.lockstep,
+        lockstep = plan.flight.lockstep,
         "companion service up"
     );
 

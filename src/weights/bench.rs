@@ -48,7 +48,7 @@ pub fn run(n: usize) -> Vec<Figure> {
                 })
                 .collect();
             t.sort_by(f64::total_cmp);
-            let q = |p: f64| t[((t.len() - 1) as f64 * p).round() as usize];
+            let q = |p: f64| crate::stats::quantile(&t, p);
             Figure { method: m, median_us: q(0.5), p90_us: q(0.9), max_us: q(1.0), n }
         })
         .collect()

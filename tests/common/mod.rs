@@ -208,7 +208,7 @@ pub async fn rig_with(p: &VehicleParams, mission: &Mission, controller: &str) ->
     let sitl = SitlTask::start(sitl_config(p, mission)).await;
     let mut gcs = Gcs::bind().await;
     let mut plan = ServicePlan::new(*p, mission.clone(), sitl.addr, PeerMode::Fixed(gcs.addr()));
-    plan.controller = controller.into();
+    plan.flight.controller = controller.into();
     let svc = ServiceTask::start(plan).await;
     gcs.peer = Some(svc.gcs_addr);
     (sitl, svc, gcs)
