@@ -19,4 +19,5 @@ pub mod service;
 pub mod stats;
 pub mod tlog;
 pub mod weights;
+pub use ccdrl_mav as mav;
 pub use ccdrl_sitl as sitl;

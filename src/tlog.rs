@@ -6,7 +6,7 @@ use std::io::{self, BufWriter, Read, Write};
 use std::path::Path;
 use std::thread::JoinHandle;
 
-use ccdrl_sitl::mav::link::TapFrame;
+use ccdrl_mav::link::TapFrame;
 use tokio::sync::mpsc;
 
 /// Capacity of the channel between the links and the log writer.
@@ -101,8 +101,8 @@ pub fn read(path: &Path) -> io::Result<Vec<(u64, Vec<u8>)>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use ccdrl_sitl::mav::codec;
-    use ccdrl_sitl::mav::messages::statustext;
+    use ccdrl_mav::codec;
+    use ccdrl_mav::messages::statustext;
     use mavlink::dialects::common::MavSeverity;
     use mavlink::MavHeader;
 

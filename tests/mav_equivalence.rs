@@ -7,7 +7,7 @@ mod common;
 use std::time::Duration;
 
 use ccdrl::flight::{fly, FlyOptions, Pilot};
-use ccdrl::sitl::mav::msgs::MavCmd;
+use ccdrl::mav::msgs::MavCmd;
 use ccdrl::sitl::VehicleParams;
 use common::*;
 
@@ -24,14 +24,14 @@ async fn a_lockstep_mavlink_flight_is_the_quantised_in_process_flight_bit_for_bi
     let (sitl, svc, mut gcs) = rig(&p, &mission).await;
     // Wait for the vehicle's state to reach the companion, then start.
     gcs.until(Duration::from_secs(5), |g| {
-        matches!(g.msg, ccdrl::sitl::mav::msgs::MavMessage::ODOMETRY(_)).then_some(())
+        matches!(g.msg, ccdrl::mav::msgs::MavMessage::ODOMETRY(_)).then_some(())
     })
     .await
     .expect("telemetry forwarded");
     let t0 = std::time::Instant::now();
     assert_eq!(
         gcs.command(MavCmd::MAV_CMD_MISSION_START, p7(0.0, 0.0)).await,
-        Some(ccdrl::sitl::mav::msgs::MavResult::MAV_RESULT_ACCEPTED)
+        Some(ccdrl::mav::msgs::MavResult::MAV_RESULT_ACCEPTED)
     );
     gcs.statustext("mission complete", Duration::from_secs(60)).await.expect("mission completes");
     let wall = t0.elapsed();
@@ -80,13 +80,13 @@ async fn a_lockstep_mavlink_ccdrl_flight_with_moving_arms_is_the_quantised_in_pr
     let mission = ccdrl::missions::load_mission(std::path::Path::new("config/missions/morph_sweep.toml"), &p).unwrap();
     let (sitl, svc, mut gcs) = rig_with(&p, &mission, "ccdrl").await;
     gcs.until(Duration::from_secs(5), |g| {
-        matches!(g.msg, ccdrl::sitl::mav::msgs::MavMessage::ODOMETRY(_)).then_some(())
+        matches!(g.msg, ccdrl::mav::msgs::MavMessage::ODOMETRY(_)).then_some(())
     })
     .await
     .expect("telemetry forwarded");
     assert_eq!(
         gcs.command(MavCmd::MAV_CMD_MISSION_START, p7(0.0, 0.0)).await,
-        Some(ccdrl::sitl::mav::msgs::MavResult::MAV_RESULT_ACCEPTED)
+        Some(ccdrl::mav::msgs::MavResult::MAV_RESULT_ACCEPTED)
     );
     gcs.statustext("mission complete", Duration::from_secs(60)).await.expect("mission completes");
     let _ = svc.stop().await;

@@ -4,8 +4,8 @@
 mod common;
 use std::time::Duration;
 
-use ccdrl::sitl::mav::codec;
-use ccdrl::sitl::mav::msgs::*;
+use ccdrl::mav::codec;
+use ccdrl::mav::msgs::*;
 use ccdrl::sitl::VehicleParams;
 use common::*;
 use mavlink::MavHeader;
@@ -89,7 +89,7 @@ async fn a_killed_sitl_makes_the_service_stop_commanding_and_a_restarted_one_fli
             let mut hit = false;
             codec::decode_datagram(f, None, |fr| {
                 if let Ok(MavMessage::STATUSTEXT(s)) = &fr.msg {
-                    hit |= fr.header.component_id == 191 && ccdrl::sitl::mav::messages::text_of(s).contains(needle);
+                    hit |= fr.header.component_id == 191 && ccdrl::mav::messages::text_of(s).contains(needle);
                 }
             });
             hit
@@ -207,7 +207,7 @@ async fn with_signing_on_unsigned_and_wrongly_signed_commands_are_refused_and_si
     let sitl = SitlTask::start(sitl_config(&p, &m)).await;
     let mut gcs = Gcs::bind().await;
     let mut plan =
-        ccdrl::service::ServicePlan::new(p, m.clone(), sitl.addr, ccdrl::sitl::mav::link::PeerMode::Fixed(gcs.addr()));
+        ccdrl::service::ServicePlan::new(p, m.clone(), sitl.addr, ccdrl::mav::link::PeerMode::Fixed(gcs.addr()));
     plan.signing = Some((key, 1));
     let svc = ServiceTask::start(plan).await;
     gcs.peer = Some(svc.gcs_addr);

@@ -10,9 +10,9 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use ccdrl::flight::{fly, FlyOptions, Pilot};
-use ccdrl::sitl::mav::codec;
-use ccdrl::sitl::mav::msgs::*;
-use ccdrl::sitl::mav::telemetry;
+use ccdrl::mav::codec;
+use ccdrl::mav::msgs::*;
+use ccdrl::mav::telemetry;
 use ccdrl::sitl::VehicleParams;
 use common::*;
 use mavlink::MavHeader;

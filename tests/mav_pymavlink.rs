@@ -12,7 +12,7 @@ use std::process::Command;
 use std::time::Duration;
 
 use ccdrl::service::ServicePlan;
-use ccdrl::sitl::mav::link::PeerMode;
+use ccdrl::mav::link::PeerMode;
 use ccdrl::sitl::VehicleParams;
 use common::*;
 

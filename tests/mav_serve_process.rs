@@ -7,8 +7,8 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
-use ccdrl::sitl::mav::codec;
-use ccdrl::sitl::mav::msgs::MavMessage;
+use ccdrl::mav::codec;
+use ccdrl::mav::msgs::MavMessage;
 use ccdrl::sitl::VehicleParams;
 use common::*;
 
@@ -72,7 +72,7 @@ fn texts(frames: &[Vec<u8>]) -> Vec<String> {
     for f in frames {
         codec::decode_datagram(f, None, |fr| {
             if let Ok(MavMessage::STATUSTEXT(s)) = &fr.msg {
-                out.push(ccdrl::sitl::mav::messages::text_of(s));
+                out.push(ccdrl::mav::messages::text_of(s));
             }
         });
     }

@@ -12,7 +12,6 @@
 //! - [`world`], [`metrics`], [`mission`]: channels, flight metrics, mission files
 //! - [`controller`], [`pid`]: the one `Controller` interface and the geometry-aware baseline
 //! - [`wire`]: f32 quantisation exactly as on MAVLink
-//! - [`mav`] (feature `mavlink`): the SITL's MAVLink endpoint
 // Index loops over the four rotors read like the equations they implement.
 #![allow(clippy::needless_range_loop)]
 
@@ -23,8 +22,6 @@ pub mod env;
 pub mod error;
 pub mod frames;
 pub mod mass;
-#[cfg(feature = "mavlink")]
-pub mod mav;
 pub mod metrics;
 pub mod mission;
 pub mod mixer;

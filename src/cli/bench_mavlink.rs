@@ -14,10 +14,10 @@ use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
 use ccdrl_sitl::controller::Measurement;
-use ccdrl_sitl::mav::codec;
-use ccdrl_sitl::mav::link::PeerMode;
-use ccdrl_sitl::mav::msgs::{MavMessage, MavModeFlag};
-use ccdrl_sitl::mav::telemetry;
+use ccdrl_mav::codec;
+use ccdrl_mav::link::PeerMode;
+use ccdrl_mav::msgs::{MavMessage, MavModeFlag};
+use ccdrl_mav::telemetry;
 use ccdrl_sitl::mission::{ArmPlan, Mission};
 use ccdrl_sitl::{wire, State, Vehicle, VehicleParams};
 use mavlink::MavHeader;

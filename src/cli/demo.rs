@@ -8,11 +8,11 @@ use std::time::Duration;
 
 use anyhow::{bail, Context, Result};
 use ccdrl_sitl::frames::euler_zyx;
-use ccdrl_sitl::mav::codec;
-use ccdrl_sitl::mav::link::PeerMode;
-use ccdrl_sitl::mav::messages::text_of;
-use ccdrl_sitl::mav::msgs::*;
-use ccdrl_sitl::mav::node::{run_sitl, SitlConfig, SitlReport};
+use ccdrl_mav::codec;
+use ccdrl_mav::link::PeerMode;
+use ccdrl_mav::messages::text_of;
+use ccdrl_mav::msgs::*;
+use ccdrl_mav::vehicle::{run_sitl, SitlConfig, SitlReport};
 use ccdrl_sitl::mission::{ArmPlan, Mission};
 use ccdrl_sitl::VehicleParams;
 use mavlink::MavHeader;

@@ -7,9 +7,9 @@ use std::time::Duration;
 
 use ccdrl_sitl::controller::{Controller, Measurement};
 use ccdrl_sitl::frames::euler_zyx;
-use ccdrl_sitl::mav::link::Link;
-use ccdrl_sitl::mav::messages::{heartbeat, statustext};
-use ccdrl_sitl::mav::telemetry;
+use ccdrl_mav::link::Link;
+use ccdrl_mav::messages::{heartbeat, statustext};
+use ccdrl_mav::telemetry;
 use ccdrl_sitl::mission::{ArmPlan, Mission};
 use ccdrl_sitl::pid::{GeometricPid, PidGains};
 use ccdrl_sitl::trajectory::RefPoint;

@@ -4,10 +4,10 @@
 use std::collections::HashMap;
 use std::sync::Arc;
 
-use ccdrl_sitl::mav::codec::Signature;
-use ccdrl_sitl::mav::link::{Link, RxFrame, MAX_DATAGRAM};
-use ccdrl_sitl::mav::messages::{command_ack_id, command_ack_payload, statustext};
-use ccdrl_sitl::mav::telemetry::StateAssembler;
+use ccdrl_mav::codec::Signature;
+use ccdrl_mav::link::{Link, RxFrame, MAX_DATAGRAM};
+use ccdrl_mav::messages::{command_ack_id, command_ack_payload, statustext};
+use ccdrl_mav::telemetry::StateAssembler;
 use mavlink::dialects::common::{MavResult, MavSeverity};
 use tokio::sync::{broadcast, mpsc, watch};
 use tokio::time::Instant;

@@ -29,8 +29,8 @@ use std::future::Future;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 
-use ccdrl_sitl::mav::link::{Link, PeerMode, StatsSnapshot};
-use ccdrl_sitl::mav::params::ParamTable;
+use ccdrl_mav::link::{Link, PeerMode, StatsSnapshot};
+use ccdrl_mav::params::ParamTable;
 use ccdrl_sitl::mission::Mission;
 use ccdrl_sitl::VehicleParams;
 use tokio::net::UdpSocket;

@@ -6,10 +6,10 @@ use std::time::Duration;
 
 use ccdrl::flight::{run::start_vehicle, Pilot};
 use ccdrl::service::{run_service, ServicePlan, ServiceReport};
-use ccdrl::sitl::mav::codec::{self, Signature};
-use ccdrl::sitl::mav::link::PeerMode;
-use ccdrl::sitl::mav::msgs::*;
-use ccdrl::sitl::mav::node::{run_sitl, SitlConfig, SitlReport};
+use ccdrl::mav::codec::{self, Signature};
+use ccdrl::mav::link::PeerMode;
+use ccdrl::mav::msgs::*;
+use ccdrl::mav::vehicle::{run_sitl, SitlConfig, SitlReport};
 use ccdrl::sitl::mission::Mission;
 use ccdrl::sitl::VehicleParams;
 use mavlink::{MavHeader, SigningData};
@@ -91,7 +91,7 @@ impl Gcs {
     pub async fn statustext(&mut self, needle: &str, timeout: Duration) -> Option<String> {
         self.until(timeout, |g| match &g.msg {
             MavMessage::STATUSTEXT(s) => {
-                let t = ccdrl::sitl::mav::messages::text_of(s);
+                let t = ccdrl::mav::messages::text_of(s);
                 t.contains(needle).then_some(t)
             }
             _ => None,

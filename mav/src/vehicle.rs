@@ -18,19 +18,19 @@ use nalgebra::Vector3;
 use tokio::net::UdpSocket;
 use tokio::time::Instant;
 
-use super::link::{Link, PeerMode, RxFrame, StatsSnapshot, MAX_DATAGRAM};
-use super::messages::{self, statustext};
-use super::params::{ParamDef, ParamReply, ParamTable};
-use super::telemetry;
-use crate::controller::{Controller, Measurement};
-use crate::metrics::{FlightReport, MetricsRecorder, WorldEvent};
-use crate::mission::Mission;
-use crate::observation::observe;
-use crate::pid::{GeometricPid, PidGains};
-use crate::reward::RewardParams;
-use crate::trajectory::RefPoint;
-use crate::world::Footprint;
-use crate::{wire, Command, State, Vehicle};
+use crate::link::{Link, PeerMode, RxFrame, StatsSnapshot, MAX_DATAGRAM};
+use crate::messages::{self, statustext};
+use crate::params::{ParamDef, ParamReply, ParamTable};
+use crate::telemetry;
+use ccdrl_sitl::controller::{Controller, Measurement};
+use ccdrl_sitl::metrics::{FlightReport, MetricsRecorder, WorldEvent};
+use ccdrl_sitl::mission::Mission;
+use ccdrl_sitl::observation::observe;
+use ccdrl_sitl::pid::{GeometricPid, PidGains};
+use ccdrl_sitl::reward::RewardParams;
+use ccdrl_sitl::trajectory::RefPoint;
+use ccdrl_sitl::world::Footprint;
+use ccdrl_sitl::{wire, Command, State, Vehicle};
 
 /// MAVLink identity of the vehicle.
 pub const VEHICLE_ID: (u8, u8) = (1, 1);
@@ -197,7 +197,7 @@ pub async fn run_sitl(cfg: SitlConfig, sock: UdpSocket, shutdown: impl Future<Ou
     let _ = params.set("SIM_FS_TMO", cfg.failsafe_timeout as f32);
     let _ = params.set("SIM_FS_DESC", cfg.failsafe_descent as f32);
     let v = cfg.vehicle.clone();
-    let hover = crate::hover_speeds(&p, &v.arms);
+    let hover = ccdrl_sitl::hover_speeds(&p, &v.arms);
     let mut s = Sitl {
         rec: MetricsRecorder::new(RewardParams::default(), cfg.mission.world(), fp, v.t),
         cmd: Command { rotors: hover, arm_setpoints: v.arms },

@@ -6,7 +6,7 @@ use std::net::SocketAddr;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use ccdrl_sitl::mav::node::{run_sitl, SitlConfig};
+use ccdrl_mav::vehicle::{run_sitl, SitlConfig};
 use ccdrl_sitl::mission::Mission;
 use ccdrl_sitl::{State, Vehicle};
 use clap::Parser;

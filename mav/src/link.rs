@@ -14,7 +14,7 @@ use mavlink::{MavHeader, SigningData};
 use tokio::net::UdpSocket;
 use tokio::sync::mpsc;
 
-use super::codec::{self, FrameBuf, Signature};
+use crate::codec::{self, FrameBuf, Signature};
 
 /// Largest UDP datagram we read (bigger ones are truncated by the OS and then counted).
 pub const MAX_DATAGRAM: usize = 2048;

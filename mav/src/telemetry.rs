@@ -4,7 +4,7 @@
 use mavlink::dialects::common::*;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
-use crate::wire::WireState;
+use ccdrl_sitl::wire::WireState;
 
 /// HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP.
 pub const FLAG_LOCKSTEP: u64 = 1;

@@ -1,0 +1,18 @@
+//! ccdrl-mav: the one MAVLink layer (MAVLINK.md) that the bundled SITL vehicle and the companion
+//! service both use, and the SITL vehicle's async shell with its `ccdrl-sitl` binary.
+//!
+//! - [`codec`]: MAVLink 2 framing of one datagram (the `mavlink` crate's reader over the
+//!   datagram's bytes, plus the counters of what it rejected), encoding and signing.
+//! - [`link`]: a UDP endpoint with counters and a .tlog tap.
+//! - [`params`]: a typed parameter table and the parameter protocol.
+//! - [`messages`], [`telemetry`]: message builders; state messages <-> `ccdrl_sitl::wire`.
+//! - [`vehicle`]: the simulated vehicle on MAVLink (`run_sitl`): a thin async shell around the
+//!   pure `ccdrl_sitl::node::VehicleNode`.
+pub mod codec;
+pub mod link;
+pub mod messages;
+pub mod params;
+pub mod telemetry;
+pub mod vehicle;
+
+pub use mavlink::dialects::common as msgs;
