@@ -112,6 +112,7 @@ fn deriv(
     j_inv: &Matrix3<f64>,
     jdot: Option<&Matrix3<f64>>,
     fixed_wrench: Option<(f64, Vector3<f64>)>,
+    f_ext: &Vector3<f64>,
 ) -> Deriv {
     let (t_sum, tau) = fixed_wrench.unwrap_or_else(|| wrench(p, n, props));
     let w = x.w;
@@ -120,9 +121,9 @@ fn deriv(
     if let Some(jd) = jdot {
         rhs -= jd * w;
     }
-    // m p'' = R [0, 0, sum T]^T - m g e_z
+    // m p'' = R [0, 0, sum T]^T - m g e_z + F_wind (MODEL.md "Wind": a world-frame force on the CoM)
     let body_z = x.q * Vector3::z();
-    let dv = body_z * (t_sum / p.mass) - Vector3::new(0.0, 0.0, p.gravity);
+    let dv = body_z * (t_sum / p.mass) - Vector3::new(0.0, 0.0, p.gravity) + f_ext / p.mass;
     let dq = x.q.quaternion() * Quaternion::from_parts(0.0, w) * 0.5;
     let dn = if p.motor_tau > 0.0 { std::array::from_fn(|i| (n_cmd[i] - n[i]) / p.motor_tau) } else { [0.0; 4] };
     Deriv { dp: x.v, dv, dq, dw: j_inv * rhs, dn }
@@ -151,6 +152,7 @@ pub fn rk4_step(
     x: &Integrand,
     n_cmd: &[f64; 4],
     arms: &ArmMotion,
+    f_ext: &Vector3<f64>,
     h: f64,
 ) -> Integrand {
     let mut x0 = *x;
@@ -166,12 +168,12 @@ pub fn rk4_step(
     let fixed = (still && p.motor_tau <= 0.0).then(|| wrench(p, n_cmd, &cache.props));
     let d = |xs: &Integrand, s: f64| -> Deriv {
         if still {
-            deriv(p, &xs.state, &xs.rotors, n_cmd, &cache.props, &cache.inv, None, fixed)
+            deriv(p, &xs.state, &xs.rotors, n_cmd, &cache.props, &cache.inv, None, fixed, f_ext)
         } else {
             let (l, ld) = arms.at(s);
             let mc = MassCache::new(p, j_hub, &l);
             let jd = inertia_rate(p, &l, &ld);
-            deriv(p, &xs.state, &xs.rotors, n_cmd, &mc.props, &mc.inv, Some(&jd), None)
+            deriv(p, &xs.state, &xs.rotors, n_cmd, &mc.props, &mc.inv, Some(&jd), None, f_ext)
         }
     };
     let k1 = d(&x0, 0.0);

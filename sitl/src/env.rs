@@ -4,10 +4,15 @@
 use crate::frames::quat_from_euler;
 use crate::observation::{observe, OBS_DIM};
 use crate::params::VehicleParams;
-use crate::reward::{RewardParams, StepKind};
+use crate::metrics::FlightEnd;
+use crate::reward::RewardParams;
+use crate::scenario::GroundSpec;
 use crate::state::State;
+use crate::stepper::{Course, Stepper};
 use crate::trajectory::Reference;
 use crate::vehicle::{Command, Vehicle};
+use crate::wind::Wind;
+use crate::world::World;
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -81,13 +86,13 @@ impl EnvConfig {
     }
 }
 
-/// One environment. Deterministic for a given seed.
+/// One environment. Deterministic for a given seed. It steps through the one
+/// [`Stepper`](crate::stepper::Stepper), so training sees the same world as every flight.
 #[derive(Debug, Clone)]
 pub struct Env {
     pub cfg: EnvConfig,
-    pub vehicle: Vehicle,
+    pub stepper: Stepper,
     rng: ChaCha8Rng,
-    k: usize,
 }
 
 impl Env {
@@ -99,12 +104,28 @@ impl Env {
     /// A new environment drawing its starts from `rng`.
     pub fn with_rng(cfg: EnvConfig, rng: ChaCha8Rng) -> Self {
         let start = cfg.reference.sample(0.0).p;
-        Env { vehicle: Vehicle::new(cfg.params, State::at_rest(start), cfg.arms), cfg, rng, k: 0 }
+        Env { stepper: Self::stepper(&cfg, State::at_rest(start)), cfg, rng }
+    }
+
+    fn stepper(cfg: &EnvConfig, s: State) -> Stepper {
+        let course = Course {
+            reference: cfg.reference,
+            world: World { channels: Vec::new() },
+            reward: cfg.reward,
+            ground: GroundSpec::default(),
+            steps: cfg.max_steps,
+        };
+        Stepper::new(Vehicle::new(cfg.params, s, cfg.arms), course, Wind::calm())
+    }
+
+    /// The simulated vehicle.
+    pub fn vehicle(&self) -> &Vehicle {
+        &self.stepper.vehicle
     }
 
     /// Steps taken in the current episode.
     pub fn steps(&self) -> usize {
-        self.k
+        self.stepper.steps()
     }
 
     /// Starts a new episode and returns its first observation.
@@ -119,33 +140,23 @@ impl Env {
             s.q = quat_from_euler(u(att), u(att), u(att));
             s.w = Vector3::new(u(rate), u(rate), u(rate));
         }
-        self.vehicle = Vehicle::new(self.cfg.params, s, self.cfg.arms);
-        self.k = 0;
-        observe(&self.vehicle.state, &r0)
+        self.stepper = Self::stepper(&self.cfg, s);
+        observe(&s, &r0)
     }
 
     /// Applies a0 in (0,1)^4 (u = a0 n_max, clipped to [0, n_max]) for one control interval.
     pub fn step(&mut self, a0: &[f64; 4]) -> Step {
         let n_max = self.cfg.params.n_max;
         let u = a0.map(|a| if a.is_finite() { (a * n_max).clamp(0.0, n_max) } else { 0.0 });
-        self.vehicle.step(&Command { rotors: u, arm_setpoints: self.cfg.arms });
-        self.k += 1;
-        let t = self.k as f64 * self.cfg.params.control_dt;
-        let mut obs = observe(&self.vehicle.state, &self.cfg.reference.sample(t));
-        let rw = &self.cfg.reward;
-        if obs.iter().any(|x| !x.is_finite()) {
-            obs = [0.0; OBS_DIM];
-            let reward = rw.survival + rw.crash_penalty - rw.c_pos * rw.crash_distance;
-            return Step { obs, reward, done: Done::Crashed };
-        }
-        let (kind, done) = if rw.is_crash(&obs) {
-            (StepKind::Crash, Done::Crashed)
-        } else if self.k >= self.cfg.max_steps {
-            (StepKind::Final, Done::TimeLimit)
-        } else {
-            (StepKind::Running, Done::Running)
+        let out = self.stepper.step(&Command { rotors: u, arm_setpoints: self.cfg.arms });
+        let done = match out.end {
+            FlightEnd::Running => Done::Running,
+            FlightEnd::Completed => Done::TimeLimit,
+            // A landing cannot happen on the figure-8; if it does, the episode ends without bootstrap.
+            _ => Done::Crashed,
         };
-        Step { obs, reward: rw.reward(&obs, &u, kind), done }
+        let obs = if out.obs.iter().all(|x| x.is_finite()) { out.obs } else { [0.0; OBS_DIM] };
+        Step { obs, reward: out.reward, done }
     }
 }
 

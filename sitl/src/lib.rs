@@ -8,9 +8,12 @@
 //! - [`trajectory`]: figure-8 (eq. 26), hover, circle
 //! - [`observation`]: THE 12-dim observation builder (eq. 6)
 //! - [`reward`]: eq. 20b with Table II
+//! - [`stepper`]: THE flight stepper (wind, physics, ground, observation, score) every path uses
+//! - [`scenario`], [`sensor`], [`wind`]: plant/belief split, sensor noise and latency, gusts
 //! - [`env`], [`batch`]: the training environment and its rayon batch
 //! - [`world`], [`metrics`], [`mission`]: channels, flight metrics, mission files
-//! - [`controller`], [`pid`]: the one `Controller` interface and the geometry-aware baseline
+//! - [`controller`], [`pid`], [`recovery`]: the one `Controller` interface, the geometry-aware baseline
+//!   and the attitude-first recovery controller (the one failsafe)
 //! - [`wire`]: f32 quantisation exactly as on MAVLink
 // Index loops over the four rotors read like the equations they implement.
 #![allow(clippy::needless_range_loop)]
@@ -28,11 +31,16 @@ pub mod mixer;
 pub mod observation;
 pub mod params;
 pub mod pid;
+pub mod recovery;
 pub mod reward;
+pub mod scenario;
+pub mod sensor;
 pub mod state;
+pub mod stepper;
 pub mod trajectory;
 pub mod vehicle;
 pub mod wire;
+pub mod wind;
 pub mod world;
 
 pub use controller::{Controller, Measurement};

@@ -28,6 +28,69 @@ pub struct FlightReport {
     pub duration: f64,
     /// Control steps flown.
     pub steps: usize,
+    /// How the flight ended.
+    pub end: FlightEnd,
+    /// Speed (m/s) at the first ground contact, if the vehicle touched the ground.
+    pub touchdown_speed: Option<f64>,
+    /// First time (s) the vehicle was level (tilt < 10 deg, every body rate < 0.5 rad/s), if ever.
+    pub time_to_level: Option<f64>,
+    /// Height lost: start height minus the lowest CoM height of the flight, m (>= 0).
+    pub height_lost: f64,
+}
+
+/// How a flight ended (MODEL.md "The ground"): a crash (the tracking error passed the crash
+/// distance, a hard touchdown, or a non-finite state), a landing, the end of the mission, or
+/// it was stopped before any of these (a process shut down, a new flight began).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FlightEnd {
+    /// Still flying (or stopped from outside).
+    Running,
+    /// All mission steps flown.
+    Completed,
+    /// Touched down within the landing limits; the vehicle rests.
+    Landed,
+    /// The tracking error passed the crash distance.
+    CrashDistance,
+    /// Touched the ground too fast or too tilted.
+    CrashGround,
+    /// The state became non-finite.
+    CrashNonFinite,
+}
+
+impl FlightEnd {
+    /// True for the three crash endings.
+    pub fn is_crash(self) -> bool {
+        matches!(self, FlightEnd::CrashDistance | FlightEnd::CrashGround | FlightEnd::CrashNonFinite)
+    }
+
+    /// The flight is over.
+    pub fn is_over(self) -> bool {
+        self != FlightEnd::Running
+    }
+
+    /// A short word for tables and STATUSTEXT.
+    pub fn word(self) -> &'static str {
+        match self {
+            FlightEnd::Running => "running",
+            FlightEnd::Completed => "completed",
+            FlightEnd::Landed => "landed",
+            FlightEnd::CrashDistance => "crash (tracking error)",
+            FlightEnd::CrashGround => "crash (ground)",
+            FlightEnd::CrashNonFinite => "crash (non-finite state)",
+        }
+    }
+}
+
+/// Tilt below which, with every body rate below [`LEVEL_RATE`], the vehicle counts as level (rad).
+pub const LEVEL_TILT: f64 = 10.0 * std::f64::consts::PI / 180.0;
+/// See [`LEVEL_TILT`], rad/s.
+pub const LEVEL_RATE: f64 = 0.5;
+
+/// Tilt of the body z axis from the world vertical, rad.
+pub fn tilt(q: &nalgebra::UnitQuaternion<f64>) -> f64 {
+    let z = q * nalgebra::Vector3::z();
+    z.z.clamp(-1.0, 1.0).acos()
 }
 
 /// Accumulates a [`FlightReport`] from control steps and physics steps.
@@ -48,6 +111,11 @@ pub struct MetricsRecorder {
     colliding: bool,
     collisions: usize,
     min_clearance: f64,
+    end: FlightEnd,
+    touchdown_speed: Option<f64>,
+    time_to_level: Option<f64>,
+    z0: Option<f64>,
+    z_min: f64,
 }
 
 /// What happened at a physics step, for event reporting (STATUSTEXT, logs).
@@ -78,6 +146,11 @@ impl MetricsRecorder {
             colliding: false,
             collisions: 0,
             min_clearance: f64::INFINITY,
+            end: FlightEnd::Running,
+            touchdown_speed: None,
+            time_to_level: None,
+            z0: None,
+            z_min: f64::INFINITY,
         }
     }
 
@@ -89,6 +162,15 @@ impl MetricsRecorder {
         for i in 0..4 {
             let n = v.rotors[i] / 100.0;
             self.energy[i] += n * n * dt;
+        }
+        let z = v.state.p.z;
+        self.z0.get_or_insert(z);
+        self.z_min = self.z_min.min(z);
+        if self.time_to_level.is_none()
+            && tilt(&v.state.q) < LEVEL_TILT
+            && v.state.w.iter().all(|w| w.abs() < LEVEL_RATE)
+        {
+            self.time_to_level = Some(self.time);
         }
         if self.world.channels.is_empty() {
             return None;
@@ -109,29 +191,64 @@ impl MetricsRecorder {
         ev
     }
 
-    /// Scores a control step: `obs` after the step, `u` the applied rotor speeds (rad/s), `last`
-    /// true on the final step. Returns the step's reward and whether the flight crashed.
-    pub fn control_step(&mut self, obs: &[f64; OBS_DIM], u: &[f64; 4], last: bool) -> (f64, bool) {
+    /// Scores a control step (eq. 20b): `obs` after the step, `u` the applied rotor speeds
+    /// (rad/s), `last` true on the mission's final step, `ground_crash` true if the vehicle hit
+    /// the ground during the step. Returns the step's reward and how the flight stands after it.
+    pub fn control_step(
+        &mut self,
+        obs: &[f64; OBS_DIM],
+        u: &[f64; 4],
+        last: bool,
+        ground_crash: bool,
+    ) -> (f64, FlightEnd) {
         self.steps += 1;
         let e = (obs[0] * obs[0] + obs[1] * obs[1] + obs[2] * obs[2]).sqrt();
-        let crash = self.reward_params.is_crash(obs);
-        let kind = if crash {
-            StepKind::Crash
+        let rw = &self.reward_params;
+        let (r, end) = if !obs.iter().all(|x| x.is_finite()) {
+            (rw.survival + rw.crash_penalty - rw.c_pos * rw.crash_distance, FlightEnd::CrashNonFinite)
+        } else if rw.is_crash(obs) {
+            (rw.reward(obs, u, StepKind::Crash), FlightEnd::CrashDistance)
+        } else if ground_crash {
+            (rw.reward(obs, u, StepKind::Crash), FlightEnd::CrashGround)
         } else if last {
-            StepKind::Final
+            (rw.reward(obs, u, StepKind::Final), FlightEnd::Completed)
         } else {
-            StepKind::Running
-        };
-        let r = if obs.iter().all(|x| x.is_finite()) {
-            self.reward_params.reward(obs, u, kind)
-        } else {
-            self.reward_params.survival + self.reward_params.crash_penalty
+            (rw.reward(obs, u, StepKind::Running), FlightEnd::Running)
         };
         self.reward += r;
         self.sq_err += if e.is_finite() { e * e } else { 0.0 };
         self.max_error = self.max_error.max(if e.is_finite() { e } else { f64::INFINITY });
-        self.crashed |= crash;
-        (r, crash)
+        if end.is_over() {
+            self.end(end);
+        }
+        (r, self.end)
+    }
+
+    /// Records how the flight ended (the first ending sticks).
+    pub fn end(&mut self, end: FlightEnd) {
+        if !self.end.is_over() {
+            self.end = end;
+            self.crashed |= end.is_crash();
+        }
+    }
+
+    /// How the flight stands.
+    pub fn ending(&self) -> FlightEnd {
+        self.end
+    }
+
+    /// Records the first ground contact's speed.
+    pub fn touchdown(&mut self, speed: f64) {
+        self.touchdown_speed.get_or_insert(speed);
+    }
+
+    /// Records the start height before the first physics step (for the height lost).
+    pub fn start_at(&mut self, v: &Vehicle) {
+        self.z0 = Some(v.state.p.z);
+        self.z_min = v.state.p.z;
+        if tilt(&v.state.q) < LEVEL_TILT && v.state.w.iter().all(|w| w.abs() < LEVEL_RATE) {
+            self.time_to_level = Some(0.0);
+        }
     }
 
     /// The report so far.
@@ -148,6 +265,10 @@ impl MetricsRecorder {
             min_clearance: self.min_clearance.is_finite().then_some(self.min_clearance),
             duration: self.time,
             steps: self.steps,
+            end: self.end,
+            touchdown_speed: self.touchdown_speed,
+            time_to_level: self.time_to_level,
+            height_lost: self.z0.map_or(0.0, |z0| (z0 - self.z_min).max(0.0)),
         }
     }
 }

@@ -27,6 +27,8 @@ pub struct Vehicle {
     pub rotors: [f64; 4],
     /// Simulation time, s.
     pub t: f64,
+    /// External world-frame force on the CoM (wind), N, held over each physics step.
+    pub f_ext: Vector3<f64>,
     j_hub: Matrix3<f64>,
     cache: MassCache,
 }
@@ -50,6 +52,7 @@ impl Vehicle {
             state,
             arms,
             t: 0.0,
+            f_ext: Vector3::zeros(),
             j_hub,
         }
     }
@@ -84,7 +87,8 @@ impl Vehicle {
         }
     }
 
-    fn substep(&mut self, cmd: &Command, h: f64) {
+    /// One physics step of length `h` with `cmd` held (the unit every stepping path is built from).
+    pub fn substep(&mut self, cmd: &Command, h: f64) {
         let p = &self.params;
         let n_cmd = cmd.rotors.map(|n| if n.is_finite() { n.clamp(0.0, p.n_max) } else { 0.0 });
         let sp: [f64; 4] = std::array::from_fn(|i| {
@@ -111,7 +115,7 @@ impl Vehicle {
                 .filter(|s| *s > 0.0 && *s < left)
                 .fold(left, f64::min);
             let x = Integrand { state: self.state, rotors: self.rotors };
-            let next = rk4_step(p, &self.j_hub, &mut self.cache, &x, &n_cmd, &motion, step);
+            let next = rk4_step(p, &self.j_hub, &mut self.cache, &x, &n_cmd, &motion, &self.f_ext, step);
             self.state = next.state;
             self.rotors = next.rotors;
             self.arms = motion.at(step).0;

@@ -1,0 +1,213 @@
+//! Scenarios (MODEL.md "The ground, uncertainty and disturbances"): how the simulated plant
+//! differs from the nominal profile the controller believes, sensor noise and latency, wind with
+//! gusts, the initial condition and the ground. One [`Scenario`] is one seeded set of these; the
+//! in-process flight and `ccdrl-sitl` read the same TOML (`--scenario FILE`).
+use crate::error::{read_toml, ConfigError};
+use crate::params::VehicleParams;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The plant's deviation from the nominal profile. Factors multiply the nominal value; the
+/// absolute values replace it when set.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlantSpec {
+    /// Factor on the body mass (total minus the four tips; the tips keep `m_tip`).
+    pub mass: f64,
+    /// Factor on `inertia_min` (all three axes).
+    pub inertia: f64,
+    /// Factor on the thrust coefficient k_f.
+    pub k_f: f64,
+    /// Factor on the reaction-torque coefficient k_m.
+    pub k_m: f64,
+    /// Motor time constant, s (first-order lag n' = (n_cmd - n) / tau); `None` keeps the profile's.
+    pub motor_tau: Option<f64>,
+    /// Arm actuator rate, m/s; `None` keeps the profile's.
+    pub arm_rate: Option<f64>,
+}
+
+impl Default for PlantSpec {
+    fn default() -> Self {
+        PlantSpec { mass: 1.0, inertia: 1.0, k_f: 1.0, k_m: 1.0, motor_tau: None, arm_rate: None }
+    }
+}
+
+/// Zero-mean Gaussian noise on the measured state, drawn per sample, and its latency.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensorSpec {
+    /// Position sigma, m.
+    pub sigma_p: f64,
+    /// Velocity sigma, m/s.
+    pub sigma_v: f64,
+    /// Attitude: a rotation by a random vector with this sigma per axis, rad.
+    pub sigma_att: f64,
+    /// Body-rate sigma, rad/s.
+    pub sigma_w: f64,
+    /// The measured state reaches the controller this many control steps late (0, 1, 2).
+    pub latency: usize,
+}
+
+impl SensorSpec {
+    /// True when the sensor is exact and immediate.
+    pub fn is_ideal(&self) -> bool {
+        self.sigma_p == 0.0 && self.sigma_v == 0.0 && self.sigma_att == 0.0 && self.sigma_w == 0.0 && self.latency == 0
+    }
+}
+
+/// Wind: F = F_const + F_gust(t), each gust axis a first-order Gauss-Markov process.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WindSpec {
+    /// Constant world-frame force (ENU), N.
+    pub force: [f64; 3],
+    /// Stationary standard deviation of each gust axis, N.
+    pub sigma_g: f64,
+    /// Gust correlation time, s (MODEL.md default 1 s).
+    pub tau_g: f64,
+}
+
+impl Default for WindSpec {
+    fn default() -> Self {
+        WindSpec { force: [0.0; 3], sigma_g: 0.0, tau_g: 1.0 }
+    }
+}
+
+/// The state at t = 0 relative to the mission's nominal start (p_ref(0), level, at rest).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InitialSpec {
+    /// Position offset (ENU), m.
+    pub position: [f64; 3],
+    /// Velocity (ENU), m/s.
+    pub velocity: [f64; 3],
+    /// Roll, pitch, yaw (ZYX), rad. Ignored when `quaternion` is set.
+    pub attitude: [f64; 3],
+    /// Attitude as a unit quaternion [w, x, y, z] (body -> world), for attitudes drawn on SO(3).
+    pub quaternion: Option<[f64; 4]>,
+    /// Body rates (FLU), rad/s.
+    pub rates: [f64; 3],
+}
+
+/// The ground plane.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GroundSpec {
+    /// Height of the plane (ENU z), m.
+    pub z: f64,
+    /// Largest touchdown sink rate that is a landing, m/s.
+    pub max_landing_speed: f64,
+    /// Largest tilt at touchdown that is a landing, rad.
+    pub max_landing_tilt: f64,
+}
+
+impl Default for GroundSpec {
+    fn default() -> Self {
+        GroundSpec { z: -1.5, max_landing_speed: 0.5, max_landing_tilt: 15f64.to_radians() }
+    }
+}
+
+/// One scenario: everything that makes a flight differ from the nominal world. `Default` is the
+/// nominal world (the ground is always there).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Scenario {
+    /// Seed of the sensor noise and the gusts.
+    pub seed: u64,
+    pub plant: PlantSpec,
+    pub sensor: SensorSpec,
+    pub wind: WindSpec,
+    pub initial: InitialSpec,
+    pub ground: GroundSpec,
+}
+
+impl Scenario {
+    /// Reads and validates a scenario file.
+    ///
+    /// # Errors
+    /// Unreadable file, bad TOML, unknown keys or out-of-range values (named in the error).
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let s: Scenario = read_toml(path)?;
+        s.validate(path)?;
+        Ok(s)
+    }
+
+    /// Checks every value; `file` names the source in the error.
+    ///
+    /// # Errors
+    /// [`ConfigError::Invalid`] naming the key.
+    pub fn validate(&self, file: &Path) -> Result<(), ConfigError> {
+        let pos = |key: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(ConfigError::invalid(file, key, format!("must be a finite number > 0, got {v}")))
+            }
+        };
+        let nonneg = |key: &str, v: f64| {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(ConfigError::invalid(file, key, format!("must be a finite number >= 0, got {v}")))
+            }
+        };
+        let p = &self.plant;
+        pos("plant.mass", p.mass)?;
+        pos("plant.inertia", p.inertia)?;
+        pos("plant.k_f", p.k_f)?;
+        pos("plant.k_m", p.k_m)?;
+        if let Some(t) = p.motor_tau {
+            nonneg("plant.motor_tau", t)?;
+        }
+        if let Some(r) = p.arm_rate {
+            pos("plant.arm_rate", r)?;
+        }
+        let s = &self.sensor;
+        nonneg("sensor.sigma_p", s.sigma_p)?;
+        nonneg("sensor.sigma_v", s.sigma_v)?;
+        nonneg("sensor.sigma_att", s.sigma_att)?;
+        nonneg("sensor.sigma_w", s.sigma_w)?;
+        if s.latency > 2 {
+            return Err(ConfigError::invalid(file, "sensor.latency", format!("must be 0, 1 or 2, got {}", s.latency)));
+        }
+        nonneg("wind.sigma_g", self.wind.sigma_g)?;
+        pos("wind.tau_g", self.wind.tau_g)?;
+        if self.wind.force.iter().any(|f| !f.is_finite()) {
+            return Err(ConfigError::invalid(file, "wind.force", "must be finite"));
+        }
+        let i = &self.initial;
+        if i.position.iter().chain(&i.velocity).chain(&i.attitude).chain(&i.rates).any(|x| !x.is_finite()) {
+            return Err(ConfigError::invalid(file, "initial", "every value must be finite"));
+        }
+        if let Some(q) = i.quaternion {
+            let n = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if !(n.is_finite() && (n - 1.0).abs() < 1e-6) {
+                return Err(ConfigError::invalid(file, "initial.quaternion", format!("must be a unit quaternion, |q| = {n}")));
+            }
+        }
+        if !self.ground.z.is_finite() {
+            return Err(ConfigError::invalid(file, "ground.z", "must be finite"));
+        }
+        nonneg("ground.max_landing_speed", self.ground.max_landing_speed)?;
+        nonneg("ground.max_landing_tilt", self.ground.max_landing_tilt)?;
+        Ok(())
+    }
+
+    /// The simulated airframe: the nominal profile `nominal` with this scenario's plant changes.
+    /// The controller keeps `nominal` (the plant/belief split).
+    pub fn plant_params(&self, nominal: &VehicleParams) -> VehicleParams {
+        let mut p = *nominal;
+        let tips = 4.0 * p.m_tip;
+        p.mass = tips + (nominal.mass - tips) * self.plant.mass;
+        p.inertia_min = nominal.inertia_min.map(|i| i * self.plant.inertia);
+        p.k_f *= self.plant.k_f;
+        p.k_m *= self.plant.k_m;
+        if let Some(t) = self.plant.motor_tau {
+            p.motor_tau = t;
+        }
+        if let Some(r) = self.plant.arm_rate {
+            p.arm_rate = r;
+        }
+        p
+    }
+}
