@@ -1,12 +1,14 @@
 //! ccdrl: cc-DRL flight control for a morphing quadrotor (Yang, Wu and Wang), shipped as a
 //! MAVLink companion service. The pure core lives in `ccdrl_sitl` (re-exported as [`sitl`]).
 //!
+//! - [`autopilot`]: the companion's pure state machine (modes, aborts, recovery), under the service
 //! - [`flight`]: the per-tick `Pilot` (shared with the service) and the in-process flight
 //! - [`controllers`]: controllers by name (`pid`, ...)
 //! - [`missions`]: loading missions and planning their arm motion
 //! - [`service`]: the MAVLink companion service; [`tlog`]: its traffic log; [`plot`]: SVG charts
 //! - [`scheduler`]: the arm-length scheduler for narrow-channel missions
 //! - [`cli`]: the `ccdrl` subcommands
+pub mod autopilot;
 pub mod cli;
 pub mod controllers;
 pub mod flight;

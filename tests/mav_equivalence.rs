@@ -6,15 +6,13 @@
 mod common;
 use std::time::Duration;
 
-use ccdrl::flight::{fly, FlyOptions, Pilot};
+use ccdrl::flight::FlyOptions;
 use ccdrl::mav::msgs::MavCmd;
 use ccdrl::sitl::VehicleParams;
 use common::*;
 
 fn in_process(p: &VehicleParams, m: &ccdrl::sitl::mission::Mission, quantise: bool) -> ccdrl::flight::FlightResult {
-    let mut pilot =
-        Pilot::new(*p, m.reference, m.arms.clone(), ccdrl::controllers::build("pid", p, &Default::default()).unwrap());
-    fly(m, p, &mut pilot, FlyOptions { quantise })
+    fly_in_process(p, m, "pid", &FlyOptions { quantise, ..Default::default() })
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -23,11 +21,9 @@ async fn a_lockstep_mavlink_flight_is_the_quantised_in_process_flight_bit_for_bi
     let mission = figure8(&p);
     let (sitl, svc, mut gcs) = rig(&p, &mission).await;
     // Wait for the vehicle's state to reach the companion, then start.
-    gcs.until(Duration::from_secs(5), |g| {
-        matches!(g.msg, ccdrl::mav::msgs::MavMessage::ODOMETRY(_)).then_some(())
-    })
-    .await
-    .expect("telemetry forwarded");
+    gcs.until(Duration::from_secs(5), |g| matches!(g.msg, ccdrl::mav::msgs::MavMessage::ODOMETRY(_)).then_some(()))
+        .await
+        .expect("telemetry forwarded");
     let t0 = std::time::Instant::now();
     assert_eq!(
         gcs.command(MavCmd::MAV_CMD_MISSION_START, p7(0.0, 0.0)).await,
@@ -79,11 +75,9 @@ async fn a_lockstep_mavlink_ccdrl_flight_with_moving_arms_is_the_quantised_in_pr
     let p = VehicleParams::paper();
     let mission = ccdrl::missions::load_mission(std::path::Path::new("config/missions/morph_sweep.toml"), &p).unwrap();
     let (sitl, svc, mut gcs) = rig_with(&p, &mission, "ccdrl").await;
-    gcs.until(Duration::from_secs(5), |g| {
-        matches!(g.msg, ccdrl::mav::msgs::MavMessage::ODOMETRY(_)).then_some(())
-    })
-    .await
-    .expect("telemetry forwarded");
+    gcs.until(Duration::from_secs(5), |g| matches!(g.msg, ccdrl::mav::msgs::MavMessage::ODOMETRY(_)).then_some(()))
+        .await
+        .expect("telemetry forwarded");
     assert_eq!(
         gcs.command(MavCmd::MAV_CMD_MISSION_START, p7(0.0, 0.0)).await,
         Some(ccdrl::mav::msgs::MavResult::MAV_RESULT_ACCEPTED)
@@ -92,9 +86,7 @@ async fn a_lockstep_mavlink_ccdrl_flight_with_moving_arms_is_the_quantised_in_pr
     let _ = svc.stop().await;
     let sim = sitl.stop().await;
 
-    let c = ccdrl::controllers::build("ccdrl", &p, &Default::default()).unwrap();
-    let mut pilot = Pilot::new(p, mission.reference, mission.arms.clone(), c);
-    let q = fly(&mission, &p, &mut pilot, FlyOptions { quantise: true });
+    let q = fly_in_process(&p, &mission, "ccdrl", &FlyOptions { quantise: true, ..Default::default() });
     assert_eq!(sim.trajectory.len(), q.log.len());
     for (k, (a, b)) in sim.trajectory.iter().zip(&q.log).enumerate() {
         for i in 0..3 {

@@ -9,7 +9,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use ccdrl::flight::{fly, FlyOptions, Pilot};
+use ccdrl::flight::FlyOptions;
 use ccdrl::mav::codec;
 use ccdrl::mav::msgs::*;
 use ccdrl::mav::telemetry;
@@ -158,9 +158,7 @@ async fn ten_thousand_bad_datagrams_at_each_port_are_counted_and_logged_and_the_
         );
     }
 
-    let mut pilot =
-        Pilot::new(p, m.reference, m.arms.clone(), ccdrl::controllers::build("pid", &p, &Default::default()).unwrap());
-    let q = fly(&m, &p, &mut pilot, FlyOptions { quantise: true });
+    let q = fly_in_process(&p, &m, "pid", &FlyOptions { quantise: true, ..Default::default() });
     assert_eq!(sim.trajectory.len(), m.steps(&p));
     assert_eq!(sim.report, q.report, "the flooded flight is the undisturbed one");
     for i in 0..3 {

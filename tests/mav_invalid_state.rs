@@ -6,15 +6,15 @@ mod common;
 use std::net::SocketAddr;
 use std::time::Duration;
 
-use ccdrl::flight::run::start_vehicle;
-use ccdrl::flight::Pilot;
-use ccdrl::service::control::controls_in_range;
-use ccdrl::service::ServicePlan;
-use ccdrl::sitl::controller::Measurement;
 use ccdrl::mav::codec;
 use ccdrl::mav::link::PeerMode;
 use ccdrl::mav::msgs::*;
 use ccdrl::mav::telemetry;
+use ccdrl::autopilot::controls_in_range;
+use ccdrl::service::ServicePlan;
+use ccdrl::sitl::controller::Measurement;
+use ccdrl::sitl::scenario::Scenario;
+use ccdrl::sitl::stepper::Stepper;
 use ccdrl::sitl::wire::{self, WireState};
 use ccdrl::sitl::VehicleParams;
 use common::*;
@@ -73,17 +73,18 @@ async fn nan_or_degenerate_state_stops_the_commands_with_a_statustext_and_valid_
     gcs.peer = Some(svc.gcs_addr);
     let mut veh = FakeVehicle { sock, to: svc.vehicle_addr, seq: 0 };
 
-    let pilot =
-        Pilot::new(p, m.reference, m.arms.clone(), ccdrl::controllers::build("pid", &p, &Default::default()).unwrap());
-    let mut v = start_vehicle(&m, &pilot, &p);
-    let state = |v: &ccdrl::sitl::Vehicle, k: usize| {
+    let mut v = Stepper::for_mission(&m, &p, &Scenario::default());
+    let state = |st: &Stepper, k: usize| {
+        let v = &st.vehicle;
         wire::encode_state(&Measurement { t: k as f64 * p.control_dt, state: v.state, arms: v.arms, rotors: v.rotors })
     };
     veh.send_state(&state(&v, 0)).await;
     tokio::time::sleep(Duration::from_millis(100)).await;
     assert_eq!(gcs.command(MavCmd::MAV_CMD_MISSION_START, p7(0.0, 0.0)).await, Some(MavResult::MAV_RESULT_ACCEPTED));
     let mut k = 0;
-    let fly_one = |v: &mut ccdrl::sitl::Vehicle, c: [f32; 8]| v.step(&wire::decode_command(&c, &p).unwrap());
+    let fly_one = |st: &mut Stepper, c: [f32; 8]| {
+        st.step(&wire::decode_command(&c, &p).unwrap());
+    };
     let c = veh.controls_for(state(&v, 0).time_usec, Duration::from_secs(3)).await.expect("first command");
     fly_one(&mut v, c);
 
@@ -123,5 +124,5 @@ async fn nan_or_degenerate_state_stops_the_commands_with_a_statustext_and_valid_
     }
     let r = svc.stop().await;
     assert_eq!(r.control.invalid_states, spoilers.len() as u64);
-    assert_eq!(r.control.withheld, 0);
+    assert_eq!(r.control.withheld, 0, "a valid state never gave a faulty command");
 }

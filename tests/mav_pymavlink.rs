@@ -11,8 +11,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 
-use ccdrl::service::ServicePlan;
 use ccdrl::mav::link::PeerMode;
+use ccdrl::service::ServicePlan;
 use ccdrl::sitl::VehicleParams;
 use common::*;
 
@@ -49,8 +49,8 @@ async fn a_pymavlink_ground_station_flies_the_mission_and_reads_the_tlog_back() 
     // Real time, as a ground station sees a flight: a lockstep flight sends its telemetry
     // ~1000 times faster, more than a Python client reads before its socket buffer overflows.
     let mut cfg = sitl_config(&p, &m);
-    cfg.lockstep = false;
-    cfg.record = false;
+    cfg.node.lockstep = false;
+    cfg.node.record = false;
     let sitl = SitlTask::start(cfg).await;
     let mut plan = ServicePlan::new(p, m.clone(), sitl.addr, PeerMode::Learn);
     plan.flight.lockstep = false;

@@ -85,8 +85,8 @@ async fn graceful(sig: &str, name: &str, mid_flight: bool) {
     let dir = temp_dir(name);
     // Mid-flight in real time (a lockstep flight is over in milliseconds).
     let mut cfg = sitl_config(&p, &m);
-    cfg.lockstep = !mid_flight;
-    cfg.record = false;
+    cfg.node.lockstep = !mid_flight;
+    cfg.node.record = false;
     let sitl = SitlTask::start(cfg).await;
     let mut gcs = Gcs::bind().await;
     let child = serve(&dir, sitl.addr, gcs.addr(), !mid_flight);
@@ -142,10 +142,10 @@ async fn a_killed_service_makes_the_realtime_sitl_hover_then_descend_and_say_so(
     let m = figure8(&p);
     let dir = temp_dir("svc-killed");
     let mut cfg = sitl_config(&p, &m);
-    cfg.lockstep = false;
-    cfg.failsafe_hover = 0.5;
-    cfg.failsafe_drop = 0.5;
-    cfg.record = false;
+    cfg.node.lockstep = false;
+    cfg.node.failsafe_hover = 0.5;
+    cfg.node.failsafe_descent = 0.4;
+    cfg.node.record = false;
     let sitl = SitlTask::start(cfg).await;
     let mut gcs = Gcs::bind().await;
     let child = serve(&dir, sitl.addr, gcs.addr(), false);
@@ -154,13 +154,16 @@ async fn a_killed_service_makes_the_realtime_sitl_hover_then_descend_and_say_so(
     signal(&child, "-KILL");
     let (status, _) = wait(child);
     assert!(!status.success());
-    // 0.5 s to notice, 0.5 s hover, 1 s descent at 0.5 m/s.
-    tokio::time::sleep(Duration::from_millis(3500)).await;
+    // 0.5 s to notice, 0.5 s hover, then descent at 0.4 m/s from about 0 m to the ground at
+    // -1.5 m (under 4 s), and a margin.
+    tokio::time::sleep(Duration::from_millis(7500)).await;
     let r = sitl.stop().await;
     assert_eq!(r.failsafes, 1, "{:?}", r.events);
     let pos = |needle: &str| r.events.iter().position(|e| e.contains(needle));
-    let (fs, landed) = (pos("failsafe: no command"), pos("descent complete"));
+    let (fs, landed) = (pos("failsafe: no command"), pos("flight over: landed"));
     assert!(fs.is_some() && landed > fs, "events: {:?}", r.events);
     assert!(!r.report.crashed, "{:?}", r.report);
+    assert_eq!(r.report.end, ccdrl::sitl::metrics::FlightEnd::Landed, "{:?}", r.report);
+    assert!(r.report.touchdown_speed.is_some_and(|v| v <= 0.5), "{:?}", r.report);
     let _ = std::fs::remove_dir_all(dir);
 }

@@ -1,6 +1,6 @@
 //! The geometry-aware PID baseline flies the 20 s figure-8 in every one of the 16 arm modes and
 //! while the arms move, without a crash or a large tracking error.
-use ccdrl::flight::{fly, FlyOptions, Pilot};
+use ccdrl::flight::{fly, FlyOptions};
 use ccdrl::sitl::mission::{ArmPlan, Mission};
 use ccdrl::sitl::pid::{GeometricPid, PidGains};
 use ccdrl::sitl::trajectory::Reference;
@@ -20,8 +20,7 @@ fn mission(arms: ArmPlan) -> Mission {
 fn fly_pid(arms: ArmPlan) -> ccdrl::sitl::metrics::FlightReport {
     let p = VehicleParams::paper();
     let m = mission(arms);
-    let mut pilot = Pilot::new(p, m.reference, m.arms.clone(), Box::new(GeometricPid::new(p, PidGains::default())));
-    fly(&m, &p, &mut pilot, FlyOptions::default()).report
+    fly(&m, &p, &m.arms, Box::new(GeometricPid::new(p, PidGains::default())), &FlyOptions::default()).report
 }
 
 #[test]

@@ -2,6 +2,10 @@
 //! STATUSTEXT, COMMAND_ACK and AUTOPILOT_VERSION.
 use mavlink::dialects::common::*;
 
+/// HEARTBEAT custom_mode bit of the bundled SITL: its flight is over (landed, crashed, or the
+/// end of a lockstep run); the companion stops commanding.
+pub const FLIGHT_OVER: u32 = 0x10;
+
 /// HEARTBEAT of the vehicle (MAV_TYPE_QUADROTOR, MAV_AUTOPILOT_GENERIC) or of the companion
 /// (MAV_TYPE_ONBOARD_CONTROLLER, MAV_AUTOPILOT_INVALID).
 pub fn heartbeat(vehicle: bool, armed: bool, status: MavState, custom_mode: u32) -> MavMessage {

@@ -14,6 +14,7 @@
 //! - [`world`], [`metrics`], [`mission`]: channels, flight metrics, mission files
 //! - [`controller`], [`pid`], [`recovery`]: the one `Controller` interface, the geometry-aware baseline
 //!   and the attitude-first recovery controller (the one failsafe)
+//! - [`node`]: the SITL vehicle as a pure state machine (`VehicleNode`) under `ccdrl-sitl`'s shell
 //! - [`wire`]: f32 quantisation exactly as on MAVLink
 // Index loops over the four rotors read like the equations they implement.
 #![allow(clippy::needless_range_loop)]
@@ -28,6 +29,7 @@ pub mod mass;
 pub mod metrics;
 pub mod mission;
 pub mod mixer;
+pub mod node;
 pub mod observation;
 pub mod params;
 pub mod pid;

@@ -126,7 +126,7 @@ impl Controller for GeometricPid {
 
     fn update(&mut self, m: &Measurement, r: &RefPoint) -> [f64; 4] {
         if !m.state.is_finite() {
-            return [0.0; 4];
+            return [f64::NAN; 4]; // a fault: the caller withholds it and reports
         }
         let (thrust, tau) = self.wrench(m, r);
         // The mixer is rebuilt from the measured arm lengths and the CoM they imply.

@@ -19,6 +19,7 @@ pub struct Sensor {
     spec: SensorSpec,
     rng: ChaCha8Rng,
     delayed: VecDeque<Measurement>,
+    per_step: usize,
 }
 
 impl Sensor {
@@ -26,7 +27,14 @@ impl Sensor {
     pub fn new(spec: SensorSpec, seed: u64) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(1);
-        Sensor { spec, rng, delayed: VecDeque::with_capacity(spec.latency + 1) }
+        Sensor { spec, rng, delayed: VecDeque::with_capacity(spec.latency + 1), per_step: 1 }
+    }
+
+    /// The same sensor sampled `n` times per control step (real time), so the latency stays
+    /// `latency` control steps.
+    pub fn sampled(mut self, n: usize) -> Self {
+        self.per_step = n.max(1);
+        self
     }
 
     /// An exact, immediate sensor.
@@ -56,7 +64,8 @@ impl Sensor {
         out
     }
 
-    /// Measures vehicle `v` at time `t` (one call per control step): noise, then latency.
+    /// Measures vehicle `v` at time `t` (one call per control step, or per sample with
+    /// [`Sensor::sampled`]): noise, then latency.
     pub fn measure(&mut self, v: &Vehicle, t: f64) -> Measurement {
         let truth = Measurement { t, state: v.state, arms: v.arms, rotors: v.rotors };
         if self.spec.is_ideal() {
@@ -64,7 +73,7 @@ impl Sensor {
         }
         let m = self.corrupt(&truth);
         self.delayed.push_back(m);
-        while self.delayed.len() > self.spec.latency + 1 {
+        while self.delayed.len() > self.spec.latency * self.per_step + 1 {
             self.delayed.pop_front();
         }
         let old = self.delayed.front().copied().unwrap_or(m);

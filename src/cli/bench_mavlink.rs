@@ -13,13 +13,15 @@ use std::net::{SocketAddr, UdpSocket as StdUdp};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
-use ccdrl_sitl::controller::Measurement;
 use ccdrl_mav::codec;
 use ccdrl_mav::link::PeerMode;
 use ccdrl_mav::msgs::{MavMessage, MavModeFlag};
 use ccdrl_mav::telemetry;
+use ccdrl_sitl::controller::Measurement;
 use ccdrl_sitl::mission::{ArmPlan, Mission};
-use ccdrl_sitl::{wire, State, Vehicle, VehicleParams};
+use ccdrl_sitl::scenario::Scenario;
+use ccdrl_sitl::stepper::Stepper;
+use ccdrl_sitl::{wire, VehicleParams};
 use mavlink::MavHeader;
 
 use super::demo::{fly_over_mavlink, MavFlight};
@@ -69,6 +71,7 @@ pub fn run(s: &Setup, runs: usize) -> Result<()> {
         plan: s.plan.clone(),
         controller: s.controller.clone(),
         controller_opts: s.opts.clone(),
+        scenario: Default::default(),
         realtime: false,
         logs: None,
         verbose: false,
@@ -115,7 +118,8 @@ async fn latency_run(s: &Setup) -> Result<Vec<f64>> {
 
 fn fake_vehicle(sock: &StdUdp, svc: SocketAddr, p: &VehicleParams, m: &Mission, plan: &ArmPlan) -> Result<Vec<f64>> {
     sock.set_read_timeout(Some(Duration::from_secs(2)))?;
-    let mut v = Vehicle::new(*p, State::at_rest(m.reference.sample(0.0).p), plan.initial(p.l_min));
+    let _ = plan;
+    let mut st = Stepper::for_mission(m, p, &Scenario::default());
     let mut seq = 0u8;
     let mut send = |msg: &MavMessage| -> Result<()> {
         let f = codec::encode(MavHeader { system_id: 1, component_id: 1, sequence: seq }, msg, None);
@@ -126,12 +130,8 @@ fn fake_vehicle(sock: &StdUdp, svc: SocketAddr, p: &VehicleParams, m: &Mission, 
     let mut buf = [0u8; 2048];
     let mut out = Vec::with_capacity(m.steps(p) + 1);
     for k in 0..=m.steps(p) {
-        let w = wire::encode_state(&Measurement {
-            t: k as f64 * p.control_dt,
-            state: v.state,
-            arms: v.arms,
-            rotors: v.rotors,
-        });
+        let v = &st.vehicle;
+        let w = wire::encode_state(&Measurement { t: st.t(), state: v.state, arms: v.arms, rotors: v.rotors });
         send(&telemetry::actuator_status(&w))?;
         send(&telemetry::local_position(&w))?;
         send(&telemetry::attitude(&w))?;
@@ -163,7 +163,9 @@ fn fake_vehicle(sock: &StdUdp, svc: SocketAddr, p: &VehicleParams, m: &Mission, 
         let Some(cmd) = wire::decode_command(&c.controls[..8], p) else {
             bail!("the service sent an invalid actuator command at step {k}: {:?}", &c.controls[..8]);
         };
-        v.step(&cmd);
+        if st.step(&cmd).end.is_over() {
+            break;
+        }
     }
     if out.is_empty() {
         bail!("no latency samples");

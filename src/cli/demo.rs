@@ -7,19 +7,20 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use anyhow::{bail, Context, Result};
-use ccdrl_sitl::frames::euler_zyx;
 use ccdrl_mav::codec;
 use ccdrl_mav::link::PeerMode;
 use ccdrl_mav::messages::text_of;
 use ccdrl_mav::msgs::*;
 use ccdrl_mav::vehicle::{run_sitl, SitlConfig, SitlReport};
+use ccdrl_sitl::frames::euler_zyx;
 use ccdrl_sitl::mission::{ArmPlan, Mission};
 use ccdrl_sitl::VehicleParams;
 use mavlink::MavHeader;
 use tokio::net::UdpSocket;
 
 use super::common::VehicleArgs;
-use crate::flight::{run::start_vehicle, write_csv, LogRow, Pilot};
+use crate::flight::{write_csv, LogRow};
+use ccdrl_sitl::scenario::Scenario;
 use crate::service::{run_service, ServicePlan, ServiceReport};
 
 /// The paper's narrow-channel mission, the demo's default.
@@ -38,6 +39,9 @@ pub struct Args {
     /// Run the simulator in real time instead of lockstep (takes the mission's duration).
     #[arg(long)]
     pub realtime: bool,
+    /// Scenario file for the simulated vehicle (plant, sensor, wind, initial condition).
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
     #[command(flatten)]
     pub vehicle: VehicleArgs,
 }
@@ -55,6 +59,8 @@ pub struct MavFlight {
     pub controller: String,
     /// Its policies and blend.
     pub controller_opts: crate::controllers::ControllerOpts,
+    /// The simulated world (the companion keeps the nominal profile).
+    pub scenario: Scenario,
     /// Real-time simulator instead of lockstep.
     pub realtime: bool,
     /// The service's .tlog and CSV (None: no logs).
@@ -78,13 +84,6 @@ pub struct MavFlown {
 /// # Errors
 /// A socket cannot be bound, the service fails, or the mission does not complete in time.
 pub async fn fly_over_mavlink(f: &MavFlight) -> Result<MavFlown> {
-    let pilot = Pilot::new(
-        f.params,
-        f.mission.reference,
-        f.plan.clone(),
-        crate::controllers::build("pid", &f.params, &Default::default())?,
-    );
-    let vehicle = start_vehicle(&f.mission, &pilot, &f.params);
     let sitl_sock = UdpSocket::bind("127.0.0.1:0").await?;
     let sitl_addr = sitl_sock.local_addr()?;
     let gcs = UdpSocket::bind("127.0.0.1:0").await?;
@@ -92,8 +91,8 @@ pub async fn fly_over_mavlink(f: &MavFlight) -> Result<MavFlown> {
     let g = UdpSocket::bind("127.0.0.1:0").await?;
     let svc_gcs = g.local_addr()?;
 
-    let mut sc = SitlConfig::new(f.mission.clone(), vehicle);
-    sc.lockstep = !f.realtime;
+    let mut sc = SitlConfig::new(&f.mission, &f.params, &f.scenario);
+    sc.node.lockstep = !f.realtime;
     let (stop_sim, sim_rx) = tokio::sync::oneshot::channel::<()>();
     let sim = tokio::spawn(run_sitl(sc, sitl_sock, async {
         let _ = sim_rx.await;
@@ -139,6 +138,10 @@ pub fn run(a: Args) -> Result<()> {
         plan,
         controller: a.ctl.controller.clone(),
         controller_opts: a.ctl.opts(),
+        scenario: match &a.scenario {
+            Some(p) => Scenario::load(p)?,
+            None => Scenario::default(),
+        },
         realtime: a.realtime,
         logs: Some((a.out.join("service.tlog"), a.out.join("service.csv"))),
         verbose: true,
@@ -177,7 +180,8 @@ pub fn run(a: Args) -> Result<()> {
 }
 
 /// A minimal ground station: waits for the companion, starts the mission, prints STATUSTEXTs
-/// until "mission complete"; returns the wall time from the accepted MISSION_START to then.
+/// until the flight is over ("mission complete" or "motors off" from the companion, "flight
+/// over" or "crash" from the vehicle); returns the wall time from the accepted MISSION_START.
 async fn ground_station(sock: &UdpSocket, companion: SocketAddr, limit: Duration, verbose: bool) -> Result<Duration> {
     let end = tokio::time::Instant::now() + limit;
     let mut buf = [0u8; 2048];
@@ -204,11 +208,16 @@ async fn ground_station(sock: &UdpSocket, companion: SocketAddr, limit: Duration
             if verbose {
                 eprintln!("  [{}] {t}", if *comp == 1 { "vehicle" } else { "companion" });
             }
-            if t.contains("mission complete") {
-                return Ok(start_sent.map_or(Duration::ZERO, |t| t.elapsed()));
-            }
-            if verbose && t.contains("crash") && *comp == 191 {
+            let over = if *comp == 1 {
+                t.starts_with("flight over") || t.starts_with("crash")
+            } else {
+                t.contains("mission complete") || t.contains("motors off")
+            };
+            if verbose && *comp == 191 && t.starts_with("abort") {
                 eprintln!("demo: the companion aborted the mission");
+            }
+            if over && started {
+                return Ok(start_sent.map_or(Duration::ZERO, |t| t.elapsed()));
             }
         }
         started |= accepted;

@@ -3,7 +3,7 @@
 //! per-step CSVs and the plots into `--out`.
 use super::common::{ControllerArgs, VehicleArgs};
 use crate::flight::plots::{max_command_step, write_all, AFTER_TAKEOFF};
-use crate::flight::{fly, write_csv, FlightResult, FlyOptions, Pilot};
+use crate::flight::{fly, write_csv, FlightResult, FlyOptions};
 use anyhow::{Context, Result};
 use ccdrl_sitl::metrics::FlightReport;
 use ccdrl_sitl::mission::{ArmPlan, Mission};
@@ -28,6 +28,9 @@ pub struct Args {
     /// Quantise state and commands to f32 as on MAVLink.
     #[arg(long)]
     pub quantise: bool,
+    /// Scenario file (plant, sensor, wind, initial condition, ground); default: nominal.
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
     #[command(flatten)]
     pub vehicle: VehicleArgs,
 }
@@ -40,6 +43,7 @@ pub fn metrics_table(name: &str, r: &FlightReport) -> String {
     s += &format!("max error (m)       {:.4}\n", r.max_error);
     s += &format!("power P1..P4        {:.2} {:.2} {:.2} {:.2}\n", r.power[0], r.power[1], r.power[2], r.power[3]);
     s += &format!("crashed             {}\n", r.crashed);
+    s += &format!("end                 {}\n", r.end.word());
     s += &format!("channel passes      {}\n", r.channel_passes);
     s += &format!("collisions          {}\n", r.collisions);
     s += &format!("min clearance (m)   {}\n", r.min_clearance.map_or("-".to_string(), |c| format!("{c:.4}")));
@@ -96,12 +100,11 @@ pub fn fly_one(
     params: &VehicleParams,
     ctl: &ControllerArgs,
     name: &str,
-    quantise: bool,
+    opts: &FlyOptions,
 ) -> Result<Flown> {
     let c = crate::controllers::build(name, params, &ctl.opts())?;
     let name = c.name();
-    let mut pilot = Pilot::new(*params, mission.reference, plan.clone(), c);
-    let result = fly(mission, params, &mut pilot, FlyOptions { quantise });
+    let result = fly(mission, params, plan, c, opts);
     Ok(Flown { name, result })
 }
 
@@ -114,8 +117,11 @@ pub fn run(a: Args) -> Result<()> {
     let mission = crate::missions::load_mission(&a.mission, &params)?;
     let names = if a.compare { crate::controllers::compare_names() } else { vec![a.ctl.controller.clone()] };
     let plan = crate::missions::plan_arms(&mission, &params)?;
-    let flights =
-        names.iter().map(|n| fly_one(&mission, &plan, &params, &a.ctl, n, a.quantise)).collect::<Result<Vec<_>>>()?;
+    let mut opts = FlyOptions { quantise: a.quantise, ..Default::default() };
+    if let Some(p) = &a.scenario {
+        opts.scenario = ccdrl_sitl::scenario::Scenario::load(p)?;
+    }
+    let flights = names.iter().map(|n| fly_one(&mission, &plan, &params, &a.ctl, n, &opts)).collect::<Result<Vec<_>>>()?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     for f in &flights {
         let csv = csv_name(&a.out, &mission, &f.name);
@@ -144,8 +150,6 @@ pub fn run(a: Args) -> Result<()> {
     } else {
         print!("{}", metrics_table(&flights[0].name, &flights[0].result.report));
     }
-    if !a.json {
-        eprintln!("per-step logs and {} plots in {}", plots.len(), a.out.display());
-    }
+    eprintln!("wrote {} per-step CSVs and {} plots to {}", flights.len(), plots.len(), a.out.display());
     Ok(())
 }

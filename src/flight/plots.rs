@@ -2,16 +2,16 @@
 //! channel walls, position errors, attitude, motor speeds and arm lengths. One or several
 //! flights (named logs) of the same mission per chart.
 use super::log::LogRow;
-use crate::plot::{line_chart, Series};
-use anyhow::{Context, Result};
+use crate::plot::{self, Chart, Series, Style};
+use anyhow::Result;
 use ccdrl_sitl::mission::Mission;
 use std::path::{Path, PathBuf};
 
 /// A named flight log.
 pub type Flight<'a> = (&'a str, &'a [LogRow]);
 
-fn series<'a>(name: &'a str, rows: &[LogRow], f: impl Fn(&LogRow) -> (f64, f64)) -> Series<'a> {
-    Series { name, points: rows.iter().map(f).collect(), dashed: false }
+fn series(name: &str, rows: &[LogRow], f: impl Fn(&LogRow) -> (f64, f64)) -> Series {
+    Series::new(name, rows.iter().map(f).collect())
 }
 
 /// Euclidean position error of a row, m.
@@ -20,18 +20,17 @@ pub fn position_error(r: &LogRow) -> f64 {
 }
 
 /// The side view (x-z) of each channel's walls as closed outlines.
-fn walls(mission: &Mission) -> Vec<Series<'static>> {
+fn walls(mission: &Mission) -> Vec<Series> {
     mission
         .channels
         .iter()
         .enumerate()
         .map(|(i, c)| {
             let (x, z, hl, hh) = (c.center[0], c.center[2], c.length / 2.0, c.height / 2.0);
-            Series {
-                name: if i == 0 { "channel walls" } else { "" },
-                points: vec![(x - hl, z - hh), (x + hl, z - hh), (x + hl, z + hh), (x - hl, z + hh), (x - hl, z - hh)],
-                dashed: false,
-            }
+            Series::new(
+                if i == 0 { "channel walls" } else { "" },
+                vec![(x - hl, z - hh), (x + hl, z - hh), (x + hl, z + hh), (x - hl, z + hh), (x - hl, z - hh)],
+            )
         })
         .collect()
 }
@@ -42,56 +41,47 @@ fn walls(mission: &Mission) -> Vec<Series<'static>> {
 /// # Errors
 /// A file that cannot be written, named.
 pub fn write_all(out: &Path, stem: &str, mission: &Mission, flights: &[Flight]) -> Result<Vec<PathBuf>> {
-    let mut charts: Vec<(String, String)> = Vec::new();
+    let mut charts: Vec<(String, Chart, Vec<Series>)> = Vec::new();
     let Some(&(_, first)) = flights.first() else { return Ok(Vec::new()) };
+    let chart = |title: String, xlabel: &str, ylabel: &str| Chart::new(title, xlabel, ylabel);
 
-    let mut path = vec![Series {
-        name: "reference",
-        points: first.iter().map(|r| (r.p_ref[0], r.p_ref[2])).collect(),
-        dashed: true,
-    }];
+    let mut path = vec![series("reference", first, |r| (r.p_ref[0], r.p_ref[2])).style(Style::Dashed)];
     path.extend(flights.iter().map(|(n, rows)| series(n, rows, |r| (r.p[0], r.p[2]))));
     path.extend(walls(mission));
-    charts.push(("xz".into(), line_chart(&format!("{stem}: path in the x-z plane"), "x (m)", "z (m)", &path, true)));
+    let xz = Chart { equal: true, ..chart(format!("{stem}: path in the x-z plane"), "x (m)", "z (m)") };
+    charts.push(("xz".into(), xz, path));
 
     let err: Vec<_> = flights.iter().map(|(n, rows)| series(n, rows, |r| (r.t, position_error(r)))).collect();
-    charts.push((
-        "error".into(),
-        line_chart(&format!("{stem}: position error"), "t (s)", "|p - p_ref| (m)", &err, false),
-    ));
+    charts.push(("error".into(), chart(format!("{stem}: position error"), "t (s)", "|p - p_ref| (m)"), err));
 
     for (i, axis) in ["x", "y", "z"].iter().enumerate() {
         let s: Vec<_> = flights.iter().map(|(n, rows)| series(n, rows, |r| (r.t, r.p[i] - r.p_ref[i]))).collect();
-        let title = format!("{stem}: {axis} error");
-        charts.push((
-            format!("error_{axis}"),
-            line_chart(&title, "t (s)", &format!("{axis} - {axis}_ref (m)"), &s, false),
-        ));
+        let c = chart(format!("{stem}: {axis} error"), "t (s)", &format!("{axis} - {axis}_ref (m)"));
+        charts.push((format!("error_{axis}"), c, s));
     }
 
     for (i, angle) in ["roll", "pitch", "yaw"].iter().enumerate() {
         let s: Vec<_> = flights.iter().map(|(n, rows)| series(n, rows, |r| (r.t, r.euler[i].to_degrees()))).collect();
-        charts.push((angle.to_string(), line_chart(&format!("{stem}: {angle}"), "t (s)", "deg", &s, false)));
+        charts.push((angle.to_string(), chart(format!("{stem}: {angle}"), "t (s)", "deg"), s));
     }
 
     for (name, rows) in flights {
         let s: Vec<_> = (0..4).map(|i| series(["n1", "n2", "n3", "n4"][i], rows, |r| (r.t, r.rotors[i]))).collect();
-        let title = format!("{stem}: motor speed commands, {name}");
-        charts.push((format!("rotors_{}", name.replace(':', "")), line_chart(&title, "t (s)", "rad/s", &s, false)));
+        let c = chart(format!("{stem}: motor speed commands, {name}"), "t (s)", "rad/s");
+        charts.push((format!("rotors_{}", name.replace(':', "")), c, s));
     }
 
     let mut arms: Vec<_> = (0..4).map(|i| series(["l1", "l2", "l3", "l4"][i], first, |r| (r.t, r.arms[i]))).collect();
-    arms.extend((0..4).map(|i| Series {
-        name: ["l1 setpoint", "l2 setpoint", "l3 setpoint", "l4 setpoint"][i],
-        points: first.iter().map(|r| (r.t, r.arm_sp[i])).collect(),
-        dashed: true,
+    arms.extend((0..4).map(|i| {
+        let name = ["l1 setpoint", "l2 setpoint", "l3 setpoint", "l4 setpoint"][i];
+        series(name, first, |r| (r.t, r.arm_sp[i])).style(Style::Dashed)
     }));
-    charts.push(("arms".into(), line_chart(&format!("{stem}: arm lengths"), "t (s)", "m", &arms, false)));
+    charts.push(("arms".into(), chart(format!("{stem}: arm lengths"), "t (s)", "m"), arms));
 
     let mut files = Vec::with_capacity(charts.len());
-    for (chart, svg) in charts {
-        let f = out.join(format!("{stem}_{chart}.svg"));
-        std::fs::write(&f, svg).with_context(|| format!("writing {}", f.display()))?;
+    for (name, chart, series) in charts {
+        let f = out.join(format!("{stem}_{name}.svg"));
+        plot::write(&f, &chart, &series)?;
         files.push(f);
     }
     Ok(files)

@@ -1,85 +1,108 @@
-//! The in-process flight: the bundled vehicle model and a [`Pilot`] in one loop, optionally
-//! with the state and commands quantised exactly as on MAVLink (`ccdrl_sitl::wire`).
+//! The in-process flight: the bundled vehicle ([`Stepper`], the plant under a scenario), its
+//! [`Sensor`] and the companion's [`Autopilot`] in one loop, optionally with the state and
+//! commands quantised exactly as on MAVLink (`ccdrl_sitl::wire`). It is the MAVLink lockstep
+//! flight without the sockets: the same start rule, the same stepper, the same sensor draws,
+//! the same autopilot decisions (aborts, recovery), so the two agree bit for bit.
 use super::log::LogRow;
-use super::pilot::Pilot;
-use ccdrl_sitl::controller::Measurement;
+use crate::autopilot::{Autopilot, ControlReport, ControlSetup, Out};
+use crate::service::params::Tunables;
+use ccdrl_sitl::controller::Controller;
 use ccdrl_sitl::frames::euler_zyx;
-use ccdrl_sitl::metrics::{FlightReport, MetricsRecorder};
-use ccdrl_sitl::mission::Mission;
-use ccdrl_sitl::observation::observe;
-use ccdrl_sitl::reward::RewardParams;
-use ccdrl_sitl::world::Footprint;
-use ccdrl_sitl::{wire, State, Vehicle, VehicleParams};
+use ccdrl_sitl::metrics::FlightReport;
+use ccdrl_sitl::mission::{ArmPlan, Mission};
+use ccdrl_sitl::scenario::Scenario;
+use ccdrl_sitl::sensor::Sensor;
+use ccdrl_sitl::stepper::Stepper;
+use ccdrl_sitl::{wire, State, VehicleParams};
 
 /// Options of an in-process flight.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct FlyOptions {
     /// Pass state and commands through the f32 wire encoding, as a MAVLink flight does.
     pub quantise: bool,
+    /// The world: plant, sensor, wind, initial condition, ground.
+    pub scenario: Scenario,
+    /// The companion's failsafe thresholds and tunables (the service's parameters).
+    pub tunables: Tunables,
 }
 
-/// A flown mission: metrics and the per-step log.
+impl Default for FlyOptions {
+    fn default() -> Self {
+        FlyOptions { quantise: false, scenario: Scenario::default(), tunables: Tunables::defaults() }
+    }
+}
+
+/// A flown mission: metrics, the per-step log and what the companion said.
 #[derive(Debug, Clone)]
 pub struct FlightResult {
+    /// The flight metrics of the true state.
     pub report: FlightReport,
+    /// Per control step: the true state at its start, reference, command, reward.
     pub log: Vec<LogRow>,
     /// The vehicle at the end (for equivalence checks).
     pub final_state: State,
+    /// The companion's report (its STATUSTEXTs, withheld outputs, measured log).
+    pub companion: ControlReport,
 }
 
-/// The measurement the pilot sees of `v` at control step `k`.
-pub fn measure(v: &Vehicle, k: usize, quantise: bool) -> Measurement {
-    let m = Measurement { t: k as f64 * v.params.control_dt, state: v.state, arms: v.arms, rotors: v.rotors };
-    if quantise {
-        wire::quantise_state(&m)
-    } else {
-        m
-    }
-}
-
-/// The vehicle at a mission's start: at the reference's first point, level, at rest, arms at the
-/// plan's initial lengths.
-pub fn start_vehicle(mission: &Mission, pilot: &Pilot, params: &VehicleParams) -> Vehicle {
-    let arms = pilot.plan.initial(params.l_min);
-    Vehicle::new(*params, State::at_rest(mission.reference.sample(0.0).p), arms)
-}
-
-/// Flies `mission` with `pilot` on the bundled model. Stops early on a crash (eq. 12).
-pub fn fly(mission: &Mission, params: &VehicleParams, pilot: &mut Pilot, opts: FlyOptions) -> FlightResult {
-    pilot.reset();
-    let mut v = start_vehicle(mission, pilot, params);
-    let fp = Footprint { r_prop: params.r_prop, hub_radius: params.hub_radius };
-    let mut rec = MetricsRecorder::new(RewardParams::default(), mission.world(), fp, v.t);
-    let steps = mission.steps(params);
-    let mut log = Vec::with_capacity(steps);
-    for k in 0..steps {
-        let m = measure(&v, k, opts.quantise);
-        let tick = pilot.tick(&m);
-        let cmd = if opts.quantise { wire::quantise_command(&tick.cmd, params) } else { tick.cmd };
-        let (s0, arms0) = (v.state, v.arms);
-        v.step_with(&cmd, |veh| {
-            rec.physics_step(veh);
+/// Flies `mission` with `controller` and arm `plan` (a scheduled plan already planned) on the
+/// bundled model under `opts.scenario`; `params` is the nominal profile the controller believes.
+pub fn fly(
+    mission: &Mission,
+    params: &VehicleParams,
+    plan: &ArmPlan,
+    controller: Box<dyn Controller>,
+    opts: &FlyOptions,
+) -> FlightResult {
+    let sc = &opts.scenario;
+    let plant = sc.plant_params(params);
+    let mut st = Stepper::for_mission(mission, &plant, sc);
+    let mut sensor = Sensor::new(sc.sensor, sc.seed);
+    let setup = ControlSetup {
+        params: *params,
+        mission: mission.clone(),
+        plan: plan.clone(),
+        controller: controller.name(),
+        controller_opts: crate::controllers::ControllerOpts::default(),
+        lockstep: true,
+        autostart: true,
+    };
+    let mut ap = Autopilot::new(setup).with_controller(controller);
+    let mut log = Vec::with_capacity(mission.steps(params));
+    let mut meas = sensor.measure(&st.vehicle, 0.0);
+    loop {
+        let m = if opts.quantise { wire::quantise_state(&meas) } else { meas };
+        let valid = m.state.is_finite();
+        let outs = ap.on_state(valid.then_some(m), wire::time_to_usec(m.t), m.t, &opts.tunables);
+        let act = outs.into_iter().rev().find_map(|o| match o {
+            Out::Actuate { cmd, controls, armed, .. } => Some((cmd, controls, armed)),
+            Out::Say(..) => None,
         });
-        let t1 = (k + 1) as f64 * params.control_dt;
-        let obs = observe(&v.state, &mission.reference.sample(t1));
-        let (reward, crashed) = rec.control_step(&obs, &cmd.rotors, k + 1 == steps);
-        let e = euler_zyx(&s0.q);
+        // No command (withheld) or motors off: the lockstep vehicle would not step either.
+        let Some((cmd, controls, true)) = act else { break };
+        let cmd = if opts.quantise { wire::decode_command(&controls, params).unwrap_or(cmd) } else { cmd };
+        ap.count_command();
+        let (t, s0, arms0) = (st.t(), st.vehicle.state, st.vehicle.arms);
+        let r = mission.reference.sample(t);
+        let out = st.step(&cmd);
         log.push(LogRow {
-            t: m.t,
+            t,
             p: s0.p.into(),
             v: s0.v.into(),
-            euler: e,
+            euler: euler_zyx(&s0.q),
             w: s0.w.into(),
-            p_ref: tick.reference.p.into(),
-            v_ref: tick.reference.v.into(),
+            p_ref: r.p.into(),
+            v_ref: r.v.into(),
             rotors: cmd.rotors,
             arms: arms0,
             arm_sp: cmd.arm_setpoints,
-            reward,
+            reward: out.reward,
         });
-        if crashed {
+        if out.end.is_over() {
             break;
         }
+        meas = sensor.measure(&st.vehicle, st.t());
     }
-    FlightResult { report: rec.report(), log, final_state: v.state }
+    let (companion, _) = ap.finish();
+    FlightResult { report: st.report(), log, final_state: st.vehicle.state, companion }
 }

@@ -149,7 +149,7 @@ impl Controller for CcDrl {
 
     fn update(&mut self, m: &Measurement, r: &RefPoint) -> [f64; 4] {
         if !m.state.is_finite() || m.arms.iter().any(|x| !x.is_finite()) {
-            return [0.0; 4];
+            return [f64::NAN; 4]; // a fault: the autopilot withholds it and reports
         }
         self.refresh(&m.arms);
         let s = observe(&m.state, r);

@@ -53,7 +53,7 @@ impl Controller for Policy {
 
     fn update(&mut self, m: &Measurement, r: &RefPoint) -> [f64; 4] {
         if !m.state.is_finite() {
-            return [0.0; 4];
+            return [f64::NAN; 4]; // a fault: the autopilot withholds it and reports
         }
         self.rotor_speeds(&observe(&m.state, r))
     }

@@ -1,6 +1,7 @@
-//! The reward curve of a training run (the paper's Fig. 5): a CSV and a PNG plot.
+//! The reward curve of a training run (the paper's Fig. 5): a CSV and a PNG plot (drawn by
+//! [`crate::plot`]).
 
-use plotters::prelude::*;
+use crate::plot::{self, Chart, Series, Style};
 use std::io::Write;
 use std::path::Path;
 
@@ -70,48 +71,34 @@ pub fn read_csv(path: &Path) -> Vec<CurvePoint> {
         .collect()
 }
 
-/// Plots training return and deterministic reward against steps (one or more runs).
+/// Plots training return (faint) and deterministic reward against steps, one colour per run,
+/// with a legend for up to 4 runs. The image format follows `path`'s extension (PNG or SVG).
 ///
 /// # Errors
 /// A message if drawing fails.
 pub fn plot_png(path: &Path, title: &str, runs: &[(String, &[CurvePoint])]) -> Result<(), String> {
-    let err = |e: &dyn std::fmt::Display| format!("plot {}: {e}", path.display());
-    let root = BitMapBackend::new(path, (900, 560)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(&e))?;
     let x_max = runs.iter().flat_map(|(_, p)| p.iter().map(|q| q.steps as f64 / 1e6)).fold(0.1, f64::max);
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 22))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(55)
-        .build_cartesian_2d(0.0..x_max, -200.0..200.0)
-        .map_err(|e| err(&e))?;
-    chart.configure_mesh().x_desc("training steps (millions)").y_desc("episode reward").draw().map_err(|e| err(&e))?;
-    for (i, (name, pts)) in runs.iter().enumerate() {
-        let c = Palette99::pick(i).to_rgba();
-        let tr: Vec<(f64, f64)> =
-            pts.iter().map(|p| (p.steps as f64 / 1e6, p.mean_return.clamp(-200.0, 200.0))).collect();
-        let ev: Vec<(f64, f64)> =
-            pts.iter().map(|p| (p.steps as f64 / 1e6, p.eval_nominal.clamp(-200.0, 200.0))).collect();
-        chart
-            .draw_series(LineSeries::new(tr, c.mix(0.45)))
-            .map_err(|e| err(&e))?
-            .label(format!("{name} training (stochastic)"))
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.mix(0.45)));
-        chart
-            .draw_series(LineSeries::new(ev, c.stroke_width(2)))
-            .map_err(|e| err(&e))?
-            .label(format!("{name} deterministic nominal"))
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
-    }
-    if runs.len() <= 4 {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| err(&e))?;
-    }
-    root.present().map_err(|e| err(&e))
+    let chart = Chart {
+        x_range: Some((0.0, x_max)),
+        y_range: Some((-200.0, 200.0)),
+        legend: runs.len() <= 4,
+        size: (900, 560),
+        ..Chart::new(title, "training steps (millions)", "episode reward")
+    };
+    let curve = |pts: &[CurvePoint], f: fn(&CurvePoint) -> f64| -> Vec<(f64, f64)> {
+        pts.iter().map(|p| (p.steps as f64 / 1e6, f(p).clamp(-200.0, 200.0))).collect()
+    };
+    let series: Vec<Series> = runs
+        .iter()
+        .enumerate()
+        .flat_map(|(i, (name, pts))| {
+            [
+                Series::new(format!("{name} training (stochastic)"), curve(pts, |p| p.mean_return))
+                    .style(Style::Faint)
+                    .color(i),
+                Series::new(format!("{name} deterministic nominal"), curve(pts, |p| p.eval_nominal)).color(i),
+            ]
+        })
+        .collect();
+    plot::write(path, &chart, &series).map_err(|e| e.to_string())
 }

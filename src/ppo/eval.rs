@@ -1,12 +1,16 @@
 //! Evaluation of a deterministic controller on a mode: the nominal figure-8 reward, seeded random
 //! starts, and a full flight with the flight metrics (MODEL.md "Flight metrics").
 
-use ccdrl_sitl::controller::{Controller, Measurement};
+use ccdrl_sitl::controller::Controller;
 use ccdrl_sitl::env::{run_episode, Env, EnvConfig, StartDist};
-use ccdrl_sitl::metrics::{FlightReport, MetricsRecorder};
-use ccdrl_sitl::observation::{observe, OBS_DIM};
+use ccdrl_sitl::metrics::FlightReport;
+use ccdrl_sitl::observation::OBS_DIM;
+use ccdrl_sitl::scenario::GroundSpec;
+use ccdrl_sitl::sensor::Sensor;
+use ccdrl_sitl::stepper::{Course, Stepper};
 use ccdrl_sitl::vehicle::{Command, Vehicle};
-use ccdrl_sitl::world::{Footprint, World};
+use ccdrl_sitl::wind::Wind;
+use ccdrl_sitl::world::World;
 use ccdrl_sitl::State;
 use serde::Serialize;
 
@@ -51,26 +55,25 @@ pub fn random_starts(
 }
 
 /// Flies `ctrl` along the env's reference from the nominal start with the mode's fixed arms for
-/// `cfg.max_steps` control intervals (or until a crash) and reports the flight metrics.
+/// `cfg.max_steps` control intervals (or until a crash) through the one stepper, and reports the
+/// flight metrics.
 pub fn fly(cfg: &EnvConfig, ctrl: &mut dyn Controller) -> FlightReport {
     let p = cfg.params;
     let r0 = cfg.reference.sample(0.0);
-    let mut v = Vehicle::new(p, State::at_rest(r0.p), cfg.arms);
-    let fp = Footprint { r_prop: p.r_prop, hub_radius: p.hub_radius };
-    let mut rec = MetricsRecorder::new(cfg.reward, World { channels: vec![] }, fp, 0.0);
+    let course = Course {
+        reference: cfg.reference,
+        world: World { channels: vec![] },
+        reward: cfg.reward,
+        ground: GroundSpec::default(),
+        steps: cfg.max_steps,
+    };
+    let mut st = Stepper::new(Vehicle::new(p, State::at_rest(r0.p), cfg.arms), course, Wind::calm());
+    let mut sensor = Sensor::ideal();
     ctrl.reset();
-    for k in 0..cfg.max_steps {
-        let t = k as f64 * p.control_dt;
-        let m = Measurement { t, state: v.state, arms: v.arms, rotors: v.rotors };
-        let u = ctrl.update(&m, &cfg.reference.sample(t)).map(|x| x.clamp(0.0, p.n_max));
-        v.step_with(&Command { rotors: u, arm_setpoints: cfg.arms }, |veh| {
-            rec.physics_step(veh);
-        });
-        let obs = observe(&v.state, &cfg.reference.sample((k + 1) as f64 * p.control_dt));
-        let (_, crashed) = rec.control_step(&obs, &u, k + 1 == cfg.max_steps);
-        if crashed {
-            break;
-        }
+    while !st.end().is_over() {
+        let m = sensor.measure(&st.vehicle, st.t());
+        let u = ctrl.update(&m, &cfg.reference.sample(m.t));
+        st.step(&Command { rotors: u, arm_setpoints: cfg.arms });
     }
-    rec.report()
+    st.report()
 }

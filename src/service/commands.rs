@@ -22,32 +22,7 @@ pub mod id {
     pub const REQUEST_AUTOPILOT_CAPABILITIES: u16 = 520;
 }
 
-/// Flight modes of the companion (HEARTBEAT custom_mode, DO_SET_MODE param2).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(u32)]
-pub enum FlightMode {
-    /// Not commanding (before a mission, after landing).
-    Idle = 0,
-    /// Flying the loaded mission.
-    Mission = 1,
-    /// PID hover at the current position (abort).
-    Hold = 2,
-    /// PID descent, then motors off.
-    Land = 3,
-}
-
-impl FlightMode {
-    /// From DO_SET_MODE's custom mode.
-    pub fn from_param(v: f32) -> Option<Self> {
-        match v {
-            0.0 => Some(FlightMode::Idle),
-            1.0 => Some(FlightMode::Mission),
-            2.0 => Some(FlightMode::Hold),
-            3.0 => Some(FlightMode::Land),
-            _ => None,
-        }
-    }
-}
+pub use crate::autopilot::FlightMode;
 
 /// Messages the companion sends on MAV_CMD_REQUEST_MESSAGE.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

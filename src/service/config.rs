@@ -113,7 +113,8 @@ impl Default for GcsLink {
     }
 }
 
-/// Failsafe thresholds (defaults of the parameters FS_STATE_TMO, FS_TJUMP, FS_CRASH_DIST).
+/// Failsafe thresholds (defaults of the parameters FS_STATE_TMO, FS_TJUMP, FS_CRASH_DIST,
+/// FS_MAX_TILT, FS_MAX_RATE).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FailsafeConfig {
@@ -121,8 +122,12 @@ pub struct FailsafeConfig {
     pub state_timeout: f64,
     /// A forward jump of the state's time larger than this: stop commanding, s.
     pub max_time_jump: f64,
-    /// Tracking error beyond this: abort to the PID hover, m (eq. 12's D by default).
+    /// Tracking error beyond this: abort to the recovery controller, m (eq. 12's D by default).
     pub crash_distance: f64,
+    /// Tilt beyond this during a mission: abort to the recovery controller, deg.
+    pub max_tilt_deg: f64,
+    /// Any body rate beyond this during a mission: abort to the recovery controller, rad/s.
+    pub max_rate: f64,
 }
 
 impl Default for FailsafeConfig {
@@ -131,6 +136,8 @@ impl Default for FailsafeConfig {
             state_timeout: 0.3,
             max_time_jump: 0.5,
             crash_distance: ccdrl_sitl::reward::RewardParams::default().crash_distance,
+            max_tilt_deg: 45.0,
+            max_rate: 4.0,
         }
     }
 }
@@ -278,6 +285,8 @@ impl ServiceConfig {
         pos("failsafe.state_timeout", self.failsafe.state_timeout, 10.0, "s")?;
         pos("failsafe.max_time_jump", self.failsafe.max_time_jump, 10.0, "s")?;
         pos("failsafe.crash_distance", self.failsafe.crash_distance, 100.0, "m")?;
+        pos("failsafe.max_tilt_deg", self.failsafe.max_tilt_deg, 180.0, "deg")?;
+        pos("failsafe.max_rate", self.failsafe.max_rate, 50.0, "rad/s")?;
         if self.controller.kind.trim().is_empty() {
             return Err(bad("controller.kind", "must name a controller (e.g. `pid`)".into()));
         }

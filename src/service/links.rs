@@ -13,7 +13,7 @@ use tokio::sync::{broadcast, mpsc, watch};
 use tokio::time::Instant;
 
 use super::commands::Interval;
-use super::control::StateIn;
+use super::control::{StateIn, VehicleReport};
 use super::router::{route, route_id, Source};
 use super::COMPANION;
 
@@ -25,9 +25,11 @@ pub async fn vehicle_rx(
     vehicle: Arc<Link>,
     gcs: Arc<Link>,
     states: mpsc::Sender<StateIn>,
+    reports: mpsc::Sender<VehicleReport>,
     intervals: watch::Receiver<Intervals>,
     mut shutdown: broadcast::Receiver<()>,
 ) {
+    let mut over = false;
     let mut buf = Box::new([0u8; MAX_DATAGRAM]);
     let mut frames = Vec::with_capacity(8);
     let mut asm = StateAssembler::default();
@@ -40,6 +42,15 @@ pub async fn vehicle_rx(
         }
         let at = Instant::now();
         for f in frames.drain(..) {
+            if let Ok(mavlink::dialects::common::MavMessage::HEARTBEAT(h)) = &f.msg {
+                // The vehicle's flight-over flag (the bundled SITL sets it at touchdown, a crash or
+                // the end of its lockstep run): tell the control task once per flight.
+                let now_over = f.header.component_id == 1 && h.custom_mode & ccdrl_mav::messages::FLIGHT_OVER != 0;
+                if now_over && !over {
+                    let _ = reports.try_send(VehicleReport::FlightOver("vehicle heartbeat".into()));
+                }
+                over = now_over;
+            }
             let r = match &f.msg {
                 Ok(m) => route(Source::Vehicle, m, COMPANION),
                 Err(_) => route_id(Source::Vehicle, f.msg_id, None, COMPANION),

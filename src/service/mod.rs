@@ -19,7 +19,6 @@ pub mod commands;
 pub mod config;
 pub mod control;
 pub mod links;
-pub mod monitor;
 pub mod ops;
 pub mod params;
 pub mod router;
@@ -37,7 +36,7 @@ use tokio::net::UdpSocket;
 use tokio::sync::{broadcast, mpsc, watch};
 
 pub use config::{LinkMode, ServiceConfig, ServiceError};
-use control::{Control, ControlReport, ControlSetup, ControlStatus};
+use control::{Control, ControlInputs, ControlReport, ControlSetup, ControlStatus};
 use ops::{Ops, OpsReport};
 use params::Tunables;
 
@@ -83,6 +82,8 @@ impl ServicePlan {
             ("failsafe.state_timeout", params::STATE_TMO, c.failsafe.state_timeout),
             ("failsafe.max_time_jump", params::TJUMP, c.failsafe.max_time_jump),
             ("failsafe.crash_distance", params::CRASH_DIST, c.failsafe.crash_distance),
+            ("failsafe.max_tilt_deg", params::MAX_TILT, c.failsafe.max_tilt_deg),
+            ("failsafe.max_rate", params::MAX_RATE, c.failsafe.max_rate),
         ] {
             table.set(id, v as f32).map_err(|e| bad(key, e.to_string()))?;
         }
@@ -192,22 +193,26 @@ pub async fn run_service(
 
     let (stop, _) = broadcast::channel::<()>(1);
     let (state_tx, state_rx) = mpsc::channel(64);
+    let (report_tx, report_rx) = mpsc::channel(8);
     let (mode_tx, mode_rx) = mpsc::channel(8);
     let (ops_tx, ops_rx) = mpsc::channel(256);
     let (tun_tx, tun_rx) = watch::channel(plan.tunables);
     let (iv_tx, iv_rx) = watch::channel(links::Intervals::new());
     let (status_tx, status_rx) =
-        watch::channel(ControlStatus { mode: commands::FlightMode::Idle, fault: false, t: 0.0, commands: 0 });
+        watch::channel(ControlStatus { mode: crate::autopilot::FlightMode::Idle, fault: false, t: 0.0, commands: 0 });
 
     let mut table = ParamTable::new(params::SERVICE_PARAMS);
     let t = plan.tunables;
     let _ = table.set(params::STATE_TMO, t.state_timeout as f32);
     let _ = table.set(params::TJUMP, t.max_time_jump as f32);
     let _ = table.set(params::CRASH_DIST, t.crash_distance as f32);
+    let _ = table.set(params::MAX_TILT, t.max_tilt.to_degrees() as f32);
+    let _ = table.set(params::MAX_RATE, t.max_rate as f32);
 
     let setup = plan.flight.clone();
     let control = Control::new(setup, vehicle.clone(), gcs.clone(), tun_rx, status_tx);
-    let control = tokio::spawn(control.run(state_rx, mode_rx, stop.subscribe()));
+    let inputs = ControlInputs { states: state_rx, reports: report_rx, modes: mode_rx, shutdown: stop.subscribe() };
+    let control = tokio::spawn(control.run(inputs));
     let ops = Ops {
         params: table,
         gcs: gcs.clone(),
@@ -218,7 +223,7 @@ pub async fn run_service(
         modes: mode_tx,
     };
     let ops = tokio::spawn(ops.run(ops_rx, stop.subscribe()));
-    let vrx = tokio::spawn(links::vehicle_rx(vehicle.clone(), gcs.clone(), state_tx, iv_rx, stop.subscribe()));
+    let vrx = tokio::spawn(links::vehicle_rx(vehicle.clone(), gcs.clone(), state_tx, report_tx, iv_rx, stop.subscribe()));
     let grx = tokio::spawn(links::gcs_rx(gcs.clone(), vehicle.clone(), ops_tx, stop.subscribe()));
     tracing::info!(
         vehicle = %vehicle.local_addr().map_or("?".into(), |a| a.to_string()),

@@ -5,9 +5,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use ccdrl_mav::link::{Link, RxFrame};
-use ccdrl_mav::messages::{
-    autopilot_version, command_ack_id, command_ack_payload, heartbeat, statustext, sys_status,
-};
+use ccdrl_mav::messages::{autopilot_version, command_ack_id, command_ack_payload, heartbeat, statustext, sys_status};
 use ccdrl_mav::params::{ParamReply, ParamTable};
 use mavlink::dialects::common::{MavMessage, MavResult, MavSeverity, MavState, MESSAGE_INTERVAL_DATA};
 use tokio::sync::{broadcast, mpsc, oneshot, watch};

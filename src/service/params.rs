@@ -13,8 +13,12 @@ pub const ARM_RATE: &str = "CC_ARM_RATE";
 pub const STATE_TMO: &str = "FS_STATE_TMO";
 /// Largest accepted forward jump of the state time, s.
 pub const TJUMP: &str = "FS_TJUMP";
-/// Tracking error that aborts to the PID hover, m.
+/// Tracking error that aborts to the recovery controller, m.
 pub const CRASH_DIST: &str = "FS_CRASH_DIST";
+/// Tilt that aborts to the recovery controller (divergence test), deg.
+pub const MAX_TILT: &str = "FS_MAX_TILT";
+/// Body rate that aborts to the recovery controller (divergence test), rad/s.
+pub const MAX_RATE: &str = "FS_MAX_RATE";
 /// SYS_STATUS rate, Hz.
 pub const SYS_RATE: &str = "TEL_SYS_HZ";
 
@@ -72,7 +76,25 @@ pub static SERVICE_PARAMS: &[ParamDef] = &[
         max: 100.0,
         integer: false,
         unit: "m",
-        doc: "tracking error beyond this: abort to the PID hover (eq. 12 D)",
+        doc: "tracking error beyond this: abort to the recovery controller (eq. 12 D)",
+    },
+    ParamDef {
+        id: MAX_TILT,
+        default: 45.0,
+        min: 5.0,
+        max: 180.0,
+        integer: false,
+        unit: "deg",
+        doc: "tilt beyond this during a mission: abort to the recovery controller",
+    },
+    ParamDef {
+        id: MAX_RATE,
+        default: 4.0,
+        min: 0.5,
+        max: 50.0,
+        integer: false,
+        unit: "rad/s",
+        doc: "any body rate beyond this during a mission: abort to the recovery controller",
     },
     ParamDef { id: SYS_RATE, default: 1.0, min: 0.1, max: 10.0, integer: false, unit: "Hz", doc: "SYS_STATUS rate" },
 ];
@@ -92,6 +114,10 @@ pub struct Tunables {
     pub max_time_jump: f64,
     /// See [`CRASH_DIST`], m.
     pub crash_distance: f64,
+    /// See [`MAX_TILT`], rad.
+    pub max_tilt: f64,
+    /// See [`MAX_RATE`], rad/s.
+    pub max_rate: f64,
 }
 
 impl Tunables {
@@ -99,6 +125,11 @@ impl Tunables {
     pub fn blend_method(&self) -> Option<crate::weights::BlendMethod> {
         use crate::weights::BlendMethod::*;
         [Maxnorm, Simplex, Multilinear, Nearest, Slsqp].get((self.blend as usize).checked_sub(1)?).copied()
+    }
+
+    /// The defaults of the table.
+    pub fn defaults() -> Self {
+        Self::from_table(&ccdrl_mav::params::ParamTable::new(SERVICE_PARAMS))
     }
 
     /// Reads the table.
@@ -110,6 +141,8 @@ impl Tunables {
             state_timeout: t.get(STATE_TMO) as f64,
             max_time_jump: t.get(TJUMP) as f64,
             crash_distance: t.get(CRASH_DIST) as f64,
+            max_tilt: (t.get(MAX_TILT) as f64).to_radians(),
+            max_rate: t.get(MAX_RATE) as f64,
         }
     }
 }

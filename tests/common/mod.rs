@@ -4,12 +4,11 @@
 use std::net::SocketAddr;
 use std::time::Duration;
 
-use ccdrl::flight::{run::start_vehicle, Pilot};
-use ccdrl::service::{run_service, ServicePlan, ServiceReport};
 use ccdrl::mav::codec::{self, Signature};
 use ccdrl::mav::link::PeerMode;
 use ccdrl::mav::msgs::*;
 use ccdrl::mav::vehicle::{run_sitl, SitlConfig, SitlReport};
+use ccdrl::service::{run_service, ServicePlan, ServiceReport};
 use ccdrl::sitl::mission::Mission;
 use ccdrl::sitl::VehicleParams;
 use mavlink::{MavHeader, SigningData};
@@ -136,15 +135,20 @@ pub fn figure8(p: &VehicleParams) -> Mission {
     ccdrl::missions::load_mission(std::path::Path::new("config/missions/figure8.toml"), p).unwrap()
 }
 
-/// The SITL config for `mission`, starting where the in-process flight starts.
+/// The in-process flight of `mission` with the controller named `name` and its own arm plan.
+pub fn fly_in_process(
+    p: &VehicleParams,
+    m: &Mission,
+    name: &str,
+    opts: &ccdrl::flight::FlyOptions,
+) -> ccdrl::flight::FlightResult {
+    let c = ccdrl::controllers::build(name, p, &Default::default()).unwrap();
+    ccdrl::flight::fly(m, p, &m.arms, c, opts)
+}
+
+/// The SITL config for `mission` in the nominal world, by the one start rule.
 pub fn sitl_config(p: &VehicleParams, mission: &Mission) -> SitlConfig {
-    let pilot = Pilot::new(
-        *p,
-        mission.reference,
-        mission.arms.clone(),
-        ccdrl::controllers::build("pid", p, &Default::default()).unwrap(),
-    );
-    SitlConfig::new(mission.clone(), start_vehicle(mission, &pilot, p))
+    SitlConfig::new(mission, p, &ccdrl::sitl::scenario::Scenario::default())
 }
 
 /// A running SITL task.

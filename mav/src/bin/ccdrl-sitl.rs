@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use ccdrl_mav::vehicle::{run_sitl, SitlConfig};
 use ccdrl_sitl::mission::Mission;
-use ccdrl_sitl::{State, Vehicle};
+use ccdrl_sitl::scenario::Scenario;
 use clap::Parser;
 
 #[derive(Parser, Debug)]
@@ -36,9 +36,10 @@ struct Args {
     /// Real time: failsafe after this many seconds without a command.
     #[arg(long, default_value_t = 0.5)]
     failsafe_timeout: f64,
-    /// Initial arm lengths "l1,l2,l3,l4" in m (default: the mission's arm plan at t = 0).
+    /// Scenario file (`config/scenarios/`-style single scenario: plant, sensor, wind, initial
+    /// condition, ground); default: the nominal world.
     #[arg(long)]
-    arms: Option<String>,
+    scenario: Option<PathBuf>,
 }
 
 fn main() -> Result<()> {
@@ -48,28 +49,22 @@ fn main() -> Result<()> {
     let a = Args::parse();
     let params = ccdrl_sitl::params::load_profile(&a.vehicle, a.profile.as_deref())?;
     let mission = Mission::load(&a.mission, &params)?;
-    let arms = match &a.arms {
-        Some(s) => {
-            let v: Vec<f64> = s
-                .split(',')
-                .map(|x| x.trim().parse::<f64>())
-                .collect::<Result<_, _>>()
-                .context("--arms: four numbers")?;
-            <[f64; 4]>::try_from(v).map_err(|_| anyhow::anyhow!("--arms: need exactly four lengths"))?
-        }
-        None => mission.arms.initial(params.l_min),
+    let scenario = match &a.scenario {
+        Some(p) => Scenario::load(p)?,
+        None => Scenario::default(),
     };
-    let vehicle = Vehicle::new(params, State::at_rest(mission.reference.sample(0.0).p), arms);
-    let mut cfg = SitlConfig::new(mission, vehicle);
-    cfg.lockstep = !a.realtime;
-    cfg.failsafe_timeout = a.failsafe_timeout;
+    // The one start rule (`ccdrl_sitl::stepper::start_vehicle`): the reference at t = 0 plus the
+    // scenario's offsets, arms at the mission's take-off lengths.
+    let mut cfg = SitlConfig::new(&mission, &params, &scenario);
+    cfg.node.lockstep = !a.realtime;
+    cfg.node.failsafe_timeout = a.failsafe_timeout;
+    cfg.node.record = false;
     cfg.companion = a.companion;
-    cfg.record = false;
     let rt = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
     let report = rt.block_on(async {
         let sock = tokio::net::UdpSocket::bind(a.bind).await.with_context(|| format!("binding {}", a.bind))?;
         let addr = sock.local_addr()?;
-        tracing::info!(%addr, lockstep = cfg.lockstep, "ccdrl-sitl listening");
+        tracing::info!(%addr, lockstep = cfg.node.lockstep, "ccdrl-sitl listening");
         println!("LISTEN {addr}");
         anyhow::Ok(run_sitl(cfg, sock, shutdown_signal()).await)
     })?;

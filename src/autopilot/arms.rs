@@ -1,0 +1,64 @@
+//! The arm setpoints the autopilot sends: the CC_ARM_RATE limiter, and one STATUSTEXT per arm
+//! movement ("arms retracting for channel 1 at t=3.2s"), not one per ramp step.
+use ccdrl_sitl::mission::Mission;
+
+/// The last arm setpoints sent and the movement in progress.
+#[derive(Debug, Clone, Default)]
+pub struct ArmAnnouncer {
+    last: Option<[f64; 4]>,
+    motion: Option<&'static str>,
+}
+
+impl ArmAnnouncer {
+    /// The last setpoints sent, if any.
+    pub fn last(&self) -> Option<[f64; 4]> {
+        self.last
+    }
+
+    /// Limits `sp` to move at most `rate * dt` from the last setpoints (`rate` 0: no limit).
+    pub fn limit(&self, sp: &mut [f64; 4], rate: f64, dt: f64) {
+        if rate <= 0.0 {
+            return;
+        }
+        if let Some(last) = self.last {
+            let d = rate * dt;
+            for (s, l) in sp.iter_mut().zip(last) {
+                *s = s.clamp(l - d, l + d);
+            }
+        }
+    }
+
+    /// Records `sp` as sent at time `t` (s since mission start); the text to say when a new
+    /// movement begins.
+    pub fn sent(&mut self, sp: &[f64; 4], t: f64, mission: &Mission) -> Option<String> {
+        let prev = self.last.replace(*sp)?;
+        if prev == *sp {
+            self.motion = None;
+            return None;
+        }
+        let dir = if sp.iter().sum::<f64>() < prev.iter().sum::<f64>() { "retracting" } else { "extending" };
+        if self.motion.replace(dir) == Some(dir) {
+            return None; // the same movement, one more step of its ramp
+        }
+        // The arms retract for the channel the reference enters next.
+        Some(match next_channel(mission, t) {
+            // STATUSTEXT holds 50 characters: the lengths are in ACTUATOR_OUTPUT_STATUS.
+            Some(i) if dir == "retracting" => format!("arms retracting for channel {i} at t={t:.1}s"),
+            _ => format!("arms {dir}: {:.2} {:.2} {:.2} {:.2} m t={t:.1}s", sp[0], sp[1], sp[2], sp[3]),
+        })
+    }
+}
+
+/// The 1-based number of the channel whose slot the mission's reference enters first after
+/// time `t` (looking 10 s ahead in 0.02 s steps), if any.
+pub fn next_channel(mission: &Mission, t: f64) -> Option<usize> {
+    (0..500)
+        .map(|k| t + 0.02 * k as f64)
+        .find_map(|tk| {
+            let p = mission.reference.sample(tk).p;
+            mission.channels.iter().position(|c| {
+                (p.x - c.center[0]).abs() <= c.length / 2.0 && (p.z - c.center[2]).abs() <= c.height / 2.0
+            })
+        })
+        .map(|i| i + 1)
+}

@@ -1,0 +1,418 @@
+//! The companion's autopilot: a pure, synchronous state machine (no sockets, no clock) that the
+//! MAVLink service's control task ([`crate::service::control`]) and the in-process flight
+//! ([`crate::flight::fly`]) both drive, so both decide the same way on the same input.
+//!
+//! Inputs: a vehicle state (already decoded from the wire, or `None` when it did not decode) with
+//! its time stamp and arrival time, timer ticks, mode requests and vehicle reports. Outputs: a
+//! list of [`Out`]s (a STATUSTEXT to say, an actuator command to send).
+//!
+//! Modes: Idle, Mission (the [`Pilot`]: controller and arm plan), Hold and Land (both flown by the
+//! recovery controller, `ccdrl_sitl::recovery`). A mission aborts to Hold on the crash distance,
+//! on divergence (tilt or a body rate beyond FS_MAX_TILT / FS_MAX_RATE) and on a controller fault
+//! (a non-finite or out-of-range output, withheld and reported); Land descends at
+//! [`LAND_RATE`] until the vehicle reports the flight over (touchdown).
+mod arms;
+pub mod monitor;
+mod tick;
+
+use ccdrl_sitl::controller::Measurement;
+use ccdrl_sitl::mission::{ArmPlan, Mission};
+use ccdrl_sitl::recovery::{Recovery, RecoveryGains};
+use ccdrl_sitl::VehicleParams;
+use mavlink::dialects::common::{MavSeverity, MavState};
+use nalgebra::Vector3;
+
+use crate::flight::{LogRow, Pilot};
+use crate::service::params::Tunables;
+use arms::ArmAnnouncer;
+pub use tick::controls_in_range;
+use monitor::{Monitor, Verdict};
+
+/// Descent rate of the land mode, m/s.
+pub const LAND_RATE: f64 = 0.3;
+
+/// Flight modes of the companion (HEARTBEAT custom_mode, DO_SET_MODE param2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum FlightMode {
+    /// Not commanding (before a mission, after landing).
+    Idle = 0,
+    /// Flying the loaded mission.
+    Mission = 1,
+    /// Recovery controller: level, then hold the position (abort).
+    Hold = 2,
+    /// Recovery controller descending until touchdown, then motors off.
+    Land = 3,
+}
+
+impl FlightMode {
+    /// From DO_SET_MODE's custom mode.
+    pub fn from_param(v: f32) -> Option<Self> {
+        match v {
+            0.0 => Some(FlightMode::Idle),
+            1.0 => Some(FlightMode::Mission),
+            2.0 => Some(FlightMode::Hold),
+            3.0 => Some(FlightMode::Land),
+            _ => None,
+        }
+    }
+}
+
+/// What the autopilot needs to fly.
+#[derive(Debug, Clone)]
+pub struct ControlSetup {
+    /// Vehicle parameters (the nominal profile: what the controller believes).
+    pub params: VehicleParams,
+    /// The mission flown on MISSION_START.
+    pub mission: Mission,
+    /// Its arm plan (a scheduled plan already planned).
+    pub plan: ArmPlan,
+    /// The configured controller (`controllers::build` name).
+    pub controller: String,
+    /// Its policies and blend.
+    pub controller_opts: crate::controllers::ControllerOpts,
+    /// Lockstep simulator.
+    pub lockstep: bool,
+    /// Start the mission on the first valid state.
+    pub autostart: bool,
+}
+
+/// One thing the shell must do.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Out {
+    /// Send a STATUSTEXT (and log it).
+    Say(MavSeverity, String),
+    /// Send HIL_ACTUATOR_CONTROLS for the state stamped `t_us`.
+    Actuate {
+        /// The state's time stamp, µs.
+        t_us: u64,
+        /// The command in SI units (what the wire carries, before f32 encoding).
+        cmd: ccdrl_sitl::Command,
+        /// Its wire form (MAVLINK.md: rotors n/n_max in [0, 1], arms in [-1, 1]).
+        controls: [f32; 8],
+        /// SAFETY_ARMED.
+        armed: bool,
+    },
+}
+
+/// What the autopilot did, returned at shutdown.
+#[derive(Debug, Clone, Default)]
+pub struct ControlReport {
+    /// Per-tick log of what the companion measured and commanded (mission ticks only).
+    pub log: Vec<LogRow>,
+    /// Commands sent (counted by the shell).
+    pub commands: u64,
+    /// Every STATUSTEXT the autopilot said.
+    pub events: Vec<String>,
+    /// States refused as invalid (NaN, bad quaternion).
+    pub invalid_states: u64,
+    /// Controller outputs withheld (non-finite or out of range); each handed over to recovery.
+    pub withheld: u64,
+}
+
+/// What other tasks may read of the autopilot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControlStatus {
+    /// Current mode.
+    pub mode: FlightMode,
+    /// A failsafe is holding the commands back.
+    pub fault: bool,
+    /// Latest vehicle time, s.
+    pub t: f64,
+    /// Commands sent.
+    pub commands: u64,
+}
+
+enum Active {
+    None,
+    Mission { pilot: Box<Pilot>, t0: f64, steps: usize },
+    Hold { rec: Box<Recovery>, at: Vector3<f64>, arms: [f64; 4], t0: f64 },
+    Land { rec: Box<Recovery>, from: Vector3<f64>, t0: f64, arms: [f64; 4] },
+}
+
+/// The latest usable state: wire time stamp, decoded measurement, arrival time (s).
+#[derive(Debug, Clone, Copy)]
+struct Latest {
+    t_us: u64,
+    m: Measurement,
+    at: f64,
+}
+
+/// The autopilot (see the module docs).
+pub struct Autopilot {
+    setup: ControlSetup,
+    mode: FlightMode,
+    active: Active,
+    monitor: Monitor,
+    latest: Option<Latest>,
+    sent_for: Option<(u64, Out)>,
+    arms: ArmAnnouncer,
+    stale: bool,
+    report: ControlReport,
+    out: Vec<Out>,
+    custom: Option<Box<dyn ccdrl_sitl::Controller>>,
+}
+
+impl Autopilot {
+    /// An idle autopilot for `setup`.
+    pub fn new(setup: ControlSetup) -> Self {
+        Autopilot {
+            setup,
+            mode: FlightMode::Idle,
+            active: Active::None,
+            monitor: Monitor::default(),
+            latest: None,
+            sent_for: None,
+            arms: ArmAnnouncer::default(),
+            stale: false,
+            report: ControlReport::default(),
+            out: Vec::new(),
+            custom: None,
+        }
+    }
+
+    /// Flies `controller` at the next mission start instead of building `setup.controller` by
+    /// name (the in-process flight and tests of controller faults).
+    pub fn with_controller(mut self, controller: Box<dyn ccdrl_sitl::Controller>) -> Self {
+        self.custom = Some(controller);
+        self
+    }
+
+    /// What it flies.
+    pub fn setup(&self) -> &ControlSetup {
+        &self.setup
+    }
+
+    /// The current mode.
+    pub fn mode(&self) -> FlightMode {
+        self.mode
+    }
+
+    /// True while a failsafe holds the commands back.
+    pub fn fault(&self) -> bool {
+        self.stale || self.monitor.fault().is_some()
+    }
+
+    /// The status other tasks read; `commands` as counted by the shell.
+    pub fn status(&self) -> ControlStatus {
+        ControlStatus {
+            mode: self.mode,
+            fault: self.fault(),
+            t: self.latest.map_or(0.0, |l| l.m.t),
+            commands: self.report.commands,
+        }
+    }
+
+    /// The companion HEARTBEAT's (armed, system_status, custom_mode).
+    pub fn heartbeat(&self) -> (bool, MavState, u32) {
+        let st = match (self.mode, self.fault()) {
+            (_, true) => MavState::MAV_STATE_CRITICAL,
+            (FlightMode::Idle, _) => MavState::MAV_STATE_STANDBY,
+            _ => MavState::MAV_STATE_ACTIVE,
+        };
+        (self.mode != FlightMode::Idle, st, self.mode as u32)
+    }
+
+    /// The shell sent a command.
+    pub fn count_command(&mut self) {
+        self.report.commands += 1;
+    }
+
+    /// Ends the autopilot: says so if it was flying, and returns the report.
+    pub fn finish(mut self) -> (ControlReport, Vec<Out>) {
+        if self.mode != FlightMode::Idle {
+            self.say(MavSeverity::MAV_SEVERITY_WARNING, "companion shutting down: commands stop".into());
+        }
+        let out = std::mem::take(&mut self.out);
+        (self.report, out)
+    }
+
+    fn say(&mut self, sev: MavSeverity, text: String) {
+        self.report.events.push(text.clone());
+        self.out.push(Out::Say(sev, text));
+    }
+
+    fn take(&mut self) -> Vec<Out> {
+        std::mem::take(&mut self.out)
+    }
+
+    /// No new state for too long while flying (called from a timer, `now` in s).
+    pub fn on_watch(&mut self, now: f64, tun: &Tunables) -> Vec<Out> {
+        let tmo = tun.state_timeout;
+        let age = self.latest.map(|l| now - l.at);
+        if self.mode != FlightMode::Idle && !self.stale && age.is_some_and(|a| a > tmo) {
+            self.stale = true;
+            self.say(MavSeverity::MAV_SEVERITY_CRITICAL, format!("state stale ({tmo:.2}s): not commanding"));
+        }
+        self.take()
+    }
+
+    /// A new vehicle state: `m` is `None` when it did not decode (NaN, bad quaternion).
+    pub fn on_state(&mut self, m: Option<Measurement>, t_us: u64, now: f64, tun: &Tunables) -> Vec<Out> {
+        match self.monitor.check(m.is_some(), t_us, tun.max_time_jump) {
+            Verdict::Invalid { first } => {
+                self.report.invalid_states += 1;
+                if first {
+                    self.say(MavSeverity::MAV_SEVERITY_CRITICAL, "invalid state (NaN/bad attitude): not commanding".into());
+                }
+                return self.take();
+            }
+            Verdict::Jumped { from, to } => {
+                self.say(MavSeverity::MAV_SEVERITY_CRITICAL, format!("time jumped {from:.1}->{to:.1}s: not commanding"));
+                self.latest = None;
+                return self.take();
+            }
+            Verdict::Restarted { from, to } => {
+                self.say(MavSeverity::MAV_SEVERITY_CRITICAL, format!("time went back {from:.1}->{to:.1}s: mission stopped"));
+                self.mode = FlightMode::Idle;
+                self.active = Active::None;
+                self.sent_for = None;
+            }
+            Verdict::Recovered(what) => {
+                self.say(MavSeverity::MAV_SEVERITY_NOTICE, format!("state valid again ({what}): commanding"));
+            }
+            Verdict::Ok => {}
+        }
+        let Some(m) = m else { return self.take() };
+        self.latest = Some(Latest { t_us, m, at: now });
+        if self.stale {
+            self.stale = false;
+            self.say(MavSeverity::MAV_SEVERITY_NOTICE, "vehicle state fresh again: commanding".into());
+        }
+        if self.setup.autostart
+            && self.mode == FlightMode::Idle
+            && self.report.commands == 0
+            && matches!(self.active, Active::None)
+        {
+            let _ = self.request_mode(FlightMode::Mission, tun);
+            return self.take();
+        }
+        if self.setup.lockstep {
+            self.lockstep_tick(tun);
+        }
+        self.take()
+    }
+
+    /// Real time: the control-interval timer fired (`now` in s).
+    pub fn on_timer(&mut self, now: f64, tun: &Tunables) -> Vec<Out> {
+        if !self.setup.lockstep && !self.stale {
+            if let Some(l) = self.latest {
+                if now - l.at <= tun.state_timeout {
+                    self.tick(l, tun);
+                }
+            }
+        }
+        self.take()
+    }
+
+    /// The vehicle reports its flight over (touchdown, crash, end of its run): stop commanding.
+    pub fn on_vehicle_ended(&mut self, what: &str) -> Vec<Out> {
+        if self.mode != FlightMode::Idle {
+            let text = format!("vehicle reports flight over ({what}): motors off");
+            self.say(MavSeverity::MAV_SEVERITY_INFO, text);
+            self.mode = FlightMode::Idle;
+            self.active = Active::None;
+        }
+        self.take()
+    }
+
+    /// A mode change asked by the ground station: the answer (Ok, or why not) and the outputs.
+    pub fn set_mode(&mut self, mode: FlightMode, tun: &Tunables) -> (Result<(), String>, Vec<Out>) {
+        let res = self.request_mode(mode, tun);
+        (res, self.take())
+    }
+
+    /// Lockstep: one tick per new state time; a repeated state gets the same command again
+    /// (the simulator republishes when our command was lost).
+    fn lockstep_tick(&mut self, tun: &Tunables) {
+        let Some(l) = self.latest else { return };
+        if let Some((t, out)) = &self.sent_for {
+            if *t == l.t_us {
+                self.out.push(out.clone());
+                return;
+            }
+        }
+        self.tick(l, tun);
+    }
+
+    fn request_mode(&mut self, mode: FlightMode, tun: &Tunables) -> Result<(), String> {
+        let latest = self.latest.map(|l| l.m);
+        let res = match (mode, latest) {
+            (FlightMode::Idle, _) => {
+                if self.mode != FlightMode::Idle {
+                    return Err("cannot idle in flight; use NAV_LAND".into());
+                }
+                return Ok(());
+            }
+            (_, None) => return Err("no vehicle state yet".to_string()),
+            (FlightMode::Mission, Some(m)) => self.start_mission(&m, tun),
+            (FlightMode::Hold, Some(m)) => {
+                if self.mode == FlightMode::Idle {
+                    return Err("not flying".into());
+                }
+                self.enter_hold(&m);
+                self.say(MavSeverity::MAV_SEVERITY_WARNING, "abort: recovery hold at the current position".into());
+                Ok(())
+            }
+            (FlightMode::Land, Some(m)) => {
+                if self.mode == FlightMode::Idle {
+                    return Err("not flying".into());
+                }
+                let arms = self.arms.last().unwrap_or(m.arms);
+                let rec = Box::new(Recovery::new(self.setup.params, RecoveryGains::default()));
+                self.active = Active::Land { rec, from: m.state.p, t0: m.t, arms };
+                self.mode = FlightMode::Land;
+                self.say(MavSeverity::MAV_SEVERITY_WARNING, "landing: descending to touchdown".into());
+                Ok(())
+            }
+        };
+        if res.is_ok() && self.setup.lockstep && self.mode != FlightMode::Idle {
+            // Lockstep: the vehicle is waiting on the state we hold; answer it now.
+            if let Some(l) = self.latest {
+                let armed_sent = matches!(&self.sent_for, Some((t, Out::Actuate { armed: true, .. })) if *t == l.t_us);
+                if !armed_sent {
+                    self.tick(l, tun);
+                }
+            }
+        }
+        res
+    }
+
+    fn start_mission(&mut self, m: &Measurement, tun: &Tunables) -> Result<(), String> {
+        if self.mode == FlightMode::Mission {
+            return Err("the mission is already running".into());
+        }
+        let kind = if tun.force_pid { "pid".to_string() } else { self.setup.controller.clone() };
+        let mut opts = self.setup.controller_opts.clone();
+        if let Some(b) = tun.blend_method() {
+            opts.blend = b;
+        }
+        let controller = match self.custom.take() {
+            Some(c) => c,
+            None => crate::controllers::build(&kind, &self.setup.params, &opts).map_err(|e| format!("{e:#}"))?,
+        };
+        let name = controller.name();
+        let mut pilot = Pilot::new(self.setup.params, self.setup.mission.reference, self.setup.plan.clone(), controller);
+        pilot.reset();
+        let steps = self.setup.mission.steps(&self.setup.params);
+        self.active = Active::Mission { pilot: Box::new(pilot), t0: m.t, steps };
+        self.mode = FlightMode::Mission;
+        self.arms = ArmAnnouncer::default();
+        self.report.log.clear();
+        let text = format!("mission {} started: {name}, {:.1}s", self.setup.mission.name, self.setup.mission.duration);
+        self.say(MavSeverity::MAV_SEVERITY_INFO, text);
+        Ok(())
+    }
+
+    fn enter_hold(&mut self, m: &Measurement) {
+        let arms = self.arms.last().unwrap_or(m.arms);
+        let mut rec = Box::new(Recovery::new(self.setup.params, RecoveryGains::default()));
+        ccdrl_sitl::Controller::reset(rec.as_mut());
+        let t0 = match self.active {
+            Active::Mission { t0, .. } | Active::Hold { t0, .. } | Active::Land { t0, .. } => t0,
+            Active::None => m.t,
+        };
+        self.active = Active::Hold { rec, at: m.state.p, arms, t0 };
+        self.mode = FlightMode::Hold;
+    }
+}

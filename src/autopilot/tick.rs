@@ -1,0 +1,174 @@
+//! One control interval of the autopilot: the mode's command, the aborts that lead to the
+//! recovery controller, and the range check on the wire form.
+use ccdrl_sitl::controller::{Controller, Measurement};
+use ccdrl_sitl::frames::euler_zyx;
+use ccdrl_sitl::metrics::tilt;
+use ccdrl_sitl::trajectory::RefPoint;
+use ccdrl_sitl::{wire, Command};
+use mavlink::dialects::common::MavSeverity;
+use nalgebra::Vector3;
+
+use super::{Active, Autopilot, FlightMode, Latest, Out, LAND_RATE};
+use crate::flight::pilot::check_output;
+use crate::flight::LogRow;
+use crate::service::params::Tunables;
+
+/// Every control is finite, rotors in [0, 1] and arms in [-1, 1] (MAVLINK.md).
+pub fn controls_in_range(c: &[f32; 8]) -> bool {
+    c[..4].iter().all(|x| x.is_finite() && (0.0..=1.0).contains(x))
+        && c[4..].iter().all(|x| x.is_finite() && (-1.0..=1.0).contains(x))
+}
+
+/// Why a mission hands over to the recovery controller, if it must.
+fn divergence(m: &Measurement, err: f64, tun: &Tunables) -> Option<String> {
+    if err.is_nan() || err > tun.crash_distance {
+        return Some(format!("abort: error {err:.2} m > {:.2} m, recovery", tun.crash_distance));
+    }
+    let tilt = tilt(&m.state.q);
+    if tilt > tun.max_tilt {
+        return Some(format!("abort: tilt {:.0} deg > {:.0}, recovery", tilt.to_degrees(), tun.max_tilt.to_degrees()));
+    }
+    let rate = m.state.w.amax();
+    if rate > tun.max_rate {
+        return Some(format!("abort: rate {rate:.1} rad/s > {:.1}, recovery", tun.max_rate));
+    }
+    None
+}
+
+impl Autopilot {
+    /// One control interval on the latest state.
+    pub(super) fn tick(&mut self, l: Latest, tun: &Tunables) {
+        if self.mode == FlightMode::Idle || self.stale || self.monitor.fault().is_some() {
+            return;
+        }
+        let p = self.setup.params;
+        let cmd = match self.active {
+            Active::None => return,
+            Active::Mission { .. } => match self.mission_cmd(l, tun) {
+                Some(c) => c,
+                None => return,
+            },
+            Active::Hold { .. } | Active::Land { .. } => match self.recovery_cmd(l) {
+                Some(c) => c,
+                None => return,
+            },
+        };
+        if let Err(fault) = check_output(&cmd.rotors, p.n_max) {
+            // The recovery controller itself failed: nothing better to hand over to.
+            self.report.withheld += 1;
+            self.say(MavSeverity::MAV_SEVERITY_CRITICAL, format!("recovery {fault}: withheld"));
+            return;
+        }
+        let controls = wire::encode_command(&cmd, &p);
+        if !controls_in_range(&controls) {
+            self.report.withheld += 1;
+            self.say(MavSeverity::MAV_SEVERITY_CRITICAL, "controller output out of range: command withheld".into());
+            return;
+        }
+        let out = Out::Actuate { t_us: l.t_us, cmd, controls, armed: true };
+        self.sent_for = Some((l.t_us, out.clone()));
+        self.out.push(out);
+    }
+
+    /// The mission's command, or `None` when the tick ended otherwise (complete, or handed
+    /// over to recovery, which then produced the command itself).
+    fn mission_cmd(&mut self, l: Latest, tun: &Tunables) -> Option<Command> {
+        let Active::Mission { t0, steps, .. } = &self.active else { return None };
+        let (t0, steps) = (*t0, *steps);
+        let p = self.setup.params;
+        let m = l.m;
+        let tm = m.t - t0;
+        let k = (tm / p.control_dt).round() as usize;
+        if k >= steps {
+            self.say(MavSeverity::MAV_SEVERITY_INFO, format!("mission complete at t={tm:.1}s ({steps} steps)"));
+            if self.setup.lockstep {
+                self.disarm(l.t_us);
+            } else {
+                self.enter_hold(&m);
+                self.tick(l, tun);
+            }
+            return None;
+        }
+        let reference = self.setup.mission.reference.sample(tm);
+        let err = (m.state.p - reference.p).norm();
+        if let Some(why) = divergence(&m, err, tun) {
+            self.say(MavSeverity::MAV_SEVERITY_CRITICAL, why);
+            self.enter_hold(&m);
+            self.tick(l, tun);
+            return None;
+        }
+        let mm = Measurement { t: tm, ..m };
+        let Active::Mission { pilot, .. } = &mut self.active else { return None };
+        let tick = match pilot.tick(&mm) {
+            Ok(t) => t,
+            Err(fault) => {
+                self.report.withheld += 1;
+                self.say(MavSeverity::MAV_SEVERITY_CRITICAL, format!("controller {fault}: withheld, recovery"));
+                self.enter_hold(&m);
+                self.tick(l, tun);
+                return None;
+            }
+        };
+        let mut cmd = tick.cmd;
+        self.arms.limit(&mut cmd.arm_setpoints, tun.arm_rate, p.control_dt);
+        let s = &m.state;
+        self.report.log.push(LogRow {
+            t: tm,
+            p: s.p.into(),
+            v: s.v.into(),
+            euler: euler_zyx(&s.q),
+            w: s.w.into(),
+            p_ref: tick.reference.p.into(),
+            v_ref: tick.reference.v.into(),
+            rotors: cmd.rotors,
+            arms: m.arms,
+            arm_sp: cmd.arm_setpoints,
+            reward: f64::NAN,
+        });
+        if let Some(text) = self.arms.sent(&cmd.arm_setpoints, tm, &self.setup.mission) {
+            self.say(MavSeverity::MAV_SEVERITY_INFO, text);
+        }
+        Some(cmd)
+    }
+
+    /// The recovery controller's command in Hold (position) or Land (descent to touchdown).
+    fn recovery_cmd(&mut self, l: Latest) -> Option<Command> {
+        let m = l.m;
+        let lockstep_over = match &self.active {
+            Active::Hold { t0, .. } => self.setup.lockstep && m.t - *t0 >= self.setup.mission.duration - 1e-9,
+            _ => false,
+        };
+        if lockstep_over {
+            // Lockstep: a run never continues past the mission; the vehicle stops there.
+            self.say(MavSeverity::MAV_SEVERITY_INFO, "mission time over: motors off".into());
+            self.disarm(l.t_us);
+            return None;
+        }
+        let (rec, r, arms) = match &mut self.active {
+            Active::Hold { rec, at, arms, .. } => (rec, RefPoint { p: *at, v: Vector3::zeros(), a: Vector3::zeros() }, *arms),
+            Active::Land { rec, from, t0, arms } => {
+                let fall = (m.t - *t0) * LAND_RATE;
+                let r = RefPoint {
+                    p: *from - Vector3::new(0.0, 0.0, fall),
+                    v: Vector3::new(0.0, 0.0, -LAND_RATE),
+                    a: Vector3::zeros(),
+                };
+                (rec, r, *arms)
+            }
+            _ => return None,
+        };
+        Some(Command { rotors: rec.update(&m, &r), arm_setpoints: arms })
+    }
+
+    /// Motors off and idle.
+    pub(super) fn disarm(&mut self, t_us: u64) {
+        let p = self.setup.params;
+        let cmd = Command { rotors: [0.0; 4], arm_setpoints: self.arms.last().unwrap_or([p.l_min; 4]) };
+        let controls = wire::encode_command(&cmd, &p);
+        let out = Out::Actuate { t_us, cmd, controls, armed: false };
+        self.sent_for = Some((t_us, out.clone()));
+        self.out.push(out);
+        self.mode = FlightMode::Idle;
+        self.active = Active::None;
+    }
+}
