@@ -4,6 +4,7 @@
 //! | name | controller |
 //! |---|---|
 //! | `pid` | the geometry-aware cascaded PID of the simulator crate |
+//! | `recovery` | the attitude-first recovery controller (the failsafe), flown as a controller |
 //! | `single:K` | the mode-K policy alone (`single:1` is the paper's "RL" baseline) |
 //! | `ccdrl` | cc-DRL (Algorithm 3) with the default blend ([`ControllerOpts::blend`]) |
 //! | `maxnorm`, `simplex`, `multilinear`, `nearest`, `slsqp` | cc-DRL with that blend method |
@@ -12,6 +13,7 @@ use crate::weights::BlendMethod;
 use anyhow::{bail, Context, Result};
 use ccdrl_sitl::controller::Controller;
 use ccdrl_sitl::pid::{GeometricPid, PidGains};
+use ccdrl_sitl::recovery::{Recovery, RecoveryGains};
 use ccdrl_sitl::VehicleParams;
 use std::path::PathBuf;
 
@@ -45,7 +47,7 @@ pub fn compare_names() -> Vec<String> {
 }
 
 /// Every accepted name pattern, for error messages.
-const KNOWN: &str = "pid, single:K (K = 1..16), ccdrl, maxnorm, simplex, multilinear, nearest, slsqp";
+const KNOWN: &str = "pid, recovery, single:K (K = 1..16), ccdrl, maxnorm, simplex, multilinear, nearest, slsqp";
 
 /// The controller named `spec` for vehicle `params`.
 ///
@@ -54,6 +56,9 @@ const KNOWN: &str = "pid, single:K (K = 1..16), ccdrl, maxnorm, simplex, multili
 pub fn build(spec: &str, params: &VehicleParams, opts: &ControllerOpts) -> Result<Box<dyn Controller>> {
     if spec == "pid" {
         return Ok(Box::new(GeometricPid::new(*params, PidGains::default())));
+    }
+    if spec == "recovery" {
+        return Ok(Box::new(Recovery::new(*params, RecoveryGains::default())));
     }
     if let Some(k) = spec.strip_prefix("single:") {
         let k: usize = match k.parse() {

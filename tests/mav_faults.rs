@@ -6,6 +6,8 @@ use std::time::Duration;
 
 use ccdrl::mav::codec;
 use ccdrl::mav::msgs::*;
+use ccdrl::mav::link::PeerMode;
+use ccdrl::service::ServicePlan;
 use ccdrl::sitl::VehicleParams;
 use common::*;
 use mavlink::MavHeader;
@@ -106,7 +108,7 @@ async fn a_killed_sitl_makes_the_service_stop_commanding_and_a_restarted_one_fli
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn exceeding_the_crash_distance_aborts_to_the_pid_hover_which_holds_the_vehicle() {
+async fn exceeding_the_crash_distance_aborts_to_the_recovery_hold_and_nav_land_descends_to_touchdown() {
     let p = VehicleParams::paper();
     let m = short_mission(&p, 20.0);
     let (sitl, svc, mut gcs) = rig(&p, &m).await;
@@ -130,32 +132,63 @@ async fn exceeding_the_crash_distance_aborts_to_the_pid_hover_which_holds_the_ve
         .await;
     assert_eq!(echo, Some(0.05), "PARAM_VALUE echoes the new crash distance");
     start_mission(&mut gcs).await;
-    let text = gcs.statustext("PID hover", 10 * S).await.expect("abort announced");
+    let text = gcs.statustext("recovery", 10 * S).await.expect("abort announced");
     assert!(text.contains("0.05"), "{text}");
-    let mode = gcs
-        .until(3 * S, |g| match &g.msg {
-            MavMessage::HEARTBEAT(h) if g.header.component_id == 191 => Some(h.custom_mode),
-            _ => None,
-        })
-        .await;
-    assert_eq!(mode, Some(2), "companion in Hold (custom_mode 2)");
-    // Hover for a few seconds of vehicle time, then land.
-    let at = until_vehicle_time(&mut gcs, 0.0, 3 * S).await.unwrap();
-    until_vehicle_time(&mut gcs, at + 3.0, 10 * S).await.expect("the hover keeps the lockstep going");
-    assert_eq!(gcs.command(MavCmd::MAV_CMD_NAV_LAND, p7(0.0, 0.0)).await, Some(MavResult::MAV_RESULT_ACCEPTED));
-    gcs.statustext("landed", 10 * S).await.expect("lands");
+    // Lockstep: the run goes on under the recovery hold until the mission's time is over, then
+    // stops there (a run never continues past the mission).
+    gcs.statustext("mission time over", 10 * S).await.expect("the hold flies to the mission's end");
     let svc = svc.stop().await;
     let sim = sitl.stop().await;
-    assert!(!sim.report.crashed, "the hover did not crash: {:?}", sim.report);
-    // The last second of the hover stayed within a few cm of one point.
-    let hover: Vec<_> = sim.trajectory.iter().filter(|s| s.t > at + 2.0 && s.t <= at + 3.0).collect();
-    assert!(!hover.is_empty());
+    assert!(!sim.report.crashed, "the hold did not crash: {:?}", sim.report);
+    assert_eq!(sim.steps, m.steps(&p), "stepped to the mission's end and no further");
+    // The last 10 s of the hold stayed within a few cm of one point.
+    let hover: Vec<_> = sim.trajectory.iter().filter(|s| s.t >= 10.0).collect();
+    assert!(hover.len() >= 90, "{} samples", hover.len());
     let c = hover[0].state.p;
     let spread = hover.iter().map(|s| (s.state.p - c).norm()).fold(0.0, f64::max);
-    assert!(spread < 0.05, "hover spread {spread} m");
+    assert!(spread < 0.05, "hold spread {spread} m");
     assert!(svc.ops.param_changes.iter().any(|(k, v)| k == "FS_CRASH_DIST" && *v == 0.05));
     let long: Vec<_> = svc.control.events.iter().chain(&sim.events).filter(|e| e.len() > 50).collect();
     assert!(long.is_empty(), "longer than a STATUSTEXT holds: {long:?}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn nav_land_descends_until_touchdown_wherever_the_vehicle_is() {
+    // Real time: NAV_LAND at about 1 s into the figure-8, from wherever the vehicle is (about
+    // 1.5 m above the ground), descending at the land rate until the SITL reports touchdown.
+    let p = VehicleParams::paper();
+    let m = short_mission(&p, 20.0);
+    let mut cfg = sitl_config(&p, &m);
+    cfg.node.lockstep = false;
+    cfg.node.record = false;
+    let sitl = SitlTask::start(cfg).await;
+    let mut gcs = Gcs::bind().await;
+    let mut plan = ServicePlan::new(p, m.clone(), sitl.addr, PeerMode::Fixed(gcs.addr()));
+    plan.flight.lockstep = false;
+    let svc = ServiceTask::start(plan).await;
+    gcs.peer = Some(svc.gcs_addr);
+    start_mission(&mut gcs).await;
+    until_vehicle_time(&mut gcs, 1.0, 10 * S).await.expect("flying in real time");
+    assert_eq!(gcs.command(MavCmd::MAV_CMD_NAV_LAND, p7(0.0, 0.0)).await, Some(MavResult::MAV_RESULT_ACCEPTED));
+    // The vehicle's "flight over: landed" and the companion's "motors off", in either order.
+    let mut seen = Vec::new();
+    let off = gcs
+        .until(15 * S, |g| match &g.msg {
+            MavMessage::STATUSTEXT(t) => {
+                seen.push((g.header.component_id, ccdrl::mav::messages::text_of(t)));
+                let has = |c: u8, n: &str| seen.iter().any(|(k, t)| *k == c && t.contains(n));
+                (has(1, "flight over: landed") && has(191, "motors off")).then_some(())
+            }
+            _ => None,
+        })
+        .await;
+    let svc = svc.stop().await;
+    let sim = sitl.stop().await;
+    assert!(off.is_some(), "touchdown and motors off: {seen:?}");
+    assert_eq!(sim.report.end, ccdrl::sitl::metrics::FlightEnd::Landed, "{:?}", sim.report);
+    assert!(sim.report.touchdown_speed.is_some_and(|v| v <= 0.5), "{:?}", sim.report);
+    assert!(sim.final_state.p.z >= -1.5 && sim.final_state.p.z < -1.3, "on the ground: {:?}", sim.final_state.p);
+    assert!(svc.control.events.iter().any(|e| e.starts_with("landing")), "{:?}", svc.control.events);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

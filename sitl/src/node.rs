@@ -231,7 +231,9 @@ impl VehicleNode {
                 return out; // a late duplicate of an earlier step
             }
             self.step_interval(&mut out);
-            out.push(NodeOut::Publish);
+            // The new state first, then (if the flight ended) the heartbeat that says so.
+            let hb = out.iter().position(|o| *o == NodeOut::Heartbeat);
+            out.insert(hb.unwrap_or(out.len()), NodeOut::Publish);
         }
         out
     }
@@ -326,6 +328,13 @@ impl VehicleNode {
         }
         for s in &scored {
             self.after_step(s, &mut out);
+        }
+        if self.stepper.end().is_over() && self.phase != Phase::Over {
+            // Ended between control steps (a touchdown): no step was scored after it.
+            let v = &self.stepper.vehicle;
+            let obs = crate::observation::observe(&v.state, &self.stepper.course().reference.sample(v.t));
+            let s = StepOut { obs, reward: 0.0, end: self.stepper.end(), events: Vec::new() };
+            self.after_step(&s, &mut out);
         }
         if self.phase == Phase::Over && matches!(self.stepper.end(), FlightEnd::Landed | FlightEnd::CrashGround) {
             // On the ground: motors off.

@@ -45,8 +45,14 @@ fn an_unpowered_vehicle_crashes_and_the_episode_is_terminal() {
     };
     assert_eq!(last.done, Done::Crashed);
     assert!(last.reward < -140.0);
-    // Free fall to 5 m of error takes about sqrt(2*5/9.81) = 1.01 s (the reference moves too).
-    assert!((8..=14).contains(&steps), "crashed after {steps} steps");
+    // The ground is 1.5 m below the start (MODEL.md "The ground"): free fall reaches it after
+    // sqrt(2 * 1.5 / 9.81) = 0.55 s, less the hub radius, at about 5.4 m/s: a hard touchdown.
+    assert!((5..=6).contains(&steps), "crashed after {steps} steps");
+    let r = env.stepper.report();
+    assert_eq!(r.end, ccdrl_sitl::metrics::FlightEnd::CrashGround, "{r:?}");
+    let v = r.touchdown_speed.expect("touched down");
+    assert!((5.0..5.5).contains(&v), "touchdown at {v} m/s");
+    assert!(env.vehicle().state.p.z >= -1.5, "nothing flies below the plane");
 }
 
 #[test]

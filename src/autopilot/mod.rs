@@ -308,7 +308,9 @@ impl Autopilot {
     /// The vehicle reports its flight over (touchdown, crash, end of its run): stop commanding.
     pub fn on_vehicle_ended(&mut self, what: &str) -> Vec<Out> {
         if self.mode != FlightMode::Idle {
-            let text = format!("vehicle reports flight over ({what}): motors off");
+            // STATUSTEXT holds 50 characters; `what` goes to the log.
+            tracing::info!(target: "service", "vehicle reports flight over ({what})");
+            let text = "vehicle: flight over, motors off".to_string();
             self.say(MavSeverity::MAV_SEVERITY_INFO, text);
             self.mode = FlightMode::Idle;
             self.active = Active::None;

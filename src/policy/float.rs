@@ -1,7 +1,7 @@
 //! The floating-point element type of the networks: `f32` for training speed, `f64` for gradient checks.
 //!
 //! The matrix products go through `matrixmultiply` (sgemm/dgemm with run-time AVX2/FMA/AVX-512
-//! dispatch); see `benches/ppo_kernels.rs` for the comparison against hand-written loops.
+//! dispatch).
 
 use std::fmt::Debug;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};

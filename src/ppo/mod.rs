@@ -10,6 +10,7 @@
 //! - [`run`]: training one mode end to end (evaluation, best pick, checkpoints, curve).
 //! - [`sitl_env`]: the simulator's batch environment behind that interface.
 //! - [`trainer`]: rollout collection and the K-epoch minibatch update.
+//! - [`update`]: what an update reports, the lr schedule, seed derivation.
 //! - [`toy`]: a small synthetic environment for tests of the learner alone.
 pub mod adam;
 pub mod config;
@@ -21,4 +22,5 @@ pub mod run;
 pub mod sitl_env;
 pub mod toy;
 pub mod trainer;
+pub mod update;
 pub mod vec_env;

@@ -7,55 +7,20 @@
 use super::adam::Adam;
 use super::config::{HeadInit, PpoConfig};
 use super::gae::gae;
-use super::loss::{actor_loss_grad, clip_grad_norm, critic_loss_grad, ActorStats, HEAD};
+use super::loss::{actor_loss_grad, clip_grad_norm, critic_loss_grad, HEAD};
 use super::vec_env::{EnvStep, Outcome, VecEnv, ACT};
+pub use super::update::{derive_seed, mean_action_of, LrSchedule, UpdateStats};
 use crate::policy::beta;
 use crate::policy::float::Float;
-use crate::policy::mlp::{Mlp, Workspace, IN};
+use crate::policy::mlp::{Workspace, IN};
 use crate::policy::net::ActorCritic;
 use crate::policy::obs_norm::{ObsNorm, RunningMeanStd};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-/// Element type of the networks during training (see `benches/ppo_kernels.rs` for f32 vs f64).
+/// Element type of the networks during training: f32 halves the memory traffic of the batched
+/// matrix products; the Beta log-densities and the losses stay in f64.
 pub type Real = f32;
-
-/// Diagnostics of one update (one rollout of N steps plus K epochs).
-#[derive(Clone, Copy, Debug, Default)]
-pub struct UpdateStats {
-    /// Env steps trained so far (after this update).
-    pub steps: u64,
-    /// Actor learning rate used.
-    pub lr_actor: f64,
-    /// Mean actor loss over the minibatches.
-    pub actor: ActorStats,
-    /// Mean critic loss.
-    pub value_loss: f64,
-    /// Episodes that ended during this rollout.
-    pub episodes: usize,
-    /// Crashes during this rollout.
-    pub crashes: usize,
-    /// Mean undiscounted return of the last (up to) 20 episodes, if any ended yet.
-    pub mean_return: Option<f64>,
-}
-
-/// Learning-rate schedule: linear decay from `lr0` to 0 at `decay_steps`, counted from `start`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct LrSchedule {
-    /// Initial actor lr.
-    pub lr_actor: f64,
-    /// Initial critic lr.
-    pub lr_critic: f64,
-    /// Steps over which the lr decays to 0.
-    pub decay_steps: u64,
-}
-
-impl LrSchedule {
-    /// Factor at `steps`.
-    pub fn frac(&self, steps: u64) -> f64 {
-        (1.0 - steps as f64 / self.decay_steps as f64).clamp(0.0, 1.0)
-    }
-}
 
 /// The PPO learner bound to a batch of environments.
 pub struct Trainer<E: VecEnv> {
@@ -414,27 +379,4 @@ impl<E: VecEnv> Trainer<E> {
         stats.actor.clip_frac /= c;
         stats.value_loss /= c;
     }
-}
-
-/// Deterministic mean action of an f32 actor for one raw observation (used by quick evaluations).
-pub fn mean_action_of(actor: &Mlp<Real>, norm: &ObsNorm, s: &[f64; IN], ws: &mut Workspace<Real>) -> [f64; ACT] {
-    let x = norm.apply(s);
-    let mut xr = [0.0 as Real; IN];
-    for k in 0..IN {
-        xr[k] = Real::from_f64(x[k]);
-    }
-    actor.forward(&xr, 1, ws);
-    let mut a = [0.0; ACT];
-    for (r, ar) in a.iter_mut().enumerate() {
-        let (al, _) = beta::param_from_raw(ws.out[r].to_f64());
-        let (be, _) = beta::param_from_raw(ws.out[ACT + r].to_f64());
-        *ar = beta::mean(al, be);
-    }
-    a
-}
-
-/// Draws a seed for sub-components from a trainer-independent RNG (deterministic helpers).
-pub fn derive_seed(seed: u64, salt: u64) -> u64 {
-    let mut r = ChaCha8Rng::seed_from_u64(seed ^ salt.wrapping_mul(0x9E37_79B9_7F4A_7C15));
-    r.gen()
 }

@@ -108,15 +108,16 @@ pub async fn gcs_rx(
     let mut frames = Vec::with_capacity(8);
     let mut refused = 0u64;
     loop {
-        tokio::select! {
+        let from = tokio::select! {
             biased;
             _ = shutdown.recv() => break,
-            _ = gcs.recv(&mut buf, &mut frames) => {}
-        }
+            from = gcs.recv(&mut buf, &mut frames) => from,
+        };
         for f in frames.drain(..) {
             if gcs.signing() {
                 match f.signature {
-                    Signature::Valid => {}
+                    Signature::Valid | Signature::Unchecked => {}
+                    // Unchecked cannot happen on a signing link (it has the key); refuse it anyway.
                     Signature::Invalid => {
                         gcs.count_refused();
                         continue;
@@ -125,7 +126,9 @@ pub async fn gcs_rx(
                     Signature::Unsigned => {
                         gcs.count_refused();
                         refused += 1;
-                        if f.msg_id == 76 {
+                        // The ack goes to the link's peer: only when that is the sender (in server
+                        // mode a signed ground station must not get another sender's refusal).
+                        if f.msg_id == 76 && gcs.peer() == Some(from) {
                             // Say why, so the operator is not left waiting for a timeout.
                             let p = f.payload();
                             let cmd = if p.len() >= 30 { u16::from_le_bytes([p[28], p[29]]) } else { 0 };
