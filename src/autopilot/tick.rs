@@ -79,6 +79,7 @@ impl Autopilot {
         let m = l.m;
         let tm = m.t - t0;
         let k = (tm / p.control_dt).round() as usize;
+        self.score_last_row(&m, tm, k >= steps);
         if k >= steps {
             self.say(MavSeverity::MAV_SEVERITY_INFO, format!("mission complete at t={tm:.1}s ({steps} steps)"));
             if self.setup.lockstep {
@@ -129,6 +130,22 @@ impl Autopilot {
             self.say(MavSeverity::MAV_SEVERITY_INFO, text);
         }
         Some(cmd)
+    }
+
+    /// The reward of the previous log row (eq. 20b), from the state measured now: the
+    /// companion's own record of the flight (the vehicle scores the true state).
+    fn score_last_row(&mut self, m: &Measurement, tm: f64, last: bool) {
+        let Some(row) = self.report.log.last_mut().filter(|r| r.reward.is_nan()) else { return };
+        let rw = ccdrl_sitl::reward::RewardParams::default();
+        let obs = ccdrl_sitl::observation::observe(&m.state, &self.setup.mission.reference.sample(tm));
+        let kind = if rw.is_crash(&obs) {
+            ccdrl_sitl::reward::StepKind::Crash
+        } else if last {
+            ccdrl_sitl::reward::StepKind::Final
+        } else {
+            ccdrl_sitl::reward::StepKind::Running
+        };
+        row.reward = rw.reward(&obs, &row.rotors, kind);
     }
 
     /// The recovery controller's command in Hold (position) or Land (descent to touchdown).
