@@ -26,6 +26,24 @@ impl ConfigError {
     }
 }
 
+/// `v` must be finite and > 0: the error names `key` in `file`.
+pub fn check_positive(file: &std::path::Path, key: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(file, key, format!("must be a finite number > 0, got {v}")))
+    }
+}
+
+/// `v` must be finite and >= 0: the error names `key` in `file`.
+pub fn check_nonneg(file: &std::path::Path, key: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(file, key, format!("must be a finite number >= 0, got {v}")))
+    }
+}
+
 /// Reads and parses a TOML file into `T`, naming the file in every error.
 pub fn read_toml<T: serde::de::DeserializeOwned>(file: &std::path::Path) -> Result<T, ConfigError> {
     let text = std::fs::read_to_string(file).map_err(|source| ConfigError::Io { file: file.to_path_buf(), source })?;

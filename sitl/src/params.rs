@@ -82,13 +82,7 @@ impl VehicleParams {
 
     /// Checks every range; `file` only labels the error.
     pub fn validate(&self, file: &Path) -> Result<(), ConfigError> {
-        let pos = |key: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(ConfigError::invalid(file, key, format!("must be a finite number > 0, got {v}")))
-            }
-        };
+        let pos = |key: &str, v: f64| crate::error::check_positive(file, key, v);
         pos("mass", self.mass)?;
         for (i, v) in self.inertia_min.iter().enumerate() {
             pos(&format!("inertia_min[{i}]"), *v)?;

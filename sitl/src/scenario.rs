@@ -2,7 +2,7 @@
 //! differs from the nominal profile the controller believes, sensor noise and latency, wind with
 //! gusts, the initial condition and the ground. One [`Scenario`] is one seeded set of these; the
 //! in-process flight and `ccdrl-sitl` read the same TOML (`--scenario FILE`).
-use crate::error::{read_toml, ConfigError};
+use crate::error::{check_nonneg, check_positive, read_toml, ConfigError};
 use crate::params::VehicleParams;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -137,20 +137,8 @@ impl Scenario {
     /// # Errors
     /// [`ConfigError::Invalid`] naming the key.
     pub fn validate(&self, file: &Path) -> Result<(), ConfigError> {
-        let pos = |key: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(ConfigError::invalid(file, key, format!("must be a finite number > 0, got {v}")))
-            }
-        };
-        let nonneg = |key: &str, v: f64| {
-            if v.is_finite() && v >= 0.0 {
-                Ok(())
-            } else {
-                Err(ConfigError::invalid(file, key, format!("must be a finite number >= 0, got {v}")))
-            }
-        };
+        let pos = |key: &str, v: f64| check_positive(file, key, v);
+        let nonneg = |key: &str, v: f64| check_nonneg(file, key, v);
         let p = &self.plant;
         pos("plant.mass", p.mass)?;
         pos("plant.inertia", p.inertia)?;

@@ -150,6 +150,12 @@ pub fn run(a: Args) -> Result<()> {
     } else {
         print!("{}", metrics_table(&flights[0].name, &flights[0].result.report));
     }
+    if !a.json {
+        for f in &flights {
+            let said: Vec<_> = f.result.companion.events.iter().filter(|e| !e.starts_with("arms ")).collect();
+            eprintln!("{}: companion said {said:?}", f.name);
+        }
+    }
     eprintln!("wrote {} per-step CSVs and {} plots to {}", flights.len(), plots.len(), a.out.display());
     Ok(())
 }
