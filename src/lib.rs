@@ -16,6 +16,7 @@ pub mod missions;
 pub mod plot;
 pub mod policy;
 pub mod ppo;
+pub mod scenarios;
 pub mod scheduler;
 pub mod service;
 pub mod stats;

@@ -1,6 +1,7 @@
 //! The one plotting module: line charts drawn with `plotters`, written as SVG or PNG by the
 //! file's extension. Flight charts (`flight::plots`) and training curves (`ppo::curve`) both
-//! draw through [`write`]: a [`Chart`] (titles, ranges, size) and a few [`Series`].
+//! draw through [`write`]: a [`Chart`] (titles, ranges, size) and a few [`Series`]. Heat maps
+//! (the scenario sweeps) draw through [`write_heatmap`].
 use plotters::coord::ranged1d::{KeyPointHint, NoDefaultFormatting, Ranged, ValueFormatter};
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
@@ -9,6 +10,9 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
+
+mod heatmap;
+pub use heatmap::{viridis, write_heatmap, HeatMap};
 
 /// How a series is stroked.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]

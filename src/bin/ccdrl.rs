@@ -28,6 +28,8 @@ enum Cmd {
     Serve(ccdrl::cli::serve::Args),
     /// Fly a mission over MAVLink with the bundled SITL and print the metrics.
     Demo(ccdrl::cli::demo::Args),
+    /// Fly a scenario sweep (grid or Monte Carlo, optionally one shard) or merge shard outputs.
+    Scenarios(ccdrl::cli::scenarios::Args),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -42,5 +44,6 @@ fn main() -> anyhow::Result<()> {
         Cmd::Eval(a) => ccdrl::cli::eval::run(a),
         Cmd::Serve(a) => ccdrl::cli::serve::run(a),
         Cmd::Demo(a) => ccdrl::cli::demo::run(a),
+        Cmd::Scenarios(a) => ccdrl::cli::scenarios::run(a),
     }
 }

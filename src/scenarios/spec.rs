@@ -1,0 +1,340 @@
+//! The sweep file (`config/scenarios/*.toml`): missions x controllers x perturbation cells x
+//! seeds, or a Monte Carlo of seeded initial conditions. Every cell is a named partial
+//! [`Scenario`] (MODEL.md "The ground, uncertainty and disturbances") laid over the optional
+//! `[base]`; the format is documented in `src/scenarios/mod.rs`.
+use crate::controllers::ControllerOpts;
+use crate::service::params::Tunables;
+use anyhow::{Context, Result};
+use ccdrl_sitl::error::{read_toml, ConfigError};
+use ccdrl_sitl::mission::{ArmPlan, Mission};
+use ccdrl_sitl::scenario::{GroundSpec, InitialSpec, PlantSpec, Scenario, SensorSpec, WindSpec};
+use ccdrl_sitl::VehicleParams;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The file as written.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SweepFile {
+    name: String,
+    #[serde(default)]
+    description: String,
+    missions: Vec<PathBuf>,
+    controllers: Vec<String>,
+    seeds: Option<usize>,
+    #[serde(default)]
+    seed: u64,
+    base: Option<toml::Table>,
+    #[serde(default)]
+    failsafe: FailsafeSpec,
+    monte_carlo: Option<MonteCarloSpec>,
+    #[serde(default)]
+    cell: Vec<toml::Table>,
+}
+
+/// The companion's divergence aborts during the sweep (the service's `FS_*` parameters).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FailsafeSpec {
+    /// `false`: no divergence abort at all, every controller flies alone to the end.
+    pub enabled: bool,
+    /// Tilt that aborts to recovery, deg (default: the service's).
+    pub max_tilt: Option<f64>,
+    /// Body rate that aborts to recovery, rad/s.
+    pub max_rate: Option<f64>,
+    /// Tracking error that aborts to recovery, m.
+    pub crash_distance: Option<f64>,
+}
+
+impl Default for FailsafeSpec {
+    fn default() -> Self {
+        Self { enabled: true, max_tilt: None, max_rate: None, crash_distance: None }
+    }
+}
+
+impl FailsafeSpec {
+    /// The tunables the flights use.
+    pub fn tunables(&self) -> Tunables {
+        let mut t = Tunables::defaults();
+        if !self.enabled {
+            (t.max_tilt, t.max_rate, t.crash_distance) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+            return t;
+        }
+        t.max_tilt = self.max_tilt.map_or(t.max_tilt, f64::to_radians);
+        t.max_rate = self.max_rate.unwrap_or(t.max_rate);
+        t.crash_distance = self.crash_distance.unwrap_or(t.crash_distance);
+        t
+    }
+
+    fn validate(&self, file: &Path) -> Result<(), ConfigError> {
+        for (key, v, hi) in [
+            ("failsafe.max_tilt", self.max_tilt, 180.0),
+            ("failsafe.max_rate", self.max_rate, f64::INFINITY),
+            ("failsafe.crash_distance", self.crash_distance, f64::INFINITY),
+        ] {
+            if let Some(v) = v {
+                if !(v > 0.0 && v <= hi) {
+                    return Err(ConfigError::invalid(file, key, format!("must be in (0, {hi}], got {v}")));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// How a Monte Carlo case draws its attitude.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AttitudeDraw {
+    /// Uniform on SO(3) (Shoemake's method).
+    #[default]
+    Uniform,
+    /// The cell's attitude, not drawn.
+    Fixed,
+}
+
+/// N cases, each with its own derived seed and a drawn initial condition.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MonteCarloSpec {
+    /// Number of cases per cell.
+    pub cases: usize,
+    /// The attitude distribution.
+    #[serde(default)]
+    pub attitude: AttitudeDraw,
+    /// Body rates uniform in [-max_rate, max_rate] per axis, rad/s (0: the cell's rates).
+    #[serde(default)]
+    pub max_rate: f64,
+}
+
+/// One mission of the sweep, its arm plan planned once.
+#[derive(Debug, Clone)]
+pub struct SweepMission {
+    pub path: PathBuf,
+    pub mission: Mission,
+    pub plan: ArmPlan,
+}
+
+/// One perturbation cell: a named scenario (its seed set per flight).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cell {
+    pub name: String,
+    pub scenario: Scenario,
+    /// Noise, gusts or a Monte Carlo draw: flown with several seeds.
+    pub random: bool,
+    /// Flights of this cell per mission and controller (seeds, or Monte Carlo cases).
+    pub runs: usize,
+}
+
+/// A loaded, validated sweep.
+#[derive(Debug, Clone)]
+pub struct Sweep {
+    pub file: PathBuf,
+    pub name: String,
+    pub description: String,
+    pub seed: u64,
+    pub missions: Vec<SweepMission>,
+    pub controllers: Vec<String>,
+    pub cells: Vec<Cell>,
+    pub monte_carlo: Option<MonteCarloSpec>,
+    pub tunables: Tunables,
+    /// The nominal profile the controllers believe.
+    pub params: VehicleParams,
+    pub controller_opts: ControllerOpts,
+}
+
+/// The sections a cell (or `[base]`) may set, checked one by one so errors name the key.
+fn check_section(file: &Path, at: &str, key: &str, v: &toml::Value) -> Result<(), ConfigError> {
+    let r = match key {
+        "plant" => v.clone().try_into::<PlantSpec>().map(drop),
+        "sensor" => v.clone().try_into::<SensorSpec>().map(drop),
+        "wind" => v.clone().try_into::<WindSpec>().map(drop),
+        "initial" => v.clone().try_into::<InitialSpec>().map(drop),
+        "ground" => v.clone().try_into::<GroundSpec>().map(drop),
+        "seed" => {
+            return Err(ConfigError::invalid(
+                file,
+                format!("{at}.seed"),
+                "seeds are derived per flight from the top-level `seed`",
+            ))
+        }
+        _ => {
+            return Err(ConfigError::invalid(
+                file,
+                format!("{at}.{key}"),
+                "unknown key; a cell has `name`, `seeds`, `plant`, `sensor`, `wind`, `initial`, `ground`",
+            ))
+        }
+    };
+    r.map_err(|e| ConfigError::invalid(file, format!("{at}.{key}"), e.message().trim().to_string()))
+}
+
+/// `over` laid onto `under`, tables merged key by key.
+fn overlay(under: &toml::Table, over: &toml::Table) -> toml::Table {
+    let mut t = under.clone();
+    for (k, v) in over {
+        let merged = match (t.get(k), v) {
+            (Some(toml::Value::Table(a)), toml::Value::Table(b)) => toml::Value::Table(overlay(a, b)),
+            _ => v.clone(),
+        };
+        t.insert(k.clone(), merged);
+    }
+    t
+}
+
+/// A name usable in file names and tables.
+fn check_name(file: &Path, key: &str, name: &str) -> Result<(), ConfigError> {
+    if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || "_-.".contains(c)) {
+        return Err(ConfigError::invalid(file, key, format!("`{name}`: use letters, digits, `_`, `-` or `.`")));
+    }
+    Ok(())
+}
+
+fn duplicate<'a>(names: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+    let mut seen = std::collections::HashSet::new();
+    names.into_iter().find(|n| !seen.insert(*n))
+}
+
+/// A scenario with random draws (MODEL.md: per-sample sensor noise, Gauss-Markov gusts).
+pub fn is_random(s: &Scenario) -> bool {
+    let n = &s.sensor;
+    n.sigma_p > 0.0 || n.sigma_v > 0.0 || n.sigma_att > 0.0 || n.sigma_w > 0.0 || s.wind.sigma_g > 0.0
+}
+
+impl Sweep {
+    /// Reads and validates `file`; missions are relative to the file's folder, controllers are
+    /// built once here so that a bad name or policy fails before any flight.
+    ///
+    /// # Errors
+    /// Unreadable file, bad TOML, unknown keys or out-of-range values, naming the file and key.
+    pub fn load(file: &Path, params: &VehicleParams, opts: &ControllerOpts) -> Result<Sweep> {
+        let f: SweepFile = read_toml(file)?;
+        check_name(file, "name", &f.name)?;
+        f.failsafe.validate(file)?;
+        if f.missions.is_empty() {
+            return Err(ConfigError::invalid(file, "missions", "list at least one mission file").into());
+        }
+        if f.controllers.is_empty() {
+            return Err(ConfigError::invalid(file, "controllers", "list at least one controller").into());
+        }
+        if let Some(c) = duplicate(f.controllers.iter().map(String::as_str)) {
+            return Err(ConfigError::invalid(file, "controllers", format!("`{c}` is listed twice")).into());
+        }
+        for (i, c) in f.controllers.iter().enumerate() {
+            crate::controllers::build(c, params, opts)
+                .map_err(|e| ConfigError::invalid(file, format!("controllers[{i}]"), format!("{e:#}")))?;
+        }
+        match (&f.monte_carlo, f.seeds) {
+            (Some(_), Some(_)) => {
+                let why = "a Monte Carlo sweep has `monte_carlo.cases`, not `seeds`";
+                return Err(ConfigError::invalid(file, "seeds", why).into());
+            }
+            (None, Some(0)) => return Err(ConfigError::invalid(file, "seeds", "must be >= 1").into()),
+            (Some(mc), _) if mc.cases == 0 => {
+                return Err(ConfigError::invalid(file, "monte_carlo.cases", "must be >= 1").into())
+            }
+            (Some(mc), _) if !(mc.max_rate.is_finite() && mc.max_rate >= 0.0) => {
+                return Err(ConfigError::invalid(file, "monte_carlo.max_rate", "must be a finite number >= 0").into())
+            }
+            _ => {}
+        }
+        let dir = file.parent().unwrap_or(Path::new("."));
+        let mut missions = Vec::new();
+        for p in &f.missions {
+            let path = if p.is_absolute() { p.clone() } else { dir.join(p) };
+            let mission = crate::missions::load_mission(&path, params)
+                .with_context(|| format!("{}: key `missions`", file.display()))?;
+            let plan = crate::missions::plan_arms(&mission, params)?;
+            missions.push(SweepMission { path, mission, plan });
+        }
+        if let Some(m) = duplicate(missions.iter().map(|m| m.mission.name.as_str())) {
+            return Err(ConfigError::invalid(file, "missions", format!("two missions are named `{m}`")).into());
+        }
+        let base = f.base.unwrap_or_default();
+        for (k, v) in &base {
+            check_section(file, "base", k, v)?;
+        }
+        let raw_cells = if f.cell.is_empty() {
+            vec![toml::Table::from_iter([("name".to_string(), toml::Value::from("nominal"))])]
+        } else {
+            f.cell
+        };
+        let mut cells = Vec::new();
+        for (i, mut raw) in raw_cells.into_iter().enumerate() {
+            let at = format!("cell[{i}]");
+            let name = match raw.remove("name") {
+                Some(toml::Value::String(s)) if !s.trim().is_empty() => s,
+                _ => return Err(ConfigError::invalid(file, format!("{at}.name"), "every cell needs a name").into()),
+            };
+            let seeds = match raw.remove("seeds") {
+                None => None,
+                Some(toml::Value::Integer(n)) if n >= 1 => Some(n as usize),
+                Some(v) => {
+                    let why = format!("(cell `{name}`) must be an integer >= 1, got {v}");
+                    return Err(ConfigError::invalid(file, format!("{at}.seeds"), why).into());
+                }
+            };
+            for (k, v) in &raw {
+                check_section(file, &at, k, v).map_err(|e| with_cell(e, &name))?;
+            }
+            let scenario: Scenario = toml::Value::Table(overlay(&base, &raw))
+                .try_into()
+                .map_err(|e| ConfigError::invalid(file, &at, format!("(cell `{name}`) {}", e.message().trim())))?;
+            scenario.validate(file).map_err(|e| with_cell(prefix(e, &at), &name))?;
+            let random = f.monte_carlo.is_some() || is_random(&scenario);
+            if seeds.is_some() && !random {
+                let why = format!("(cell `{name}`) the cell has no noise or gusts: it is flown once");
+                return Err(ConfigError::invalid(file, format!("{at}.seeds"), why).into());
+            }
+            let runs = match &f.monte_carlo {
+                Some(mc) => mc.cases,
+                None if random => seeds.or(f.seeds).unwrap_or(1),
+                None => 1,
+            };
+            cells.push(Cell { name, scenario, random, runs });
+        }
+        if let Some(c) = duplicate(cells.iter().map(|c| c.name.as_str())) {
+            return Err(ConfigError::invalid(file, "cell", format!("two cells are named `{c}`")).into());
+        }
+        Ok(Sweep {
+            file: file.to_path_buf(),
+            name: f.name,
+            description: f.description,
+            seed: f.seed,
+            missions,
+            controllers: f.controllers,
+            cells,
+            monte_carlo: f.monte_carlo,
+            tunables: f.failsafe.tunables(),
+            params: *params,
+            controller_opts: opts.clone(),
+        })
+    }
+
+    /// "grid" or "monte_carlo", as the JSON lines say.
+    pub fn kind(&self) -> &'static str {
+        if self.monte_carlo.is_some() {
+            "monte_carlo"
+        } else {
+            "grid"
+        }
+    }
+}
+
+/// A scenario error's key prefixed with the cell's place in the file.
+fn prefix(e: ConfigError, at: &str) -> ConfigError {
+    match e {
+        ConfigError::Invalid { file, key, reason } => ConfigError::Invalid { file, key: format!("{at}.{key}"), reason },
+        other => other,
+    }
+}
+
+/// The cell's name put in front of the reason.
+fn with_cell(e: ConfigError, name: &str) -> ConfigError {
+    match e {
+        ConfigError::Invalid { file, key, reason } => {
+            ConfigError::Invalid { file, key, reason: format!("(cell `{name}`) {reason}") }
+        }
+        other => other,
+    }
+}
