@@ -145,6 +145,7 @@ fn add(x: &Integrand, d: &Deriv, h: f64) -> Integrand {
 
 /// One classical RK4 step of length `h` with rotor command `n_cmd` held and arms moving as `arms`.
 /// With an ideal motor (`motor_tau == 0`) the rotor speeds equal the command.
+#[allow(clippy::too_many_arguments)]
 pub fn rk4_step(
     p: &VehicleParams,
     j_hub: &Matrix3<f64>,

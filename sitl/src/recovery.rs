@@ -1,37 +1,90 @@
 //! The recovery controller: attitude first, on SO(3), then altitude and position. It is the one
 //! failsafe: the companion aborts to it (crash distance, divergence, controller fault, hold,
-//! land) and the SITL flies it when the companion's commands stop.
+//! land) and the SITL flies it when the companion's commands stop. It sees only the measurement
+//! and the reference, and believes the nominal [`VehicleParams`] it was built with.
 //!
-//! After Lee, Leok and McClamroch (2010), with two changes for recovery from any attitude at the
-//! 0.1 s control interval (input held):
-//! - The tilt error is the rotation vector taking the body z axis to the desired one (the
-//!   logarithm on S^2), exact up to pi, not the sin-like vee error, so the correcting torque
-//!   does not fade near upside down.
-//! - While the tilt exceeds [`RecoveryGains::gate`], the desired axis is the vertical and the
-//!   collective thrust is only what the torque needs ("attitude first"); the rotor thrusts are
-//!   then shifted and scaled so the torque is met before the collective.
+//! **Phases.** [`Phase::Upset`] and [`Phase::Leveling`] control only the reduced attitude (body z
+//! to the vertical; yaw is free, its rate damped) and the sink; [`Phase::Holding`] starts once the
+//! vehicle is level as MODEL.md counts it (tilt < 10 deg, every rate < 0.5 rad/s) and is a
+//! PX4-style cascade: position -> bounded velocity setpoint -> acceleration (velocity integral
+//! within 1 m of the target, tilt limit) -> thrust vector. A tilt past [`RecoveryGains::gate`]
+//! while holding starts the recovery again.
 //!
-//! The gains come from discrete pole placement for a double integrator under zero-order hold
-//! (the PID's [`zoh_gains`]), so the loop is designed for the rate it runs at.
+//! **Attitude.** As in Lee, Leok and McClamroch (2010, geometric tracking control on SE(3)) the
+//! error lives on the attitude manifold, not in Euler angles, so it is defined from any attitude;
+//! the torque is tau = J alpha + w x J w (nominal inertia at the measured arms), and while holding
+//! the collective is their projection f . b3 of the desired force on the body z axis. Changes for
+//! recovery at the 0.1 s hold:
+//! - The error is the rotation vector e taking body z to the desired axis (the logarithm on the
+//!   sphere, exact up to pi), not their sin-like vee error, which fades near upside down.
+//! - The law is a discrete braking curve instead of a PD. Each tick, alpha (held for T) is the
+//!   one that puts the rate at the end of the hold onto w = f(|e|) e/|e| of the error predicted
+//!   there. Near level f(s) = k s with k = (2/T)(1-z)/(1+z), which places the closed-loop poles
+//!   of the double integrator under zero-order hold at 0 and z ([`RecoveryGains::att_pole`];
+//!   [`RecoveryGains::hold_pole`] while holding, 0 = deadbeat, to brake the drift the upset left);
+//!   beyond s0 = a/k^2 it is f(s) = sqrt(2 a (s - s0/2)), continuous in value and slope, with
+//!   a = b alpha_max, so the vehicle can still stop, with margin 1 - b, at the largest
+//!   acceleration. A saturated PD brakes on a straight line instead and creeps toward level. The
+//!   end-of-hold condition has a closed form: the predicted end error is parallel to
+//!   u = e - w T/2, and s + f(s) T/2 = |u|.
+//! - u is not extrapolated linearly but taken as the exact error at the attitude the body reaches
+//!   half-way through the hold at its current rate (mid-point rule). Near upside down the log
+//!   map's axis turns quickly, and this picks the axis the body actually swings through. The
+//!   body also yaws during the hold while the torque stays fixed in body axes, so the roll/pitch
+//!   acceleration is turned against the mean yaw angle of the hold.
+//! - Near upside down it can be quicker to keep swinging through inverted than to reverse: the
+//!   error is taken the long way (2 pi - |e|) when the bang-bang time to go is shorter that way.
+//!
+//! **Thrust while recovering.** Torque needs collective: a roll/pitch torque tau needs at least
+//! |tau|/l of thrust (l = 0.106 m lever about x or y), pushing along body z. So:
+//! - Upset: the thrust axis, averaged over the hold as predicted from the rate, points below the
+//!   horizon. The collective is only what the torque needs (the mix adds it; more would push down).
+//! - Leveling: the axis is above the horizon. Within [`RecoveryGains::thrust_tilt`] of the
+//!   vertical the collective arrests the sink (climb-rate loop up to
+//!   [`RecoveryGains::thrust_max`] m g, about 6 g: the rotors give 4 k_f n_max^2 = 121 N against a
+//!   weight of 17 N). Further from the vertical it gets only the torque's collective: tilted
+//!   thrust pushes mostly sideways, and horizontal speed is several times costlier to remove
+//!   (about g tan(max_tilt) of braking) than sink (about 5 g once upright).
+//!
+//! **Mixing** ([`mix_torque_first`]): the torque is met before the collective. Negative rotor
+//! thrusts raise the collective, thrusts above the limit lower it, both along the mixer's
+//! pure-collective direction (which keeps the torque even with asymmetric arms). Only a torque
+//! that does not fit at any collective is scaled down.
+//!
+//! **Measured** on the 1,000 seeded cases of `sitl/tests/recovery_any_attitude.rs` (attitudes
+//! uniform on SO(3), rates uniform in +-5 rad/s, at rest 3 m above the ground, hover reference):
+//! 1000/1000 level within 2 s (median 0.38 s, p99 0.50 s), height lost median 0.15 m, p99 1.30 m
+//! (worst 1.42 m), no ground contact, no crash, farthest from the start p99 4.0 m (worst 4.5 m).
+//! The small-angle PID recovers 94. On plants it does not know (inertia -20 % / +25 %, body mass
+//! -20 % / +20 %, k_f -15 %) it recovers 983 to 1000 of them. Its limits: a 20 ms motor lag
+//! gives 809 (with k_m / k_f = 1.8 m every rotor transient is a yaw kick), and it is not built
+//! for a measurement one control step late (nor was the controller it replaces).
 use crate::controller::{Controller, Measurement};
 use crate::mass::{hub_inertia, mass_props};
+use crate::metrics::{tilt, LEVEL_RATE, LEVEL_TILT};
 use crate::mixer::Mixer;
 use crate::params::VehicleParams;
-use crate::pid::zoh_gains;
 use crate::trajectory::RefPoint;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
 
-/// Tuning of the recovery controller. Poles are per control interval (0 < z < 1).
+/// Tuning of the recovery controller. Poles are per control interval (0 <= z < 1).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RecoveryGains {
-    /// Double pole of the attitude loop.
+    /// Slow pole of the tilt loop near level while recovering (the other pole is at 0).
     pub att_pole: f64,
-    /// Double pole of the yaw-rate damping (as an attitude loop with zero yaw stiffness).
+    /// The same while holding.
+    pub hold_pole: f64,
+    /// Largest commanded roll/pitch angular acceleration, rad/s^2 (two rotors at full thrust give
+    /// about 170 about body x or y, 120 about a diagonal).
+    pub alpha_max: f64,
+    /// Fraction of `alpha_max` the braking curve plans with (the rest is margin).
+    pub brake: f64,
+    /// Pole of the yaw-rate damping (yaw itself is free).
     pub yaw_pole: f64,
-    /// Horizontal position error -> velocity setpoint, 1/s (PX4-style cascade: the velocity
-    /// setpoint is bounded, so a large excursion after an upset does not wind the loop up).
+    /// Horizontal position error -> velocity setpoint, 1/s.
     pub pos_gain: f64,
     /// Horizontal velocity error -> acceleration, 1/s.
     pub vel_gain: f64,
@@ -39,24 +92,23 @@ pub struct RecoveryGains {
     pub max_speed: f64,
     /// Height error -> climb-rate setpoint, 1/s.
     pub alt_gain: f64,
-    /// Climb-rate error -> vertical acceleration, 1/s (stiff: it arrests the sink after an upset).
+    /// Climb-rate error -> vertical acceleration, 1/s (stiff: it arrests the sink).
     pub climb_gain: f64,
     /// Largest climb or sink rate setpoint, m/s.
     pub max_climb: f64,
-    /// Integral gain on position error, 1/s^3 (holds height under a mass error); it runs only
-    /// while holding within 1 m of the target.
-    pub pos_ki: f64,
+    /// Integral gain on the velocity error while holding within 1 m of the target, 1/s^2.
+    pub vel_ki: f64,
     /// Bound on the integral term, m/s^2.
-    pub pos_i_limit: f64,
-    /// Largest commanded roll/pitch angular acceleration, rad/s^2 (bounds the differential
-    /// thrust, and with it the collective the torque-first mix adds while upset).
-    pub alpha_max: f64,
-    /// Largest commanded tilt once level, rad.
+    pub i_limit: f64,
+    /// Largest commanded tilt while holding, rad.
     pub max_tilt: f64,
-    /// Above this tilt only attitude is controlled, rad.
+    /// Holding gives way to recovery above this tilt, rad.
     pub gate: f64,
-    /// Collective thrust while attitude comes first, in units of m g.
-    pub thrust_upset: f64,
+    /// While recovering, the sink is arrested only within this tilt of the thrust axis, rad.
+    pub thrust_tilt: f64,
+    /// Smallest vertical thrust while holding, in units of m g (a lower one would command large
+    /// tilts at little thrust).
+    pub thrust_min: f64,
     /// Largest collective thrust, in units of m g.
     pub thrust_max: f64,
 }
@@ -65,20 +117,23 @@ impl Default for RecoveryGains {
     fn default() -> Self {
         RecoveryGains {
             att_pole: 0.3,
-            yaw_pole: 0.3,
+            hold_pole: 0.0,
+            alpha_max: 100.0,
+            brake: 0.9,
+            yaw_pole: 0.2,
             pos_gain: 1.0,
             vel_gain: 2.5,
             max_speed: 1.5,
             alt_gain: 1.5,
             climb_gain: 8.0,
             max_climb: 1.5,
-            pos_ki: 0.3,
-            pos_i_limit: 2.0,
-            alpha_max: 80.0,
-            max_tilt: 0.5,
-            gate: 60f64.to_radians(),
-            thrust_upset: 0.1,
-            thrust_max: 5.0,
+            vel_ki: 2.0,
+            i_limit: 3.0,
+            max_tilt: 1.0,
+            gate: 75f64.to_radians(),
+            thrust_tilt: 30f64.to_radians(),
+            thrust_min: 0.7,
+            thrust_max: 6.0,
         }
     }
 }
@@ -89,37 +144,25 @@ pub struct Recovery {
     params: VehicleParams,
     j_hub: Matrix3<f64>,
     gains: RecoveryGains,
-    att: (f64, f64),
-    yaw_kd: f64,
     integral: Vector3<f64>,
     phase: Phase,
 }
 
-/// Where the recovery stands. Attitude first: upset -> leveling -> holding; back to upset only
-/// when the tilt passes the gate again.
+/// Where the recovery stands (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Phase {
-    /// Tilt above the gate: only attitude (and what thrust the torque needs).
+    /// The thrust axis points below the horizon over this hold: only the torque's collective.
     Upset,
-    /// Below the gate: level (body z to the vertical) and hold altitude, no horizontal demand.
+    /// The thrust axis is above the horizon, not yet level: level, and arrest the sink.
     Leveling,
     /// Level (tilt < 10 deg, rates < 0.5 rad/s, MODEL.md): hold altitude and position.
     Holding,
 }
 
 impl Recovery {
-    /// A recovery controller for the vehicle the controller believes in, ticking at `control_dt`.
+    /// A recovery controller for the vehicle the controller believes in.
     pub fn new(params: VehicleParams, gains: RecoveryGains) -> Self {
-        let t = params.control_dt;
-        Recovery {
-            j_hub: hub_inertia(&params),
-            att: zoh_gains(gains.att_pole, gains.att_pole, t),
-            yaw_kd: zoh_gains(gains.yaw_pole, gains.yaw_pole, t).1,
-            params,
-            gains,
-            integral: Vector3::zeros(),
-            phase: Phase::Holding,
-        }
+        Recovery { j_hub: hub_inertia(&params), params, gains, integral: Vector3::zeros(), phase: Phase::Leveling }
     }
 
     /// The current phase.
@@ -127,50 +170,104 @@ impl Recovery {
         self.phase
     }
 
-    fn update_phase(&mut self, m: &Measurement) {
-        let s = &m.state;
-        let tilt = crate::metrics::tilt(&s.q);
-        self.phase = if tilt > self.gains.gate {
-            Phase::Upset
-        } else if self.phase == Phase::Holding
-            || (s.v.xy().norm() < 0.5 && s.w.iter().all(|w| w.abs() < crate::metrics::LEVEL_RATE))
-        {
-            Phase::Holding
-        } else {
-            Phase::Leveling
-        };
+    /// Gain of the linear part of the braking curve (1/s) and the acceleration it plans with.
+    fn curve(&self) -> (f64, f64) {
+        let z = if self.phase == Phase::Holding { self.gains.hold_pole } else { self.gains.att_pole };
+        let t = self.params.control_dt;
+        (2.0 / t * (1.0 - z) / (1.0 + z), self.gains.brake * self.gains.alpha_max)
     }
 
-    /// Desired world acceleration toward `r` (position loop with a tilt limit), m/s^2.
-    fn acceleration(&mut self, m: &Measurement, r: &RefPoint) -> Vector3<f64> {
-        let gn = self.gains;
-        let e_p = r.p - m.state.p;
-        let holding = self.phase == Phase::Holding;
-        if holding && e_p.norm() < 1.0 {
-            let dt = self.params.control_dt;
-            let lim = gn.pos_i_limit;
-            self.integral = (self.integral + e_p * (gn.pos_ki * dt)).map(|x| x.clamp(-lim, lim));
+    /// The rate (rad/s) at the end of the hold on the braking curve, for the error `un` (rad)
+    /// predicted half-way: the s with s + f(s) T/2 = un, then f(s).
+    fn end_rate(&self, un: f64) -> f64 {
+        let t = self.params.control_dt;
+        let (k, a) = self.curve();
+        let lin = a / (k * k);
+        if un <= lin * (1.0 + k * t / 2.0) {
+            return k * un / (1.0 + k * t / 2.0);
         }
-        // Position -> bounded velocity setpoint -> acceleration.
-        let mut v_sp = Vector3::new(e_p.x * gn.pos_gain, e_p.y * gn.pos_gain, 0.0);
+        // y = f(s) = sqrt(2 a (s - lin/2)): y^2 / (2a) + y T/2 + lin/2 - un = 0.
+        a * (-t / 2.0 + (t * t / 4.0 + 2.0 * (un - lin / 2.0) / a).sqrt())
+    }
+
+    /// Bang-bang time to zero error at rest from error `e` with approach rate `w`, acceleration `a`.
+    fn time_to_go(e: f64, w: f64, a: f64) -> f64 {
+        (2.0 * (0.5 * w * w + a * e).max(0.0).sqrt() - w) / a
+    }
+
+    /// Body angular acceleration taking body z to `b3d` (world); see the module docs.
+    fn attitude(&self, m: &Measurement, b3d: &Vector3<f64>) -> Vector3<f64> {
+        let (s, gn, t) = (&m.state, &self.gains, self.params.control_dt);
+        let alpha_z = -s.w.z * (1.0 - gn.yaw_pole) / t;
+        // Attitude half-way through the hold at the current rate (yaw decelerating).
+        let qm = s.q * UnitQuaternion::from_scaled_axis(s.w * (t / 2.0) + Vector3::z() * (alpha_z * t * t / 8.0));
+        let b3 = qm * Vector3::z();
+        let c = b3.dot(b3d).clamp(-1.0, 1.0);
+        let axis = b3.cross(b3d);
+        let mut e = c.acos();
+        // Tilt axis in body axes (in the body xy plane); exactly upside down, the swing's axis.
+        let mut a = if axis.norm() > 1e-9 {
+            qm.inverse() * (axis / axis.norm())
+        } else if c < 0.0 && s.w.xy().norm() > 1e-9 {
+            Vector3::new(s.w.x, s.w.y, 0.0).normalize()
+        } else {
+            Vector3::x()
+        };
+        let wa = s.w.dot(&a);
+        let ab = self.curve().1;
+        if Self::time_to_go(2.0 * PI - e, -wa, ab) < Self::time_to_go(e, wa, ab) {
+            a = -a;
+            e = 2.0 * PI - e;
+        }
+        let w1 = a * self.end_rate(e);
+        let mut alpha = (w1 - Vector3::new(s.w.x, s.w.y, 0.0)) / t;
+        let axy = alpha.xy().norm();
+        if axy > gn.alpha_max {
+            alpha *= gn.alpha_max / axy;
+        }
+        // The torque is held in body axes while the body yaws: lead it by the mean yaw angle.
+        let phi = s.w.z * t / 2.0 + alpha_z * t * t / 6.0;
+        let xy = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -phi) * alpha;
+        Vector3::new(xy.x, xy.y, alpha_z)
+    }
+
+    /// World z of body z averaged over the hold, predicted from the rate and `alpha`.
+    fn mean_up(&self, m: &Measurement, alpha: &Vector3<f64>) -> f64 {
+        let t = self.params.control_dt;
+        let up = m.state.q.inverse() * Vector3::z();
+        let n = 4;
+        let z = |i: usize| {
+            let h = t * i as f64 / n as f64;
+            (UnitQuaternion::from_scaled_axis(-(m.state.w * h + alpha * (0.5 * h * h))) * up).z
+        };
+        ((1..n).map(z).sum::<f64>() + 0.5 * (z(0) + z(n))) / n as f64
+    }
+
+    /// Desired acceleration (world, m/s^2, gravity not included): the climb-rate loop, and while
+    /// holding the horizontal cascade with its integral and tilt limit.
+    fn acceleration(&mut self, m: &Measurement, r: &RefPoint) -> Vector3<f64> {
+        let (gn, s, g) = (self.gains, &m.state, self.params.gravity);
+        let e_p = r.p - s.p;
+        let mut v_sp = Vector3::new(e_p.x, e_p.y, 0.0) * gn.pos_gain;
         if v_sp.norm() > gn.max_speed {
             v_sp *= gn.max_speed / v_sp.norm();
         }
         v_sp += Vector3::new(r.v.x, r.v.y, 0.0);
         v_sp.z = r.v.z + (e_p.z * gn.alt_gain).clamp(-gn.max_climb, gn.max_climb);
-        let e_v = v_sp - m.state.v;
-        let mut acc = r.a + Vector3::new(e_v.x * gn.vel_gain, e_v.y * gn.vel_gain, e_v.z * gn.climb_gain) + self.integral;
-        if !holding {
-            // Leveling: no position demand, only braking of the horizontal drift.
-            acc.x = -m.state.v.x * gn.vel_gain;
-            acc.y = -m.state.v.y * gn.vel_gain;
+        let e_v = v_sp - s.v;
+        if self.phase != Phase::Holding {
+            return Vector3::new(0.0, 0.0, (e_v.z * gn.climb_gain).clamp(-g, (gn.thrust_max - 1.0) * g));
         }
-        let g = self.params.gravity;
-        let vert = (acc.z + g).clamp(0.2 * g, gn.thrust_max * g);
-        let horiz = Vector3::new(acc.x, acc.y, 0.0);
+        if e_p.norm() < 1.0 {
+            let lim = gn.i_limit;
+            self.integral = (self.integral + e_v * (gn.vel_ki * self.params.control_dt)).map(|x| x.clamp(-lim, lim));
+        }
+        let mut acc =
+            r.a + Vector3::new(e_v.x * gn.vel_gain, e_v.y * gn.vel_gain, e_v.z * gn.climb_gain) + self.integral;
+        let vert = (acc.z + g).clamp(gn.thrust_min * g, gn.thrust_max * g);
         let max_h = vert * gn.max_tilt.tan();
-        if horiz.norm() > max_h {
-            let h = horiz * (max_h / horiz.norm());
+        if acc.xy().norm() > max_h {
+            let h = acc.xy() * (max_h / acc.xy().norm());
             acc.x = h.x;
             acc.y = h.y;
         }
@@ -180,75 +277,63 @@ impl Recovery {
 
     /// Collective thrust (N) and body torque (N m) for this tick.
     pub fn wrench(&mut self, m: &Measurement, r: &RefPoint) -> (f64, Vector3<f64>) {
-        let p = self.params;
-        let s = &m.state;
-        let b3 = s.q * Vector3::z();
-        self.update_phase(m);
-        let upset = self.phase == Phase::Upset;
-        let acc = self.acceleration(m, r);
-        let f = (acc + Vector3::new(0.0, 0.0, p.gravity)) * p.mass;
-        let b3d = if upset { Vector3::z() } else { f.normalize() };
-        // Rotation vector taking b3 to b3d (world), then into the body frame.
-        let c = b3.dot(&b3d).clamp(-1.0, 1.0);
-        let axis = b3.cross(&b3d);
-        let angle = c.acos();
-        let e_world = if axis.norm() > 1e-9 {
-            axis * (angle / axis.norm())
-        } else if c < 0.0 {
-            // Exactly upside down: any horizontal axis will do; take body x.
-            (s.q * Vector3::x()) * std::f64::consts::PI
-        } else {
-            Vector3::zeros()
-        };
-        let e = s.q.inverse() * e_world;
-        let (ka, kad) = self.att;
-        let mut alpha = Vector3::new(
-            e.x * ka - s.w.x * kad,
-            e.y * ka - s.w.y * kad,
-            // Yaw is free during recovery: only its rate is damped.
-            -s.w.z * self.yaw_kd,
-        );
-        let axy = alpha.xy().norm();
-        if axy > self.gains.alpha_max {
-            let k = self.gains.alpha_max / axy;
-            alpha.x *= k;
-            alpha.y *= k;
+        let (p, s) = (self.params, &m.state);
+        let th = tilt(&s.q);
+        if th > self.gains.gate {
+            self.phase = Phase::Upset;
+        } else if th < LEVEL_TILT && s.w.iter().all(|w| w.abs() < LEVEL_RATE) {
+            self.phase = Phase::Holding;
         }
-        alpha.z = alpha.z.clamp(-self.gains.alpha_max, self.gains.alpha_max);
+        let holding = self.phase == Phase::Holding;
+        let f = (self.acceleration(m, r) + Vector3::new(0.0, 0.0, p.gravity)) * p.mass;
+        let alpha = self.attitude(m, &if holding { f.normalize() } else { Vector3::z() });
         let props = mass_props(&p, &self.j_hub, &m.arms);
-        let jw = props.inertia * s.w;
-        let tau = props.inertia * alpha + s.w.cross(&jw);
-        let weight = p.mass * p.gravity;
-        let thrust = if self.phase == Phase::Holding {
-            f.dot(&b3).max(0.2 * weight)
+        let tau = props.inertia * alpha + s.w.cross(&(props.inertia * s.w));
+        let thrust = if holding {
+            f.dot(&(s.q * Vector3::z())).max(0.0)
         } else {
-            // Upset and leveling: within 30 deg of level the vertical demand along the body axis;
-            // beyond, the vertical demand times cos(tilt)^2, so a tilted vehicle pushes little
-            // sideways; at least what the torque needs (the mix adds the rest).
-            let k = if b3.z > 30f64.to_radians().cos() { 1.0 / b3.z } else { b3.z.max(0.0).powi(2) };
-            (f.z * k).max(self.gains.thrust_upset * weight)
+            let up = self.mean_up(m, &alpha);
+            self.phase = if up > 0.0 { Phase::Leveling } else { Phase::Upset };
+            if up >= self.gains.thrust_tilt.cos() {
+                f.z / up
+            } else {
+                0.0
+            }
         };
-        (thrust.min(self.gains.thrust_max * weight), tau)
+        (thrust.min(self.gains.thrust_max * p.mass * p.gravity), tau)
     }
 }
 
-/// Rotor speeds for (`thrust`, `tau`) with torque first: thrusts below zero lift all rotors by
-/// the same amount (the torque is kept, the collective grows), and thrusts above the rotor limit
-/// shrink the differential part around the mean (the collective is kept).
+/// Rotor speeds for (`thrust`, `tau`) with torque first: rotor thrusts below zero raise the
+/// collective and thrusts above the rotor limit lower it, along the mixer's pure-collective
+/// direction (so the torque is kept); only a torque that fits at no collective is scaled down.
 pub fn mix_torque_first(p: &VehicleParams, mixer: &Mixer, thrust: f64, tau: &Vector3<f64>) -> [f64; 4] {
-    let mut f = mixer.thrusts(thrust, tau);
-    let low = f.iter().copied().fold(f64::INFINITY, f64::min);
-    if low < 0.0 {
-        f = f.map(|x| x - low);
-    }
     let t_max = p.k_f * p.n_max * p.n_max;
-    let high = f.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    if high > t_max {
-        let mean = (f.iter().sum::<f64>() / 4.0).min(t_max);
-        let spread = high - mean;
-        let k = if spread > 0.0 { ((t_max - mean) / spread).clamp(0.0, 1.0) } else { 0.0 };
-        f = f.map(|x| mean + (x - mean) * k);
-    }
+    let d = mixer.thrusts(1.0, &Vector3::zeros());
+    let base = mixer.thrusts(thrust, &Vector3::zeros());
+    let ft = mixer.thrusts(0.0, tau);
+    // With the torque scaled by k: the collective shift closest to zero that fits, if any.
+    let fit = |k: f64| -> Option<[f64; 4]> {
+        let f: [f64; 4] = std::array::from_fn(|i| base[i] + k * ft[i]);
+        let lo = (0..4).map(|i| -f[i] / d[i]).fold(f64::NEG_INFINITY, f64::max);
+        let hi = (0..4).map(|i| (t_max - f[i]) / d[i]).fold(f64::INFINITY, f64::min);
+        (lo <= hi).then(|| {
+            let shift = 0f64.clamp(lo, hi);
+            std::array::from_fn(|i| f[i] + shift * d[i])
+        })
+    };
+    let f = fit(1.0).unwrap_or_else(|| {
+        let (mut lo, mut hi) = (0.0, 1.0);
+        for _ in 0..30 {
+            let mid = 0.5 * (lo + hi);
+            if fit(mid).is_some() {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        fit(lo).unwrap_or(base)
+    });
     f.map(|x| (x.max(0.0) / p.k_f).sqrt().min(p.n_max))
 }
 
@@ -259,7 +344,7 @@ impl Controller for Recovery {
 
     fn reset(&mut self) {
         self.integral = Vector3::zeros();
-        self.phase = Phase::Holding;
+        self.phase = Phase::Leveling;
     }
 
     fn update(&mut self, m: &Measurement, r: &RefPoint) -> [f64; 4] {
