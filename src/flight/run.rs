@@ -98,10 +98,15 @@ pub fn fly(
             arm_sp: cmd.arm_setpoints,
             reward: out.reward,
         });
+        meas = sensor.measure(&st.vehicle, st.t());
         if out.end.is_over() {
+            // As over MAVLink: the vehicle publishes its last state, the companion sees it (at
+            // the mission's end it says "mission complete" and disarms), and nothing steps on.
+            let m = if opts.quantise { wire::quantise_state(&meas) } else { meas };
+            let valid = m.state.is_finite();
+            let _ = ap.on_state(valid.then_some(m), wire::time_to_usec(m.t), m.t, &opts.tunables);
             break;
         }
-        meas = sensor.measure(&st.vehicle, st.t());
     }
     let (companion, _) = ap.finish();
     FlightResult { report: st.report(), log, final_state: st.vehicle.state, companion }
