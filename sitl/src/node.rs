@@ -169,6 +169,16 @@ impl VehicleNode {
         &self.stepper.vehicle
     }
 
+    /// The world's channels.
+    pub fn channels(&self) -> &[crate::world::Channel] {
+        &self.stepper.course().world.channels
+    }
+
+    /// Replaces the world's channels while on the stand (a geofence upload); false once armed.
+    pub fn set_channels(&mut self, channels: Vec<crate::world::Channel>) -> bool {
+        self.phase == Phase::Idle && self.stepper.set_world(crate::world::World { channels })
+    }
+
     /// Control steps flown.
     pub fn steps(&self) -> usize {
         self.stepper.steps()
@@ -256,6 +266,13 @@ impl VehicleNode {
         for e in &s.events {
             self.event(e, t, out);
         }
+        // Real time: the mission's last step ends the score, not the flight (the companion
+        // holds after it); the flight ends on the ground, or by a crash.
+        if s.end == FlightEnd::Completed && !self.cfg.lockstep {
+            let text = format!("mission time complete at t={t:.1}s");
+            self.say(out, Severity::Info, text);
+            return;
+        }
         if s.end.is_over() && self.phase != Phase::Over {
             self.phase = Phase::Over;
             let e = (s.obs[0] * s.obs[0] + s.obs[1] * s.obs[1] + s.obs[2] * s.obs[2]).sqrt();
@@ -329,14 +346,18 @@ impl VehicleNode {
         for s in &scored {
             self.after_step(s, &mut out);
         }
-        if self.stepper.end().is_over() && self.phase != Phase::Over {
-            // Ended between control steps (a touchdown): no step was scored after it.
+        let end = self.stepper.end();
+        let grounded = self.stepper.resting() || (end.is_over() && end != FlightEnd::Completed);
+        if grounded && self.phase != Phase::Over {
+            // Ended between control steps (a touchdown, also after the mission's time): no step
+            // was scored after it.
             let v = &self.stepper.vehicle;
             let obs = crate::observation::observe(&v.state, &self.stepper.course().reference.sample(v.t));
-            let s = StepOut { obs, reward: 0.0, end: self.stepper.end(), events: Vec::new() };
+            let end = if end == FlightEnd::Completed { FlightEnd::Landed } else { end };
+            let s = StepOut { obs, reward: 0.0, end, events: Vec::new() };
             self.after_step(&s, &mut out);
         }
-        if self.phase == Phase::Over && matches!(self.stepper.end(), FlightEnd::Landed | FlightEnd::CrashGround) {
+        if self.phase == Phase::Over && self.stepper.resting() {
             // On the ground: motors off.
             self.cmd.rotors = [0.0; 4];
         }
