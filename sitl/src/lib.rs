@@ -34,6 +34,7 @@ pub mod observation;
 pub mod params;
 pub mod pid;
 pub mod recovery;
+pub mod recovery_rotors;
 pub mod reward;
 pub mod scenario;
 pub mod sensor;

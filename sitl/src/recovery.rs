@@ -51,19 +51,48 @@
 //! pure-collective direction (which keeps the torque even with asymmetric arms). Only a torque
 //! that does not fit at any collective is scaled down.
 //!
+//! **Motor lag** ([`crate::recovery_rotors`] has the derivations). The plant's rotors may lag,
+//! n' = (n_cmd - n)/tau (MODEL.md "The ground, uncertainty and disturbances"), while the profile
+//! the controller believes says they do not. Each tick it compares what it commanded for the last
+//! hold with the rotor speeds it then measured, n_end = n_cmd + (n_start - n_cmd) exp(-T/tau),
+//! and estimates tau ([`Recovery::motor_tau_estimate`]). While a lag is estimated:
+//! - The law above runs on the lead state, the measurement advanced by tau with the torque and
+//!   thrust of the measured rotor speeds (attitude q exp(tau w), rate w + tau alpha, p + tau v,
+//!   v + tau a). It obeys the lag-free dynamics the law is built for, driven by the command
+//!   itself: the torque already in the rotors counts as rate the body will have (a
+//!   Smith-predictor-like correction), and the lag's own pole exp(-T/tau) is left, stable.
+//! - Each rotor's command is the one that moves the lead state as an ideal rotor at the mixed
+//!   speed would, from the speed it has now: exact for thrust and all three torques although
+//!   thrust is k_f n^2 (a rotor pair spinning up and down at different rates would otherwise be a
+//!   yaw kick). The mix keeps each rotor within what it can reach in one hold, and takes the
+//!   gyroscopic term along the rate the lagging rotors give.
+//! - The slow tilt pole is [`RecoveryGains::lag_att_pole`]: the lead rate now follows the law to
+//!   about 1 %, and a quicker tail shortens the time a lagging, tilted thrust pushes sideways.
+//! - Holding starts once both the measured and the lead state are level (the measured state
+//!   trails the lead by about tau).
+//!
+//! Until a hold has been measured it assumes the profile's motor_tau (0 for the paper's), so on
+//! ideal motors it flies exactly the lag-free controller, tick for tick.
+//!
 //! **Measured** on the 1,000 seeded cases of `sitl/tests/recovery_any_attitude.rs` (attitudes
 //! uniform on SO(3), rates uniform in +-5 rad/s, at rest 3 m above the ground, hover reference):
 //! 1000/1000 level within 2 s (median 0.38 s, p99 0.50 s), height lost median 0.15 m, p99 1.30 m
 //! (worst 1.42 m), no ground contact, no crash, farthest from the start p99 4.0 m (worst 4.5 m).
 //! The small-angle PID recovers 94. On plants it does not know (inertia -20 % / +25 %, body mass
-//! -20 % / +20 %, k_f -15 %) it recovers 983 to 1000 of them. Its limits: a 20 ms motor lag
-//! gives 809 (with k_m / k_f = 1.8 m every rotor transient is a yaw kick), and it is not built
-//! for a measurement one control step late (nor was the controller it replaces).
+//! -20 % / +20 %, k_f -15 %) it recovers 983 to 1000 of them. With a motor lag of 20 / 30 ms it
+//! recovers 989 / 955 (the lag-free law gave 809 / 258); from the companion's hand-over
+//! (`sitl/tests/recovery_motor_lag.rs`: tilt up to 60 deg, rates up to 6 rad/s, 1.5 m above the
+//! ground) it levels and holds 200, 199 and 196 of 200 under 30, 60 and 80 ms (it gave 92, 0, 0).
+//! Its limits: from the full SO(3) set a 60 / 80 ms lag still gives only 753 / 633 (the first
+//! hold is flown before the lag is known, and upside down the lagging thrust costs height and
+//! drift past the 5 m crash distance), and it is not built for a measurement one control step
+//! late (nor was the controller it replaces).
 use crate::controller::{Controller, Measurement};
 use crate::mass::{hub_inertia, mass_props};
 use crate::metrics::{tilt, LEVEL_RATE, LEVEL_TILT};
-use crate::mixer::Mixer;
 use crate::params::VehicleParams;
+pub use crate::recovery_rotors::mix_torque_first;
+use crate::recovery_rotors::{commands, lead, LagEstimator};
 use crate::trajectory::RefPoint;
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
@@ -77,6 +106,8 @@ pub struct RecoveryGains {
     pub att_pole: f64,
     /// The same while holding.
     pub hold_pole: f64,
+    /// The slow pole while recovering with a motor lag estimated (see the module docs).
+    pub lag_att_pole: f64,
     /// Largest commanded roll/pitch angular acceleration, rad/s^2 (two rotors at full thrust give
     /// about 170 about body x or y, 120 about a diagonal).
     pub alpha_max: f64,
@@ -118,6 +149,7 @@ impl Default for RecoveryGains {
         RecoveryGains {
             att_pole: 0.3,
             hold_pole: 0.0,
+            lag_att_pole: 0.1,
             alpha_max: 100.0,
             brake: 0.9,
             yaw_pole: 0.2,
@@ -146,6 +178,7 @@ pub struct Recovery {
     gains: RecoveryGains,
     integral: Vector3<f64>,
     phase: Phase,
+    lag: LagEstimator,
 }
 
 /// Where the recovery stands (see the module docs).
@@ -162,7 +195,13 @@ pub enum Phase {
 impl Recovery {
     /// A recovery controller for the vehicle the controller believes in.
     pub fn new(params: VehicleParams, gains: RecoveryGains) -> Self {
-        Recovery { j_hub: hub_inertia(&params), params, gains, integral: Vector3::zeros(), phase: Phase::Leveling }
+        let lag = LagEstimator::new(params.motor_tau, params.control_dt);
+        Recovery { j_hub: hub_inertia(&params), params, gains, integral: Vector3::zeros(), phase: Phase::Leveling, lag }
+    }
+
+    /// The motor time constant the controller assumes now, s (estimated online; 0 = ideal).
+    pub fn motor_tau_estimate(&self) -> f64 {
+        self.lag.tau()
     }
 
     /// The current phase.
@@ -172,9 +211,14 @@ impl Recovery {
 
     /// Gain of the linear part of the braking curve (1/s) and the acceleration it plans with.
     fn curve(&self) -> (f64, f64) {
-        let z = if self.phase == Phase::Holding { self.gains.hold_pole } else { self.gains.att_pole };
+        let gn = &self.gains;
+        let z = match (self.phase, self.lag.tau() > 0.0) {
+            (Phase::Holding, _) => gn.hold_pole,
+            (_, true) => gn.lag_att_pole,
+            _ => gn.att_pole,
+        };
         let t = self.params.control_dt;
-        (2.0 / t * (1.0 - z) / (1.0 + z), self.gains.brake * self.gains.alpha_max)
+        (2.0 / t * (1.0 - z) / (1.0 + z), gn.brake * gn.alpha_max)
     }
 
     /// The rate (rad/s) at the end of the hold on the braking curve, for the error `un` (rad)
@@ -275,19 +319,23 @@ impl Recovery {
         acc
     }
 
-    /// Collective thrust (N) and body torque (N m) for this tick.
-    pub fn wrench(&mut self, m: &Measurement, r: &RefPoint) -> (f64, Vector3<f64>) {
-        let (p, s) = (self.params, &m.state);
-        let th = tilt(&s.q);
-        if th > self.gains.gate {
+    /// Collective thrust (N) and body torque (N m) for this tick, from the measurement `measured`
+    /// (with a motor lag: in lag-free terms, from the lead state; see the module docs).
+    pub fn wrench(&mut self, measured: &Measurement, r: &RefPoint) -> (f64, Vector3<f64>) {
+        let p = self.params;
+        let props = mass_props(&p, &self.j_hub, &measured.arms);
+        let tau_m = self.lag.tau();
+        let m = &if tau_m > 0.0 { lead(&p, &props, measured, tau_m) } else { *measured };
+        let s = &m.state;
+        let level = |s: &crate::state::State| tilt(&s.q) < LEVEL_TILT && s.w.iter().all(|w| w.abs() < LEVEL_RATE);
+        if tilt(&s.q).max(tilt(&measured.state.q)) > self.gains.gate {
             self.phase = Phase::Upset;
-        } else if th < LEVEL_TILT && s.w.iter().all(|w| w.abs() < LEVEL_RATE) {
+        } else if level(s) && level(&measured.state) {
             self.phase = Phase::Holding;
         }
         let holding = self.phase == Phase::Holding;
         let f = (self.acceleration(m, r) + Vector3::new(0.0, 0.0, p.gravity)) * p.mass;
         let alpha = self.attitude(m, &if holding { f.normalize() } else { Vector3::z() });
-        let props = mass_props(&p, &self.j_hub, &m.arms);
         let tau = props.inertia * alpha + s.w.cross(&(props.inertia * s.w));
         let thrust = if holding {
             f.dot(&(s.q * Vector3::z())).max(0.0)
@@ -304,39 +352,6 @@ impl Recovery {
     }
 }
 
-/// Rotor speeds for (`thrust`, `tau`) with torque first: rotor thrusts below zero raise the
-/// collective and thrusts above the rotor limit lower it, along the mixer's pure-collective
-/// direction (so the torque is kept); only a torque that fits at no collective is scaled down.
-pub fn mix_torque_first(p: &VehicleParams, mixer: &Mixer, thrust: f64, tau: &Vector3<f64>) -> [f64; 4] {
-    let t_max = p.k_f * p.n_max * p.n_max;
-    let d = mixer.thrusts(1.0, &Vector3::zeros());
-    let base = mixer.thrusts(thrust, &Vector3::zeros());
-    let ft = mixer.thrusts(0.0, tau);
-    // With the torque scaled by k: the collective shift closest to zero that fits, if any.
-    let fit = |k: f64| -> Option<[f64; 4]> {
-        let f: [f64; 4] = std::array::from_fn(|i| base[i] + k * ft[i]);
-        let lo = (0..4).map(|i| -f[i] / d[i]).fold(f64::NEG_INFINITY, f64::max);
-        let hi = (0..4).map(|i| (t_max - f[i]) / d[i]).fold(f64::INFINITY, f64::min);
-        (lo <= hi).then(|| {
-            let shift = 0f64.clamp(lo, hi);
-            std::array::from_fn(|i| f[i] + shift * d[i])
-        })
-    };
-    let f = fit(1.0).unwrap_or_else(|| {
-        let (mut lo, mut hi) = (0.0, 1.0);
-        for _ in 0..30 {
-            let mid = 0.5 * (lo + hi);
-            if fit(mid).is_some() {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        fit(lo).unwrap_or(base)
-    });
-    f.map(|x| (x.max(0.0) / p.k_f).sqrt().min(p.n_max))
-}
-
 impl Controller for Recovery {
     fn name(&self) -> String {
         "recovery".into()
@@ -345,14 +360,18 @@ impl Controller for Recovery {
     fn reset(&mut self) {
         self.integral = Vector3::zeros();
         self.phase = Phase::Leveling;
+        self.lag.reset();
     }
 
     fn update(&mut self, m: &Measurement, r: &RefPoint) -> [f64; 4] {
         if !m.state.is_finite() {
             return [f64::NAN; 4];
         }
+        self.lag.observe(m);
         let (thrust, tau) = self.wrench(m, r);
         let props = mass_props(&self.params, &self.j_hub, &m.arms);
-        mix_torque_first(&self.params, &Mixer::new(&self.params, &props), thrust, &tau)
+        let u = commands(&self.params, &props, m, thrust, &tau, &self.lag);
+        self.lag.record(m, &u);
+        u
     }
 }
