@@ -1,12 +1,15 @@
 //! Fault integration tests of the companion service and the SITL (issue 5, "Faults"), each on
 //! loopback with ephemeral ports: the SITL paused and resumed, the SITL killed and restarted,
-//! a crash-distance abort to the PID hover, out-of-range and unknown commands, and signing.
+//! a crash-distance abort to the recovery hold, NAV_LAND to touchdown (each flown with the PID
+//! and with the deployed cc-DRL controller, tests `<name>::pid` and `<name>::ccdrl`), and
+//! out-of-range and unknown commands. Signing: `tests/signing_gcs.rs`.
 mod common;
 use std::time::Duration;
 
+use ccdrl::flight::FlyOptions;
 use ccdrl::mav::codec;
-use ccdrl::mav::msgs::*;
 use ccdrl::mav::link::PeerMode;
+use ccdrl::mav::msgs::*;
 use ccdrl::service::ServicePlan;
 use ccdrl::sitl::VehicleParams;
 use common::*;
@@ -26,6 +29,12 @@ async fn start_mission(gcs: &mut Gcs) {
     assert_eq!(gcs.command(MavCmd::MAV_CMD_MISSION_START, p7(0.0, 0.0)).await, Some(MavResult::MAV_RESULT_ACCEPTED));
 }
 
+/// Asserts that the companion flew the mission with `controller` (its "started" STATUSTEXT).
+fn assert_flew(events: &[String], controller: &str) {
+    let want = format!("started: {controller},");
+    assert!(events.iter().any(|e| e.contains(&want)), "not flown with {controller}: {events:?}");
+}
+
 /// The companion's HEARTBEAT system_status, next one.
 async fn companion_status(gcs: &mut Gcs) -> Option<MavState> {
     gcs.until(3 * S, |g| match &g.msg {
@@ -35,11 +44,17 @@ async fn companion_status(gcs: &mut Gcs) -> Option<MavState> {
     .await
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn a_paused_sitl_makes_the_service_fail_safe_and_say_so_then_it_recovers_and_completes() {
+per_controller!(
+    a_paused_sitl_makes_the_service_fail_safe_and_say_so_then_it_recovers_and_completes,
+    a_killed_sitl_makes_the_service_stop_commanding_and_a_restarted_one_flies_again,
+    exceeding_the_crash_distance_aborts_to_the_recovery_hold_which_holds_to_the_missions_end,
+    nav_land_descends_until_touchdown_wherever_the_vehicle_is,
+);
+
+async fn a_paused_sitl_makes_the_service_fail_safe_and_say_so_then_it_recovers_and_completes(controller: &str) {
     let p = VehicleParams::paper();
     let m = short_mission(&p, 6.0);
-    let (sitl, gate, svc, mut gcs) = rig_gated(&p, &m, None).await;
+    let (sitl, gate, svc, mut gcs) = rig_gated_with(&p, &m, None, controller).await;
     gate.close_at(2.0);
     start_mission(&mut gcs).await;
     let text = gcs.statustext("stale", 3 * S).await.expect("the service says the state is stale");
@@ -54,17 +69,20 @@ async fn a_paused_sitl_makes_the_service_fail_safe_and_say_so_then_it_recovers_a
     assert_eq!(sim.trajectory.len(), m.steps(&p), "every interval flown exactly once");
     assert!(!sim.report.crashed, "no crash: {:?}", sim.report);
     assert!(svc.control.events.iter().any(|e| e.contains("stale")));
+    assert_flew(&svc.control.events, controller);
     let long: Vec<_> = svc.control.events.iter().chain(&sim.events).filter(|e| e.len() > 50).collect();
     assert!(long.is_empty(), "longer than a STATUSTEXT holds: {long:?}");
+    // A lockstep pause changes nothing: the flight is the undisturbed one.
+    let q = fly_in_process(&p, &m, controller, &FlyOptions { quantise: true, ..Default::default() });
+    assert_eq!(sim.report, q.report, "{controller}: the paused flight is the undisturbed one");
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn a_killed_sitl_makes_the_service_stop_commanding_and_a_restarted_one_flies_again() {
+async fn a_killed_sitl_makes_the_service_stop_commanding_and_a_restarted_one_flies_again(controller: &str) {
     let p = VehicleParams::paper();
     let m = short_mission(&p, 4.0);
-    let dir = temp_dir("sitl-killed");
+    let dir = temp_dir(&format!("sitl-killed-{controller}"));
     let tlog = dir.join("service.tlog");
-    let (sitl, gate, svc, mut gcs) = rig_gated(&p, &m, Some(tlog.clone())).await;
+    let (sitl, gate, svc, mut gcs) = rig_gated_with(&p, &m, Some(tlog.clone()), controller).await;
     let addr = sitl.addr;
     gate.close_at(1.0);
     start_mission(&mut gcs).await;
@@ -104,14 +122,19 @@ async fn a_killed_sitl_makes_the_service_stop_commanding_and_a_restarted_one_fli
         .count();
     assert_eq!(commands_between, 0, "HIL_ACTUATOR_CONTROLS sent while the vehicle was gone");
     assert!(svc.control.commands as usize >= flown + sim.steps);
+    assert!(!sim.report.crashed, "{controller}: the second flight did not crash: {:?}", sim.report);
+    assert_flew(&svc.control.events, controller);
     let _ = std::fs::remove_dir_all(dir);
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn exceeding_the_crash_distance_aborts_to_the_recovery_hold_and_nav_land_descends_to_touchdown() {
+async fn exceeding_the_crash_distance_aborts_to_the_recovery_hold_which_holds_to_the_missions_end(controller: &str) {
     let p = VehicleParams::paper();
     let m = short_mission(&p, 20.0);
-    let (sitl, svc, mut gcs) = rig(&p, &m).await;
+    // A steady 1 N side wind: cc-DRL tracks the nominal figure-8 within 0.034 m, under this wind
+    // it drifts to about 0.09 m (the PID to about 0.2 m), beyond the 0.05 m set below.
+    let mut windy = ccdrl::sitl::scenario::Scenario::default();
+    windy.wind.force = [1.0, 0.0, 0.0];
+    let (sitl, svc, mut gcs) = rig_in(&p, &m, controller, &windy).await;
     let mut id = [0u8; 16];
     id[..13].copy_from_slice(b"FS_CRASH_DIST");
     gcs.send(&MavMessage::PARAM_SET(PARAM_SET_DATA {
@@ -148,12 +171,12 @@ async fn exceeding_the_crash_distance_aborts_to_the_recovery_hold_and_nav_land_d
     let spread = hover.iter().map(|s| (s.state.p - c).norm()).fold(0.0, f64::max);
     assert!(spread < 0.05, "hold spread {spread} m");
     assert!(svc.ops.param_changes.iter().any(|(k, v)| k == "FS_CRASH_DIST" && *v == 0.05));
+    assert_flew(&svc.control.events, controller);
     let long: Vec<_> = svc.control.events.iter().chain(&sim.events).filter(|e| e.len() > 50).collect();
     assert!(long.is_empty(), "longer than a STATUSTEXT holds: {long:?}");
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn nav_land_descends_until_touchdown_wherever_the_vehicle_is() {
+async fn nav_land_descends_until_touchdown_wherever_the_vehicle_is(controller: &str) {
     // Real time: NAV_LAND at about 1 s into the figure-8, from wherever the vehicle is (about
     // 1.5 m above the ground), descending at the land rate until the SITL reports touchdown.
     let p = VehicleParams::paper();
@@ -165,6 +188,7 @@ async fn nav_land_descends_until_touchdown_wherever_the_vehicle_is() {
     let mut gcs = Gcs::bind().await;
     let mut plan = ServicePlan::new(p, m.clone(), sitl.addr, PeerMode::Fixed(gcs.addr()));
     plan.flight.lockstep = false;
+    plan.flight.controller = controller.into();
     let svc = ServiceTask::start(plan).await;
     gcs.peer = Some(svc.gcs_addr);
     start_mission(&mut gcs).await;
@@ -189,6 +213,7 @@ async fn nav_land_descends_until_touchdown_wherever_the_vehicle_is() {
     assert!(sim.report.touchdown_speed.is_some_and(|v| v <= 0.5), "{:?}", sim.report);
     assert!(sim.final_state.p.z >= -1.5 && sim.final_state.p.z < -1.3, "on the ground: {:?}", sim.final_state.p);
     assert!(svc.control.events.iter().any(|e| e.starts_with("landing")), "{:?}", svc.control.events);
+    assert_flew(&svc.control.events, controller);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -230,61 +255,4 @@ async fn out_of_range_command_parameters_are_denied_and_unknown_commands_unsuppo
     let denied = svc.ops.acks.iter().filter(|a| a.1 == 2).count();
     let unsupported = svc.ops.acks.iter().filter(|a| a.1 == 3).count();
     assert_eq!((denied, unsupported), (4, 2), "{:?}", svc.ops.acks);
-}
-
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn with_signing_on_unsigned_and_wrongly_signed_commands_are_refused_and_signed_ones_accepted() {
-    let p = VehicleParams::paper();
-    let m = short_mission(&p, 2.0);
-    let key = ccdrl::service::signing::key_from_text("correct horse battery staple").unwrap();
-    let sitl = SitlTask::start(sitl_config(&p, &m)).await;
-    let mut gcs = Gcs::bind().await;
-    let mut plan =
-        ccdrl::service::ServicePlan::new(p, m.clone(), sitl.addr, ccdrl::mav::link::PeerMode::Fixed(gcs.addr()));
-    plan.signing = Some((key, 1));
-    let svc = ServiceTask::start(plan).await;
-    gcs.peer = Some(svc.gcs_addr);
-    until_vehicle_time(&mut gcs, 0.0, 5 * S).await.unwrap();
-
-    let req = p7(148.0, 0.0);
-    let r = gcs.command(MavCmd::MAV_CMD_REQUEST_MESSAGE, req).await;
-    assert_eq!(r, Some(MavResult::MAV_RESULT_DENIED), "unsigned command refused");
-    gcs.statustext("signing required", 3 * S).await.expect("the refusal is explained");
-
-    gcs.signing = Some(ccdrl::service::signing::signing_data([9u8; 32], 2));
-    gcs.send(&MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-        command: MavCmd::MAV_CMD_MISSION_START,
-        target_system: 1,
-        target_component: 191,
-        ..Default::default()
-    }))
-    .await;
-    let r = gcs
-        .until(S, |g| match &g.msg {
-            MavMessage::COMMAND_ACK(a) => Some(a.result),
-            _ => None,
-        })
-        .await;
-    assert_eq!(r, None, "a command signed with another key is dropped unanswered");
-
-    gcs.signing = Some(ccdrl::service::signing::signing_data(key, 2));
-    gcs.send(&MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-        param1: 148.0,
-        command: MavCmd::MAV_CMD_REQUEST_MESSAGE,
-        target_system: 1,
-        target_component: 191,
-        ..Default::default()
-    }))
-    .await;
-    let version = gcs
-        .until(5 * S, |g| match &g.msg {
-            MavMessage::AUTOPILOT_VERSION(_) => Some(g.signature),
-            _ => None,
-        })
-        .await;
-    assert_eq!(version, Some(codec::Signature::Valid), "signed command answered, and the answer is signed");
-    let svc = svc.stop().await;
-    sitl.stop().await;
-    assert!(svc.gcs.refused_unsigned >= 2, "{:?}", svc.gcs);
-    assert!(svc.ops.acks.contains(&(512, 0)));
 }

@@ -1,7 +1,8 @@
 //! 10,000 random or truncated datagrams thrown at each port of a lockstep flight (the SITL's,
 //! the service's vehicle port and its ground-station port) while the mission flies: nothing
 //! panics, every rejected datagram is counted and logged, and the flight is exactly the
-//! undisturbed one (the quantised in-process flight of the same mission).
+//! undisturbed one (the quantised in-process flight of the same mission). Flown with the PID and
+//! with the deployed cc-DRL controller (`..::pid`, `..::ccdrl`), one after the other.
 mod common;
 use std::io::Write;
 use std::net::SocketAddr;
@@ -94,17 +95,32 @@ async fn flood(to: SocketAddr, seed: u64, progress: Arc<AtomicUsize>) -> usize {
     sent
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn ten_thousand_bad_datagrams_at_each_port_are_counted_and_logged_and_the_flight_is_unchanged() {
-    let log = Capture::default();
-    let l = log.clone();
-    let sub = tracing_subscriber::fmt().with_writer(move || l.clone()).with_ansi(false).finish();
-    tracing::subscriber::set_global_default(sub).unwrap();
+/// The process-wide log capture (one global subscriber per test binary).
+fn log_capture() -> &'static Capture {
+    static LOG: std::sync::OnceLock<Capture> = std::sync::OnceLock::new();
+    LOG.get_or_init(|| {
+        let log = Capture::default();
+        let l = log.clone();
+        let sub = tracing_subscriber::fmt().with_writer(move || l.clone()).with_ansi(false).finish();
+        tracing::subscriber::set_global_default(sub).unwrap();
+        log
+    })
+}
+
+/// One flood at a time: they share the log capture (and the CPU).
+static SERIAL: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
+
+per_controller!(ten_thousand_bad_datagrams_at_each_port_are_counted_and_logged_and_the_flight_is_unchanged);
+
+async fn ten_thousand_bad_datagrams_at_each_port_are_counted_and_logged_and_the_flight_is_unchanged(controller: &str) {
+    let _one_at_a_time = SERIAL.lock().await;
+    let log = log_capture();
+    log.0.lock().unwrap().clear();
 
     let p = VehicleParams::paper();
     let mut m = figure8(&p);
     m.duration = 10.0;
-    let (sitl, svc, mut gcs) = rig(&p, &m).await;
+    let (sitl, svc, mut gcs) = rig_with(&p, &m, controller).await;
     until_vehicle_time(&mut gcs, 0.0, Duration::from_secs(5)).await.expect("telemetry");
     // Telemetry forwarding off (SET_MESSAGE_INTERVAL -1): at the lockstep's speed it would
     // overflow this ground station's socket while it is busy, and the STATUSTEXTs with it.
@@ -158,7 +174,9 @@ async fn ten_thousand_bad_datagrams_at_each_port_are_counted_and_logged_and_the_
         );
     }
 
-    let q = fly_in_process(&p, &m, "pid", &FlyOptions { quantise: true, ..Default::default() });
+    let started = format!("started: {controller},");
+    assert!(svc.control.events.iter().any(|e| e.contains(&started)), "{:?}", svc.control.events);
+    let q = fly_in_process(&p, &m, controller, &FlyOptions { quantise: true, ..Default::default() });
     assert_eq!(sim.trajectory.len(), m.steps(&p));
     assert_eq!(sim.report, q.report, "the flooded flight is the undisturbed one");
     for i in 0..3 {

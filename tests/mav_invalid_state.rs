@@ -1,16 +1,17 @@
 //! Invalid vehicle state (issue 5, "NaN state"): the test plays the vehicle and sends the
 //! service states with NaN, infinite or degenerate values in the middle of a lockstep mission.
 //! The service stops commanding and says so, never sends a NaN or out-of-range actuator value,
-//! and resumes when the state is valid again.
+//! and resumes when the state is valid again. Flown with the PID and with the deployed cc-DRL
+//! controller (`..::pid`, `..::ccdrl`).
 mod common;
 use std::net::SocketAddr;
 use std::time::Duration;
 
+use ccdrl::autopilot::controls_in_range;
 use ccdrl::mav::codec;
 use ccdrl::mav::link::PeerMode;
 use ccdrl::mav::msgs::*;
 use ccdrl::mav::telemetry;
-use ccdrl::autopilot::controls_in_range;
 use ccdrl::service::ServicePlan;
 use ccdrl::sitl::controller::Measurement;
 use ccdrl::sitl::scenario::Scenario;
@@ -61,15 +62,16 @@ impl FakeVehicle {
     }
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn nan_or_degenerate_state_stops_the_commands_with_a_statustext_and_valid_state_resumes_them() {
+per_controller!(nan_or_degenerate_state_stops_the_commands_with_a_statustext_and_valid_state_resumes_them);
+
+async fn nan_or_degenerate_state_stops_the_commands_with_a_statustext_and_valid_state_resumes_them(controller: &str) {
     let p = VehicleParams::paper();
     let m = figure8(&p);
     let sock = UdpSocket::bind("127.0.0.1:0").await.unwrap();
     let mut gcs = Gcs::bind().await;
-    let svc =
-        ServiceTask::start(ServicePlan::new(p, m.clone(), sock.local_addr().unwrap(), PeerMode::Fixed(gcs.addr())))
-            .await;
+    let mut plan = ServicePlan::new(p, m.clone(), sock.local_addr().unwrap(), PeerMode::Fixed(gcs.addr()));
+    plan.flight.controller = controller.into();
+    let svc = ServiceTask::start(plan).await;
     gcs.peer = Some(svc.gcs_addr);
     let mut veh = FakeVehicle { sock, to: svc.vehicle_addr, seq: 0 };
 
@@ -124,5 +126,16 @@ async fn nan_or_degenerate_state_stops_the_commands_with_a_statustext_and_valid_
     }
     let r = svc.stop().await;
     assert_eq!(r.control.invalid_states, spoilers.len() as u64);
-    assert_eq!(r.control.withheld, 0, "a valid state never gave a faulty command");
+    let started = format!("started: {controller},");
+    assert!(r.control.events.iter().any(|e| e.contains(&started)), "{:?}", r.control.events);
+    // An invalid state never reaches the controller, so it never produces a faulty output to
+    // withhold. (The counter is live: tests/faults_controller.rs sees it count a NaN output.)
+    assert_eq!(r.control.withheld, 0, "{controller}: a faulty output was withheld: {:?}", r.control.events);
+    assert!(
+        !r.control.events.iter().any(|e| e.contains("withheld") || e.contains("recovery")),
+        "{:?}",
+        r.control.events
+    );
+    // Every valid state was answered: the first, two per spoiler before it and one after it.
+    assert_eq!(r.control.commands, 1 + 3 * spoilers.len() as u64, "{controller}");
 }

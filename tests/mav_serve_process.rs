@@ -1,6 +1,7 @@
 //! The `ccdrl serve` binary as a process (issue 5, "Shutdown" and "the service killed"):
 //! SIGTERM and SIGINT stop it gracefully with the .tlog and CSV complete, and when it is
 //! killed outright a real-time SITL flies its own failsafe (hover, then descend) and says so.
+//! Each with the PID and with the deployed cc-DRL controller (`..::pid`, `..::ccdrl`).
 mod common;
 use std::net::SocketAddr;
 use std::path::Path;
@@ -14,16 +15,17 @@ use common::*;
 
 const S: Duration = Duration::from_secs(1);
 
-/// Writes a service config for this test and starts `ccdrl serve` on it.
-fn serve(dir: &Path, sitl: SocketAddr, gcs: SocketAddr, lockstep: bool) -> Child {
+/// Writes a service config for this test and starts `ccdrl serve` on it, flying `controller`.
+fn serve(dir: &Path, sitl: SocketAddr, gcs: SocketAddr, lockstep: bool, controller: &str) -> Child {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let cfg = format!(
-        "mission = {:?}\nvehicle = {:?}\nautostart = true\n[controller]\nkind = \"pid\"\n\
+        "mission = {:?}\nvehicle = {:?}\nautostart = true\n[controller]\nkind = {controller:?}\npolicies = {:?}\n\
          [sim]\naddress = \"{sitl}\"\nbind = \"127.0.0.1:0\"\nlockstep = {lockstep}\n\
          [gcs]\naddress = \"{gcs}\"\nbind = \"127.0.0.1:0\"\nmode = \"client\"\n\
          [log]\ntlog = \"service.tlog\"\ncsv = \"service.csv\"\n",
         root.join("config/missions/figure8.toml"),
         root.join("config/vehicle.toml"),
+        root.join("config/policies"),
     );
     std::fs::write(dir.join("service.toml"), cfg).unwrap();
     Command::new(env!("CARGO_BIN_EXE_ccdrl"))
@@ -79,18 +81,19 @@ fn texts(frames: &[Vec<u8>]) -> Vec<String> {
     out
 }
 
-async fn graceful(sig: &str, name: &str, mid_flight: bool) {
+async fn graceful(sig: &str, name: &str, mid_flight: bool, controller: &str) {
     let p = VehicleParams::paper();
     let m = figure8(&p);
-    let dir = temp_dir(name);
+    let dir = temp_dir(&format!("{name}-{controller}"));
     // Mid-flight in real time (a lockstep flight is over in milliseconds).
     let mut cfg = sitl_config(&p, &m);
     cfg.node.lockstep = !mid_flight;
     cfg.node.record = false;
     let sitl = SitlTask::start(cfg).await;
     let mut gcs = Gcs::bind().await;
-    let child = serve(&dir, sitl.addr, gcs.addr(), !mid_flight);
-    gcs.statustext("mission figure8 started", 20 * S).await.expect("autostart");
+    let child = serve(&dir, sitl.addr, gcs.addr(), !mid_flight, controller);
+    let started = gcs.statustext("mission figure8 started", 20 * S).await.expect("autostart");
+    assert!(started.contains(&format!("started: {controller},")), "{started}");
     if mid_flight {
         until_vehicle_time(&mut gcs, 2.0, 20 * S).await.expect("flying");
     } else {
@@ -126,21 +129,24 @@ async fn graceful(sig: &str, name: &str, mid_flight: bool) {
     let _ = std::fs::remove_dir_all(dir);
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn sigterm_stops_ccdrl_serve_gracefully_with_the_tlog_and_csv_complete() {
-    graceful("-TERM", "sigterm", false).await;
+per_controller!(
+    sigterm_stops_ccdrl_serve_gracefully_with_the_tlog_and_csv_complete,
+    sigint_mid_flight_stops_ccdrl_serve_gracefully_and_it_says_so,
+    a_killed_service_makes_the_realtime_sitl_hover_then_descend_and_say_so,
+);
+
+async fn sigterm_stops_ccdrl_serve_gracefully_with_the_tlog_and_csv_complete(controller: &str) {
+    graceful("-TERM", "sigterm", false, controller).await;
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn sigint_mid_flight_stops_ccdrl_serve_gracefully_and_it_says_so() {
-    graceful("-INT", "sigint", true).await;
+async fn sigint_mid_flight_stops_ccdrl_serve_gracefully_and_it_says_so(controller: &str) {
+    graceful("-INT", "sigint", true, controller).await;
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn a_killed_service_makes_the_realtime_sitl_hover_then_descend_and_say_so() {
+async fn a_killed_service_makes_the_realtime_sitl_hover_then_descend_and_say_so(controller: &str) {
     let p = VehicleParams::paper();
     let m = figure8(&p);
-    let dir = temp_dir("svc-killed");
+    let dir = temp_dir(&format!("svc-killed-{controller}"));
     let mut cfg = sitl_config(&p, &m);
     cfg.node.lockstep = false;
     cfg.node.failsafe_hover = 0.5;
@@ -148,7 +154,9 @@ async fn a_killed_service_makes_the_realtime_sitl_hover_then_descend_and_say_so(
     cfg.node.record = false;
     let sitl = SitlTask::start(cfg).await;
     let mut gcs = Gcs::bind().await;
-    let child = serve(&dir, sitl.addr, gcs.addr(), false);
+    let child = serve(&dir, sitl.addr, gcs.addr(), false, controller);
+    let started = gcs.statustext("mission figure8 started", 20 * S).await.expect("autostart");
+    assert!(started.contains(&format!("started: {controller},")), "{started}");
     gcs.statustext("armed", 20 * S).await.expect("the SITL follows the service's commands");
     until_vehicle_time(&mut gcs, 1.0, 10 * S).await.expect("flying in real time");
     signal(&child, "-KILL");

@@ -1,10 +1,17 @@
 //! A short PPO run on the real training environment (mode 1, MODEL.md, the shipped
-//! `config/ppo.toml` with a 700k-step schedule) clearly improves the deterministic nominal
-//! reward over the untrained policy, and writes a loadable policy file, its curve and a
-//! checkpoint. About half a minute on 2 cores.
+//! `config/ppo.toml` with a 700k-step schedule) turns the untrained policy, which crashes within
+//! a few steps, into one that flies the whole nominal figure-8 (200 steps) without a crash, and
+//! writes a loadable policy file (the best evaluation of the run), its curve and a checkpoint.
+//! About half a minute on 2 cores.
+//!
+//! The bar: a crash costs 150, so "+100 over the untrained policy" (-142) still passes a policy
+//! that crashes after about 110 steps. Flying all 200 steps is what this run reaches (first
+//! after about 230k steps; nominal reward 35.3 at the end). With Adam's betas swapped, the run
+//! ends at a nominal reward of 41.5 (it would pass "+100") with a policy that sinks to the
+//! ground after 8.5 s: this test fails it.
 use ccdrl::policy::controller::Policy;
 use ccdrl::ppo::config::PpoConfig;
-use ccdrl::ppo::eval::nominal_reward;
+use ccdrl::ppo::eval::{fly, nominal_reward};
 use ccdrl::ppo::run::{curve_path, policy_path, train_mode, Init, ModeJob};
 use ccdrl::ppo::sitl_env::SitlVecEnv;
 use ccdrl::ppo::trainer::Trainer;
@@ -13,7 +20,7 @@ use ccdrl::sitl::{hover_speeds, VehicleParams};
 use std::path::Path;
 
 #[test]
-fn a_short_training_run_on_the_sitl_env_clearly_beats_the_untrained_policy() {
+fn a_short_training_run_on_the_sitl_env_turns_a_crashing_policy_into_one_that_flies_the_whole_episode() {
     let cfg = PpoConfig::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("config/ppo.toml")).unwrap();
     let p = VehicleParams::paper();
     let env_cfg = EnvConfig::for_mode(p, 1);
@@ -24,6 +31,10 @@ fn a_short_training_run_on_the_sitl_env_clearly_beats_the_untrained_policy() {
         Trainer::new(cfg.clone(), SitlVecEnv::new(env_cfg, cfg.n_envs, cfg.n_random_envs(), seed), seed, hover);
     let net = ccdrl::policy::net::PolicyNet::new(&untrained.ac.actor, untrained.obs_norm());
     let before = nominal_reward(&env_cfg, |o| net.mean_action(o));
+    let nominal = EnvConfig { start: ccdrl::sitl::env::StartDist::Nominal, ..env_cfg };
+    let (_, crashed) =
+        ccdrl::sitl::env::run_episode(&mut ccdrl::sitl::env::Env::new(nominal, 0), |o| net.mean_action(o));
+    assert!(crashed, "the untrained policy is expected to crash ({before:.2})");
 
     let out = std::env::temp_dir().join(format!("ccdrl-ppo-sitl-{}", std::process::id()));
     let job = ModeJob {
@@ -40,12 +51,25 @@ fn a_short_training_run_on_the_sitl_env_clearly_beats_the_untrained_policy() {
     };
     let r = train_mode(&job, &|_| {}).unwrap();
     eprintln!("untrained {before:.2}, trained {:.2} after {} steps in {:.1} s", r.nominal, r.steps, r.seconds);
-    assert!(r.nominal > before + 100.0, "trained {:.2} vs untrained {before:.2}", r.nominal);
-
     // The written file is the reported policy.
-    let pol = Policy::load(&policy_path(&out, 1)).unwrap();
+    let mut pol = Policy::load(&policy_path(&out, 1)).unwrap();
     let again = nominal_reward(&env_cfg, |o| pol.mean_action(o));
     assert!((again - r.nominal).abs() < 1e-6, "{again} vs {}", r.nominal);
+    // It flies the whole nominal episode: no crash (no -150), no landing, all 200 steps, and the
+    // survival reward outweighs the tracking cost.
+    let flight = fly(&env_cfg, &mut pol);
+    eprintln!("trained flight: {flight:?}");
+    assert!(!flight.crashed && flight.steps == 200, "the trained policy does not fly the whole episode: {flight:?}");
+    assert!(r.nominal > 0.0 && flight.rmse < 2.5, "trained {:.2}, rmse {:.2} m", r.nominal, flight.rmse);
+    // It is the best evaluation of the run's curve (the run keeps the best policy).
+    let curve = ccdrl::ppo::curve::read_csv(&curve_path(&out, 1));
+    let best = curve.iter().map(|c| c.eval_nominal).fold(f64::NEG_INFINITY, f64::max);
+    assert!(
+        curve.len() > 100 && (best - r.nominal).abs() < 0.01,
+        "best {best} vs {} ({} points)",
+        r.nominal,
+        curve.len()
+    );
     assert!(curve_path(&out, 1).exists() && out.join("checkpoints/mode01.ckpt.safetensors").exists());
     let _ = std::fs::remove_dir_all(&out);
 }

@@ -2,7 +2,7 @@
 //! switching"): the Kuhn simplex and multilinear weights change in proportion to the step, while
 //! the global max-norm weights of eq. 25b jump when the optimal basis switches (up to about 0.5
 //! between nearby points). The test measures and reports the largest jump of each method.
-use ccdrl::weights::{objective, BlendMethod, Weights};
+use ccdrl::weights::{objective, reconstruct, BlendMethod, Weights};
 
 const L_MIN: f64 = 0.15;
 const L_MAX: f64 = 0.25;
@@ -56,9 +56,28 @@ fn maxnorm_weights_jump_along_a_smooth_path_while_the_objective_stays_continuous
     let du = step / (L_MAX - L_MIN);
     eprintln!("maxnorm: largest weight change {jump:.3} for a step of {du:.2e} (normalised)");
     // The optimal basis switches somewhere along the path, so the weights jump by far more than
-    // the step (issue 4 reports up to 0.5).
+    // the step: by 0.5 on this path (issue 4 reports up to 0.5).
     assert!(jump > 100.0 * du, "no switching seen: {jump}");
-    assert!(jump <= 1.0);
+    assert!(jump >= 0.25, "the largest switch is only {jump}");
+    // Each point's weights are still a valid blend and the global maximiser: a convex
+    // combination that reproduces the arm lengths, with an objective no smaller than that of
+    // the continuous blends (which are feasible too) at the same point.
+    let mut beat = 0;
+    for k in 0..=n {
+        let l = path(k as f64 / n as f64);
+        let w = BlendMethod::Maxnorm.weights(&l, L_MIN, L_MAX).unwrap();
+        let sum: f64 = w.iter().sum();
+        assert!((sum - 1.0).abs() < 1e-9 && w.iter().all(|&x| (-1e-12..=1.0 + 1e-12).contains(&x)), "{l:?}: {w:?}");
+        let back = reconstruct(&w, L_MIN, L_MAX);
+        assert!(back.iter().zip(&l).all(|(a, b)| (a - b).abs() < 1e-9), "{l:?} reconstructed as {back:?}");
+        let f = objective(&w);
+        for m in [BlendMethod::Simplex, BlendMethod::Multilinear] {
+            let g = objective(&m.weights(&l, L_MIN, L_MAX).unwrap());
+            assert!(f >= g - 1e-12, "{l:?}: maxnorm {f} < {m} {g}");
+            beat += usize::from(f > g + 1e-6);
+        }
+    }
+    assert!(beat > n, "maxnorm is strictly better than the continuous blends at only {beat} points");
     // The optimal value itself is continuous (a maximum of continuous functions over a
     // continuously moving polytope): consecutive objectives differ in proportion to the step.
     let mut prev = objective(&BlendMethod::Maxnorm.weights(&path(0.0), L_MIN, L_MAX).unwrap());

@@ -88,15 +88,20 @@ pub fn encode_payload(
     FrameBuf { bytes: raw, len }
 }
 
-/// How a received frame stands with respect to signing.
+/// How a received frame stands with respect to signing
+/// (<https://mavlink.io/en/guide/message_signing.html>).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Signature {
     /// No signature attached.
     Unsigned,
-    /// Signed, and the signature checked out (or no key is configured to check it).
+    /// Signed with the key, and its timestamp is newer than the last one accepted from the same
+    /// stream (link id, system, component) on this link.
     Valid,
-    /// Signed, but the signature or its timestamp is wrong.
+    /// Signed, but with another key, or its timestamp is not newer than the last one accepted
+    /// from its stream (a replay), or a new stream starts more than a minute in the past.
     Invalid,
+    /// Signed, but decoded without a key, so nothing was checked (never taken for `Valid`).
+    Unchecked,
 }
 
 /// A frame that passed the CRC check.
@@ -139,6 +144,10 @@ impl Rejects {
 
 /// Parses every frame in one datagram, calling `on_frame` for each CRC-valid MAVLink 2
 /// frame, and returns what was rejected. Never panics, whatever the bytes.
+///
+/// With `signing`, each signed frame's signature is checked against its key and its timestamp
+/// against the last one accepted from the same stream (`signing` records it), so a replayed
+/// frame comes out [`Signature::Invalid`]; without, a signed frame is [`Signature::Unchecked`].
 pub fn decode_datagram<'a>(
     data: &'a [u8],
     signing: Option<&SigningData>,
@@ -200,7 +209,7 @@ pub fn decode_datagram<'a>(
         let payload = &rest[HEADER_V2..HEADER_V2 + plen];
         let signature = match (signed, signing) {
             (false, _) => Signature::Unsigned,
-            (true, None) => Signature::Valid,
+            (true, None) => Signature::Unchecked,
             (true, Some(sd)) => {
                 let mut buf = [0u8; MAX_FRAME];
                 buf[..flen].copy_from_slice(raw);
@@ -298,24 +307,68 @@ mod tests {
         let mut n = 0;
         let rej = decode_datagram(&d, None, |_| n += 1);
         assert_eq!(n, 1);
-        assert!(rej.junk_bytes > 0);
+        // Exactly the cut-off frame's bytes are junk; the whole frame after it is not.
+        assert_eq!(rej.junk_bytes, a.len - 3, "{rej:?}");
+        assert!(rej.bad_frames + rej.truncated > 0, "{rej:?}");
+    }
+
+    /// Every byte of a datagram is either in an accepted frame, in a counted MAVLink 1 frame, or
+    /// counted as junk.
+    fn accounted(d: &[u8]) -> (Rejects, usize, usize) {
+        let mut frames = 0;
+        let mut frame_bytes = 0;
+        let rej = decode_datagram(d, None, |f| {
+            frames += 1;
+            frame_bytes += f.raw.len();
+        });
+        let mut v1_bytes = 0;
+        let mut i = 0;
+        // Recount the MAVLink 1 frames the decoder skipped (they are whole, CRC-valid frames).
+        while rej.mavlink1 > 0 && i < d.len() {
+            if d[i] == STX_V1 && v1_frame_at(&d[i..]) {
+                v1_bytes += 8 + d[i + 1] as usize;
+                i += 8 + d[i + 1] as usize;
+            } else {
+                i += 1;
+            }
+        }
+        assert_eq!(rej.junk_bytes + frame_bytes + v1_bytes, d.len(), "{rej:?} {frames} frames in {d:?}");
+        (rej, frames, frame_bytes)
     }
 
     #[test]
-    fn random_bytes_never_panic_and_are_counted() {
+    fn random_bytes_never_panic_and_every_byte_is_accounted_for() {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-        let mut junk = 0;
+        let (mut junk, mut total, mut accepted) = (0, 0, 0);
         for _ in 0..20_000 {
             let n = rng.gen_range(0..300);
             let mut d: Vec<u8> = (0..n).map(|_| rng.gen()).collect();
             if n > 0 && rng.gen_bool(0.5) {
                 d[0] = STX_V2;
             }
-            let rej = decode_datagram(&d, None, |_| {});
+            let (rej, frames, _) = accounted(&d);
             junk += rej.junk_bytes;
+            total += n;
+            accepted += frames;
+            if n > 0 && frames == 0 {
+                assert!(!rej.is_clean(), "{n} random bytes rejected without a count");
+            }
         }
-        assert!(junk > 0);
+        // Random bytes almost never pass a CRC with a known message id and length.
+        assert!(accepted <= 2, "{accepted} random frames accepted");
+        assert!(junk * 10 >= total * 9, "junk {junk} of {total} bytes");
+        // A valid frame with any one bit flipped after the start byte is never accepted, and
+        // its bytes are all junk.
+        let f = encode(hdr(), &hb(), None);
+        for i in 1..f.len {
+            for bit in 0..8 {
+                let mut d = f.as_slice().to_vec();
+                d[i] ^= 1 << bit;
+                let (rej, frames, _) = accounted(&d);
+                assert_eq!((frames, rej.junk_bytes), (0, d.len()), "byte {i} bit {bit}: {rej:?}");
+            }
+        }
     }
 
     #[test]
@@ -328,6 +381,42 @@ mod tests {
         decode_datagram(f.as_slice(), Some(&check), |fr| s.push(fr.signature));
         decode_datagram(f.as_slice(), Some(&other), |fr| s.push(fr.signature));
         assert_eq!(s, vec![Signature::Valid, Signature::Invalid]);
+    }
+
+    #[test]
+    fn a_signed_frame_decoded_without_a_key_is_unchecked_not_valid() {
+        let key = SigningData::from_config(SigningConfig::new([7; 32], 0, true, true));
+        let mut s = vec![];
+        decode_datagram(encode(hdr(), &hb(), Some(&key)).as_slice(), None, |fr| s.push(fr.signature));
+        decode_datagram(encode(hdr(), &hb(), None).as_slice(), Some(&key), |fr| s.push(fr.signature));
+        assert_eq!(s, vec![Signature::Unchecked, Signature::Unsigned]);
+    }
+
+    #[test]
+    fn a_replayed_frame_or_an_older_timestamp_of_the_same_stream_is_invalid() {
+        let tx = SigningData::from_config(SigningConfig::new([7; 32], 3, true, false));
+        let other_link = SigningData::from_config(SigningConfig::new([7; 32], 4, true, false));
+        // Signing timestamps increase from frame to frame of one sender.
+        let old = encode(hdr(), &hb(), Some(&tx));
+        let other = encode(hdr(), &hb(), Some(&other_link));
+        let new = encode(hdr(), &hb(), Some(&tx));
+        let ts = |f: &FrameBuf| {
+            let mut b = [0u8; 8];
+            b[..6].copy_from_slice(&f.bytes[f.len - 12..f.len - 6]);
+            u64::from_le_bytes(b)
+        };
+        assert!(ts(&new) > ts(&old), "{} {}", ts(&new), ts(&old));
+        let rx = SigningData::from_config(SigningConfig::new([7; 32], 1, true, false));
+        let check = |f: &FrameBuf| {
+            let mut s = None;
+            decode_datagram(f.as_slice(), Some(&rx), |fr| s = Some(fr.signature));
+            s.expect("the frame decodes")
+        };
+        assert_eq!(check(&new), Signature::Valid);
+        assert_eq!(check(&new), Signature::Invalid, "the same frame again (a replay)");
+        assert_eq!(check(&old), Signature::Invalid, "an older timestamp of the same stream");
+        assert_eq!(check(&other), Signature::Valid, "another link id is another stream");
+        assert_eq!(check(&encode(hdr(), &hb(), Some(&tx))), Signature::Valid, "a newer timestamp");
     }
 
     #[test]

@@ -7,12 +7,22 @@
 //! - [`params`]: a typed parameter table and the parameter protocol.
 //! - [`messages`], [`telemetry`]: message builders; state messages <-> `ccdrl_sitl::wire`.
 //! - [`vehicle`]: the simulated vehicle on MAVLink (`run_sitl`): a thin async shell around the
-//!   pure `ccdrl_sitl::node::VehicleNode`.
+//!   pure `ccdrl_sitl::node::VehicleNode`; [`vehicle_gcs`]: its ground-station side.
+//! - [`streams`]: per-link message rates; [`gcs_telemetry`], [`geo`]: what a ground station
+//!   draws the vehicle from, in lat/lon about the mission's home.
+//! - [`mission_protocol`], [`fence`]: the mission protocol, and the channels as a geofence.
 pub mod codec;
+pub mod fence;
+pub mod gcs_telemetry;
+pub mod geo;
 pub mod link;
 pub mod messages;
+pub mod mission_protocol;
+pub mod mission_wire;
 pub mod params;
+pub mod streams;
 pub mod telemetry;
 pub mod vehicle;
+pub mod vehicle_gcs;
 
 pub use mavlink::dialects::common as msgs;

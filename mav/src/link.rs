@@ -2,8 +2,10 @@
 //! counters for rejected input and an optional tap that copies every frame to a .tlog.
 //!
 //! `send` takes `&self` (tokio's `UdpSocket::send_to` does), so one `Arc<Link>` serves a
-//! receive task and any number of senders; the only lock is a `std` mutex around the peer
-//! address, never held across an await.
+//! receive task and any number of senders; the peer address is a `std` mutex, never held across
+//! an await. A signing link also orders its sends (an async mutex from signing to the socket):
+//! the receiver refuses a signature timestamp that is not newer than the last one of its
+//! stream, so two tasks' frames must not overtake each other between signing and sending.
 use std::net::SocketAddr;
 use std::sync::atomic::{AtomicU64, AtomicU8, Ordering};
 use std::sync::{Arc, Mutex};
@@ -18,6 +20,9 @@ use crate::codec::{self, FrameBuf, Signature};
 
 /// Largest UDP datagram we read (bigger ones are truncated by the OS and then counted).
 pub const MAX_DATAGRAM: usize = 2048;
+
+/// Largest datagram [`Link::send_frames`] packs (under every path MTU on loopback and LAN).
+pub const BATCH_BYTES: usize = 1200;
 
 /// One frame copied to the traffic log, with the wall-clock time it was seen.
 #[derive(Clone, Copy, Debug)]
@@ -129,6 +134,8 @@ pub struct Link {
     comp: u8,
     seq: AtomicU8,
     signing: Option<SigningData>,
+    /// Held from signing a frame until it is on the socket (signing links only).
+    sign_order: tokio::sync::Mutex<()>,
     tap: Option<mpsc::Sender<TapFrame>>,
     /// Counters.
     pub stats: LinkStats,
@@ -163,6 +170,7 @@ impl Link {
             comp,
             seq: AtomicU8::new(0),
             signing,
+            sign_order: tokio::sync::Mutex::new(()),
             tap,
             stats: LinkStats::default(),
         })
@@ -186,6 +194,7 @@ impl Link {
     /// Encodes and sends `msg` with our header. Returns false when there is no peer yet
     /// or the send failed (counted); a link never fails its caller.
     pub async fn send(&self, msg: &MavMessage) -> bool {
+        let _order = self.order().await;
         let header = MavHeader {
             system_id: self.sys as u32,
             component_id: self.comp,
@@ -197,12 +206,14 @@ impl Link {
 
     /// Sends `msg` under another component's `header` (forwarding with re-signing).
     pub async fn send_as(&self, header: MavHeader, msg: &MavMessage) -> bool {
+        let _order = self.order().await;
         let f = codec::encode(header, msg, self.signing.as_ref());
         self.send_frame(&f).await
     }
 
     /// Sends an already encoded payload with our header (see [`codec::encode_payload`]).
     pub async fn send_payload(&self, msg_id: u32, extra_crc: u8, payload: &[u8]) -> bool {
+        let _order = self.order().await;
         let header = MavHeader {
             system_id: self.sys as u32,
             component_id: self.comp,
@@ -210,6 +221,74 @@ impl Link {
         };
         let f = codec::encode_payload(header, msg_id, extra_crc, payload, self.signing.as_ref());
         self.send_frame(&f).await
+    }
+
+    /// On a signing link, the guard that keeps signing order = sending order.
+    async fn order(&self) -> Option<tokio::sync::MutexGuard<'_, ()>> {
+        match self.signing {
+            Some(_) => Some(self.sign_order.lock().await),
+            None => None,
+        }
+    }
+
+    /// Sends `frames` (forwarding: each under its sender's header) packed several to a datagram
+    /// of at most [`BATCH_BYTES`], as PX4 and mavlink-router do, so a burst of telemetry takes
+    /// few datagrams of a receiver's socket buffer. Each frame goes to the tap on its own. On a
+    /// signing link each is re-signed from its raw payload (extension fields kept). Returns the
+    /// frames sent.
+    pub async fn send_frames(&self, frames: &[FrameBuf]) -> usize {
+        let Some(peer) = self.peer() else { return 0 };
+        let _order = self.order().await;
+        let mut out: Vec<FrameBuf> = Vec::with_capacity(frames.len());
+        for f in frames {
+            match &self.signing {
+                None => out.push(*f),
+                Some(sd) => {
+                    let b = &f.bytes[..f.len];
+                    if f.len < 12 || b[0] != 0xFD {
+                        continue;
+                    }
+                    let n = b[1] as usize;
+                    let header = MavHeader { sequence: b[4], system_id: b[5] as u32, component_id: b[6] };
+                    let id = u32::from_le_bytes([b[7], b[8], b[9], 0]);
+                    let crc = <MavMessage as mavlink::Message>::extra_crc(id);
+                    out.push(codec::encode_payload(header, id, crc, &b[10..10 + n], Some(sd)));
+                }
+            }
+        }
+        let mut sent = 0;
+        let mut buf = Vec::with_capacity(BATCH_BYTES);
+        let mut start = 0;
+        for (i, f) in out.iter().enumerate() {
+            if !buf.is_empty() && buf.len() + f.len > BATCH_BYTES {
+                sent += self.send_datagram(&buf, &out[start..i], peer).await;
+                buf.clear();
+                start = i;
+            }
+            buf.extend_from_slice(f.as_slice());
+        }
+        if !buf.is_empty() {
+            sent += self.send_datagram(&buf, &out[start..], peer).await;
+        }
+        sent
+    }
+
+    async fn send_datagram(&self, buf: &[u8], frames: &[FrameBuf], peer: SocketAddr) -> usize {
+        match self.sock.send_to(buf, peer).await {
+            Ok(_) => {
+                self.stats.frames_out.fetch_add(frames.len() as u64, Ordering::Relaxed);
+                for f in frames {
+                    self.log(f).await;
+                }
+                frames.len()
+            }
+            Err(e) => {
+                if self.stats.send_errors.fetch_add(1, Ordering::Relaxed).is_multiple_of(1000) {
+                    tracing::debug!(link = self.name, error = %e, "send failed");
+                }
+                0
+            }
+        }
     }
 
     /// Sends a frame as is (forwarding: the original sender's header and signature stay).
@@ -239,6 +318,10 @@ impl Link {
     /// Waits for the next datagram, decodes it into `out` (cleared first), copies each
     /// accepted frame to the tap, learns the peer (in [`PeerMode::Learn`]) and counts and
     /// logs (rate-limited) whatever was rejected. `out` may come back empty.
+    ///
+    /// On a signing link the peer is learned from a validly signed frame; an unsigned or
+    /// wrongly signed one sets it only while none is known (so the sender can be told that
+    /// signing is required), and never takes the replies away from a known peer.
     pub async fn recv(&self, buf: &mut [u8; MAX_DATAGRAM], out: &mut Vec<RxFrame>) -> SocketAddr {
         out.clear();
         let (n, from) = loop {
@@ -265,7 +348,11 @@ impl Link {
         });
         self.stats.frames_in.fetch_add(out.len() as u64, Ordering::Relaxed);
         if !out.is_empty() && self.mode == PeerMode::Learn {
-            *self.peer.lock().unwrap_or_else(|e| e.into_inner()) = Some(from);
+            let trusted = self.signing.is_none() || out.iter().any(|f| f.signature == Signature::Valid);
+            let mut peer = self.peer.lock().unwrap_or_else(|e| e.into_inner());
+            if trusted || peer.is_none() {
+                *peer = Some(from);
+            }
         }
         if !rej.is_clean() {
             self.stats.junk_bytes.fetch_add(rej.junk_bytes as u64, Ordering::Relaxed);

@@ -35,8 +35,11 @@ pub fn statustext(severity: MavSeverity, text: &str) -> MavMessage {
     MavMessage::STATUSTEXT(STATUSTEXT_DATA { severity, text: text[..end].into() })
 }
 
-/// SYS_STATUS with the communication error counter (saturating) and CPU load in permille.
-pub fn sys_status(errors_comm: u64, drop_rate_permille: u16, healthy: bool) -> MavMessage {
+/// The companion's SYS_STATUS: `errors_comm` (saturating at 65535), `load_permille` (`load`,
+/// 0-1000 ‰ of the main loop's time busy) and `drop_rate_centi_percent` (`drop_rate_comm`,
+/// 0-10000 c% of the received packets dropped), each capped at its field's range; the sensor
+/// bits present and enabled, and healthy unless a failsafe holds the commands back.
+pub fn sys_status(errors_comm: u64, load_permille: u16, drop_rate_centi_percent: u16, healthy: bool) -> MavMessage {
     let sensors = MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_GYRO
         | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
         | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
@@ -47,10 +50,10 @@ pub fn sys_status(errors_comm: u64, drop_rate_permille: u16, healthy: bool) -> M
         onboard_control_sensors_present: sensors,
         onboard_control_sensors_enabled: sensors,
         onboard_control_sensors_health: if healthy { sensors } else { MavSysStatusSensor::empty() },
-        load: 0,
+        load: load_permille.min(1000),
         voltage_battery: u16::MAX,
         current_battery: -1,
-        drop_rate_comm: drop_rate_permille.min(10_000),
+        drop_rate_comm: drop_rate_centi_percent.min(10_000),
         errors_comm: errors_comm.min(u16::MAX as u64) as u16,
         battery_remaining: -1,
         ..Default::default()
@@ -68,24 +71,82 @@ pub fn command_ack_payload(command: u16, result: MavResult) -> [u8; 3] {
     [c[0], c[1], result as u8]
 }
 
+/// A COMMAND_ACK payload addressed to `to` (the MAVLink 2 target extension fields), so that
+/// routers deliver it only there.
+pub fn command_ack_to(command: u16, result: MavResult, to: (u8, u8)) -> [u8; 10] {
+    let c = command.to_le_bytes();
+    [c[0], c[1], result as u8, 0, 0, 0, 0, 0, to.0, to.1]
+}
+
 /// COMMAND_ACK's message id and CRC_EXTRA, for [`command_ack_payload`].
 pub fn command_ack_id() -> (u32, u8) {
     (77, <MavMessage as mavlink::Message>::extra_crc(77))
 }
 
-/// AUTOPILOT_VERSION: MAVLink 2, C-cast parameters, COMMAND_INT not claimed.
+/// AUTOPILOT_VERSION: MAVLink 2, C-cast parameters, COMMAND_INT not claimed (the companion's).
 pub fn autopilot_version(uid: u64) -> MavMessage {
+    autopilot_version_with(
+        uid,
+        MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MAVLINK2
+            | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST,
+    )
+}
+
+/// The vehicle's capabilities: MAVLink 2, the mission protocol with integer items for missions,
+/// the geofence and rally points, COMMAND_INT, C-cast parameters.
+pub fn vehicle_capabilities() -> MavProtocolCapability {
+    use MavProtocolCapability as C;
+    C::MAV_PROTOCOL_CAPABILITY_MAVLINK2
+        | C::MAV_PROTOCOL_CAPABILITY_MISSION_INT
+        | C::MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+        | C::MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+        | C::MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+        | C::MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST
+}
+
+/// AUTOPILOT_VERSION claiming `capabilities`.
+pub fn autopilot_version_with(uid: u64, capabilities: MavProtocolCapability) -> MavMessage {
     let v = env!("CARGO_PKG_VERSION").split('.').map(|x| x.parse::<u32>().unwrap_or(0)).collect::<Vec<_>>();
     let sw = (v.first().copied().unwrap_or(0) << 24)
         | (v.get(1).copied().unwrap_or(0) << 16)
         | (v.get(2).copied().unwrap_or(0) << 8)
         | 255; // FIRMWARE_VERSION_TYPE_OFFICIAL
     MavMessage::AUTOPILOT_VERSION(AUTOPILOT_VERSION_DATA {
-        capabilities: MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MAVLINK2
-            | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST,
+        capabilities,
         uid,
         flight_sw_version: sw,
         ..Default::default()
+    })
+}
+
+/// MAVLink FTP opcodes and errors used by [`ftp_nak`].
+pub mod ftp {
+    /// OpenFileRO.
+    pub const OPEN_FILE_RO: u8 = 4;
+    /// NAK.
+    pub const NAK: u8 = 129;
+    /// File not found.
+    pub const ERR_FILE_NOT_FOUND: u8 = 10;
+    /// Unknown command.
+    pub const ERR_UNKNOWN_COMMAND: u8 = 7;
+}
+
+/// The NAK to a MAVLink FTP request (FILE_TRANSFER_PROTOCOL payload `request`) from `to`: this
+/// component has no file system, so a client (MAVProxy fetching `@PARAM/param.pck`) falls back
+/// to the parameter protocol at once instead of timing out.
+pub fn ftp_nak(to: (u8, u8), request: &[u8]) -> MavMessage {
+    let mut req = [0u8; 12];
+    req[..request.len().min(12)].copy_from_slice(&request[..request.len().min(12)]);
+    let seq = u16::from_le_bytes([req[0], req[1]]).wrapping_add(1).to_le_bytes();
+    let error = if req[3] == ftp::OPEN_FILE_RO { ftp::ERR_FILE_NOT_FOUND } else { ftp::ERR_UNKNOWN_COMMAND };
+    let mut payload = [0u8; 251];
+    // seq, session, opcode, size, req_opcode, burst_complete, padding, offset (u32), data.
+    payload[..13].copy_from_slice(&[seq[0], seq[1], req[2], ftp::NAK, 1, req[3], 0, 0, 0, 0, 0, 0, error]);
+    MavMessage::FILE_TRANSFER_PROTOCOL(FILE_TRANSFER_PROTOCOL_DATA {
+        target_network: 0,
+        target_system: to.0,
+        target_component: to.1,
+        payload,
     })
 }
 

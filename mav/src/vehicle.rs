@@ -1,7 +1,10 @@
 //! The simulated vehicle on MAVLink (MAVLINK.md): the thin async shell around the pure
 //! `ccdrl_sitl::node::VehicleNode`. It owns the socket and the wall clock: it publishes the
-//! node's measured state, decodes HIL_ACTUATOR_CONTROLS for it, serves the SITL parameters and
-//! REQUEST_MESSAGE, and sends the node's STATUSTEXTs and the HEARTBEAT.
+//! node's measured state (the controller's stream, every control step), decodes
+//! HIL_ACTUATOR_CONTROLS for it, serves the SITL parameters, and sends the node's STATUSTEXTs
+//! and the HEARTBEAT. What a ground station needs besides (its stream set at PX4 rates, the
+//! mission protocol with the channels as a geofence, commands, the FTP NAK) is
+//! [`crate::vehicle_gcs`].
 //!
 //! Lockstep (default): the node steps exactly when the command for the current state's time
 //! stamp arrives; while waiting the shell republishes the current state every `resend`
@@ -28,6 +31,8 @@ use crate::link::{Link, PeerMode, RxFrame, StatsSnapshot, MAX_DATAGRAM};
 use crate::messages::{self, statustext, FLIGHT_OVER};
 use crate::params::{ParamDef, ParamReply, ParamTable};
 use crate::telemetry;
+pub use crate::vehicle_gcs::FenceCheck;
+use crate::vehicle_gcs::{Act, GcsSide};
 
 /// MAVLink identity of the vehicle.
 pub const VEHICLE_ID: (u8, u8) = (1, 1);
@@ -82,6 +87,10 @@ pub struct SitlConfig {
     pub max_gap: Duration,
     /// Where the companion is (None: reply to whoever sends).
     pub companion: Option<SocketAddr>,
+    /// The local frame's geodetic origin (the mission's `home`).
+    pub home: ccdrl_sitl::mission::Home,
+    /// A check of uploaded fences beyond the vehicle's own (the companion's scheduler).
+    pub fence_check: Option<FenceCheck>,
 }
 
 impl SitlConfig {
@@ -97,6 +106,8 @@ impl SitlConfig {
             rt_period: Duration::from_millis(10),
             max_gap: Duration::from_millis(100),
             companion: None,
+            home: mission.home,
+            fence_check: None,
         }
     }
 }
@@ -126,6 +137,7 @@ struct Shell {
     cfg: SitlConfig,
     link: Arc<Link>,
     node: VehicleNode,
+    gcs: GcsSide,
     params: ParamTable,
     epoch: Instant,
     last_pub: Instant,
@@ -146,7 +158,8 @@ pub async fn run_sitl(cfg: SitlConfig, sock: UdpSocket, shutdown: impl Future<Ou
     }
     let node = VehicleNode::new(cfg.node, cfg.stepper.clone(), sensor);
     let now = Instant::now();
-    let mut s = Shell { cfg, link, node, params, epoch: now, last_pub: now - Duration::from_secs(10) };
+    let gcs = GcsSide::new(cfg.home, cfg.fence_check.clone(), &node, 0.0);
+    let mut s = Shell { cfg, link, node, gcs, params, epoch: now, last_pub: now - Duration::from_secs(10) };
     s.run(shutdown).await;
     let (rejected_commands, failsafes) = s.node.counters();
     let (report, final_state, steps) = (s.node.report(), s.node.vehicle().state, s.node.steps());
@@ -193,11 +206,15 @@ impl Shell {
                         last_hb = now;
                         self.housekeeping().await;
                     }
+                    let acts = self.gcs.tick(self.secs(now));
+                    self.act(acts).await;
                     if lockstep {
                         let outs = self.node.on_lockstep_watch(self.secs(now));
                         self.carry_out(outs).await;
                         if now.duration_since(self.last_pub) >= self.cfg.resend {
                             self.publish().await;
+                        } else {
+                            self.emit_gcs().await;
                         }
                     } else {
                         let gap = now.duration_since(last_phys);
@@ -249,10 +266,6 @@ impl Shell {
 
     async fn housekeeping(&mut self) {
         self.heartbeat().await;
-        let st = self.link.stats.snapshot();
-        let (rejected, _) = self.node.counters();
-        let healthy = !self.node.report().end.is_crash();
-        self.link.send(&messages::sys_status(st.bad_datagrams + rejected, 0, healthy)).await;
     }
 
     async fn publish(&mut self) {
@@ -263,6 +276,33 @@ impl Shell {
         self.link.send(&telemetry::local_position(&w)).await;
         self.link.send(&telemetry::attitude(&w)).await;
         self.link.send(&telemetry::odometry(&w)).await;
+        // Then the ground station's messages that fell due (after the controller's state).
+        self.emit_gcs().await;
+    }
+
+    async fn emit_gcs(&mut self) {
+        let errors = self.link.stats.snapshot().bad_datagrams + self.node.counters().0;
+        let now = self.secs(Instant::now());
+        for m in self.gcs.emit(&self.node, now, errors) {
+            self.link.send(&m).await;
+        }
+    }
+
+    async fn act(&mut self, acts: Vec<Act>) {
+        for a in acts {
+            match a {
+                Act::Msg(m) => {
+                    self.link.send(&m).await;
+                }
+                Act::Raw(id, crc, p) => {
+                    self.link.send_payload(id, crc, &p).await;
+                }
+                Act::Say(sev, text) => {
+                    tracing::info!(target: "sitl", "{text}");
+                    self.link.send(&statustext(sev, &text)).await;
+                }
+            }
+        }
     }
 
     async fn on_frame(&mut self, f: RxFrame) {
@@ -274,14 +314,6 @@ impl Shell {
                 let now = self.secs(Instant::now());
                 let outs = self.node.on_controls(armed, c.time_usec, cmd, now);
                 self.carry_out(outs).await;
-            }
-            MavMessage::COMMAND_LONG(c) if c.target_component == VEHICLE_ID.1 && c.target_system == VEHICLE_ID.0 => {
-                let ok = c.command == MavCmd::MAV_CMD_REQUEST_MESSAGE && c.param1 == 148.0;
-                if ok {
-                    self.link.send(&messages::autopilot_version(0x5349_544c)).await;
-                }
-                let r = if ok { MavResult::MAV_RESULT_ACCEPTED } else { MavResult::MAV_RESULT_UNSUPPORTED };
-                self.link.send(&messages::command_ack(c.command, r)).await;
             }
             m @ (MavMessage::PARAM_REQUEST_LIST(_) | MavMessage::PARAM_REQUEST_READ(_) | MavMessage::PARAM_SET(_)) => {
                 match self.params.handle(m, VEHICLE_ID) {
@@ -305,7 +337,11 @@ impl Shell {
                     }
                 }
             }
-            _ => {}
+            _ => {
+                let now = self.secs(Instant::now());
+                let acts = self.gcs.on_frame(&f, &mut self.node, now);
+                self.act(acts).await;
+            }
         }
     }
 }

@@ -175,6 +175,41 @@ impl ArmPlan {
     }
 }
 
+/// The geodetic position of the local frame's origin (ENU (0, 0, 0)): where a ground station
+/// draws the vehicle (GLOBAL_POSITION_INT, GPS_RAW_INT) and its home (HOME_POSITION), and how
+/// the channels map to a geofence in lat/lon. TOML: `home = { lat = .., lon = .., alt = .. }`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Home {
+    /// Latitude, degrees (WGS-84), in [-89, 89].
+    pub lat: f64,
+    /// Longitude, degrees, in [-180, 180].
+    pub lon: f64,
+    /// Altitude above mean sea level, m, in [-500, 9000].
+    pub alt: f64,
+}
+
+impl Default for Home {
+    /// PX4 SITL's default home (Zurich, 488 m AMSL).
+    fn default() -> Self {
+        Home { lat: 47.397742, lon: 8.545594, alt: 488.0 }
+    }
+}
+
+impl Home {
+    /// Checks the ranges; the error names the field.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        for (k, v, lo, hi) in
+            [("lat", self.lat, -89.0, 89.0), ("lon", self.lon, -180.0, 180.0), ("alt", self.alt, -500.0, 9000.0)]
+        {
+            if !(v.is_finite() && (lo..=hi).contains(&v)) {
+                return Err((k.into(), format!("must be in [{lo}, {hi}], got {v}")));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// A mission: what to fly, for how long, through which channels, with which arm plan.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -184,6 +219,9 @@ pub struct Mission {
     pub description: String,
     /// Flight time, s (the paper: 20).
     pub duration: f64,
+    /// The local frame's geodetic origin (default: PX4 SITL's home).
+    #[serde(default)]
+    pub home: Home,
     #[serde(default)]
     pub reference: Reference,
     #[serde(default)]
@@ -212,6 +250,7 @@ impl Mission {
             ));
         }
         self.reference.validate().map_err(|r| ConfigError::invalid(file, "reference", r))?;
+        self.home.validate().map_err(|(k, r)| ConfigError::invalid(file, format!("home.{k}"), r))?;
         for (i, c) in self.channels.iter().enumerate() {
             c.validate().map_err(|(k, r)| ConfigError::invalid(file, format!("channels[{i}].{k}"), r))?;
         }
@@ -226,5 +265,35 @@ impl Mission {
     /// Number of control steps in the mission.
     pub fn steps(&self, p: &VehicleParams) -> usize {
         (self.duration / p.control_dt).round() as usize
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const BASE: &str = "name = \"m\"\nduration = 5.0\n";
+
+    fn parse(extra: &str) -> Result<Mission, ConfigError> {
+        let m: Mission =
+            toml::from_str(&format!("{BASE}{extra}\n[arms]\nkind = \"fixed\"\nlengths = [0.15, 0.15, 0.15, 0.15]\n"))
+                .map_err(|e| ConfigError::Parse { file: "m.toml".into(), message: e.to_string() })?;
+        m.validate(Path::new("m.toml"), &VehicleParams::paper())?;
+        Ok(m)
+    }
+
+    #[test]
+    fn a_mission_without_a_home_gets_the_default_and_a_given_one_is_kept() {
+        assert_eq!(parse("").unwrap().home, Home::default());
+        let m = parse("home = { lat = -33.9, lon = 151.2, alt = 20.0 }").unwrap();
+        assert_eq!(m.home, Home { lat: -33.9, lon: 151.2, alt: 20.0 });
+    }
+
+    #[test]
+    fn an_out_of_range_or_incomplete_home_is_an_error_naming_the_field() {
+        let e = parse("home = { lat = 95.0, lon = 0.0, alt = 0.0 }").unwrap_err().to_string();
+        assert!(e.contains("home.lat"), "{e}");
+        let e = parse("home = { lat = 1.0, lon = 0.0 }").unwrap_err().to_string();
+        assert!(e.contains("alt"), "{e}");
     }
 }

@@ -129,6 +129,18 @@ impl Stepper {
         &self.course
     }
 
+    /// Replaces the channels before the first step (a geofence upload to the vehicle): the same
+    /// stepper as built with `world` from the start. False (and nothing changed) once it stepped.
+    pub fn set_world(&mut self, world: World) -> bool {
+        if self.k > 0 {
+            return false;
+        }
+        let mut course = self.course.clone();
+        course.world = world;
+        *self = Stepper::new(self.vehicle.clone(), course, self.wind.clone());
+        true
+    }
+
     /// How the flight stands.
     pub fn end(&self) -> FlightEnd {
         self.rec.ending()
@@ -165,7 +177,7 @@ impl Stepper {
     pub fn advance(&mut self, cmd: &Command, dt: f64) -> (Vec<Event>, Vec<StepOut>) {
         let mut events = Vec::new();
         let mut scored = Vec::new();
-        if !(dt > 0.0) {
+        if dt.is_nan() || dt <= 0.0 {
             return (events, scored);
         }
         let p = self.vehicle.params;

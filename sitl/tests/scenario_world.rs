@@ -68,6 +68,7 @@ fn pid_flight(sc: &Scenario, secs: f64) -> (FlightReport, State) {
         name: "t".into(),
         description: String::new(),
         duration: secs,
+        home: Default::default(),
         reference: Reference::figure8(),
         channels: vec![],
         arms: ArmPlan::Fixed { lengths: [0.15; 4] },
@@ -161,7 +162,7 @@ fn sensor_noise_has_the_stated_mean_and_sigma() {
     let mut s = Sensor::new(spec, 11);
     let v = Vehicle::new(VehicleParams::paper(), State::at_rest(Vector3::new(1.0, 2.0, 3.0)), [0.15; 4]);
     let n = 10_000;
-    let mut cols: Vec<Vec<f64>> = vec![Vec::with_capacity(n); 12];
+    let mut cols: Vec<Vec<f64>> = (0..12).map(|_| Vec::with_capacity(n)).collect();
     for k in 0..n {
         let m = s.measure(&v, k as f64 * 0.1);
         let d = [m.state.p - v.state.p, m.state.v - v.state.v, (v.state.q.inverse() * m.state.q).scaled_axis(), m.state.w - v.state.w];

@@ -12,6 +12,7 @@
 //! (a non-finite or out-of-range output, withheld and reported); Land descends at
 //! [`LAND_RATE`] until the vehicle reports the flight over (touchdown).
 mod arms;
+pub mod fence;
 pub mod monitor;
 mod tick;
 
@@ -151,6 +152,8 @@ pub struct Autopilot {
     report: ControlReport,
     out: Vec<Out>,
     custom: Option<Box<dyn ccdrl_sitl::Controller>>,
+    /// New channels and their arm plan, flown from the next mission start ([`fence`]).
+    replanned: Option<Box<(Mission, ArmPlan)>>,
 }
 
 impl Autopilot {
@@ -168,6 +171,7 @@ impl Autopilot {
             report: ControlReport::default(),
             out: Vec::new(),
             custom: None,
+            replanned: None,
         }
     }
 
@@ -384,6 +388,7 @@ impl Autopilot {
         if self.mode == FlightMode::Mission {
             return Err("the mission is already running".into());
         }
+        self.apply_replanned();
         let kind = if tun.force_pid { "pid".to_string() } else { self.setup.controller.clone() };
         let mut opts = self.setup.controller_opts.clone();
         if let Some(b) = tun.blend_method() {

@@ -39,13 +39,17 @@ pub struct Args {
     /// mavlink: blend method of `ccdrl`.
     #[arg(long)]
     pub blend: Option<crate::weights::BlendMethod>,
+    /// train: the PPO config (relative to the current directory by default).
+    #[arg(long, default_value = "config/ppo.toml")]
+    pub config: std::path::PathBuf,
+    /// The vehicle of `sim`, `tick`, `train` and `mavlink` (`weights` works on normalised lengths).
     #[command(flatten)]
     pub vehicle: super::common::VehicleArgs,
 }
 
 pub fn run(a: Args) -> Result<()> {
     match a.what.as_str() {
-        "sim" => bench_sim(a.steps, a.batch),
+        "sim" => bench_sim(&a.vehicle.load()?, a.steps, a.batch),
         "mavlink" => {
             let params = a.vehicle.load()?;
             let mission = crate::missions::load_mission(&a.mission, &params)?;
@@ -59,15 +63,15 @@ pub fn run(a: Args) -> Result<()> {
             super::bench_mavlink::run(&s, a.runs)
         }
         "weights" => bench_weights(a.n.unwrap_or(20_000)),
-        "tick" => super::bench_tick::run(&a.policies, a.n.unwrap_or(20_000)),
-        "train" => super::bench_tick::train(a.n.unwrap_or(60)),
+        "tick" => super::bench_tick::run(&a.policies, &a.vehicle.load()?, a.n.unwrap_or(20_000)),
+        "train" => super::bench_tick::train(&a.config, &a.vehicle.load()?, a.n.unwrap_or(60)),
         other => bail!("unknown benchmark `{other}`; known: sim, weights, tick, train, mavlink"),
     }
 }
 
 /// Steps/s of one environment on this thread and of a batch on all rayon threads.
-pub fn bench_sim(steps: usize, batch: usize) -> Result<()> {
-    let p = VehicleParams::paper();
+pub fn bench_sim(p: &VehicleParams, steps: usize, batch: usize) -> Result<()> {
+    let p = *p;
     let cfg = EnvConfig { start: StartDist::default_random(), ..EnvConfig::for_mode(p, 6) };
     // Hover speeds with a small deterministic wobble: episodes run to the time limit.
     let hover = hover_speeds(&p, &cfg.arms).map(|n| n / p.n_max);
@@ -112,10 +116,22 @@ pub fn bench_sim(steps: usize, batch: usize) -> Result<()> {
 /// Every blend method's time per solve on the same seeded points, in one run.
 pub fn bench_weights(n: usize) -> Result<()> {
     anyhow::ensure!(n > 0, "--n must be at least 1");
-    println!("time per weights solve, {n} seeded random l in [l_min, l_max]^4 (one solve per timing)");
-    println!("{:<12} {:>12} {:>12} {:>12}", "method", "median (us)", "p90 (us)", "max (us)");
+    println!("time per weights solve, {n} seeded random l in [l_min, l_max]^4");
+    println!("{:<12} {:>12} {:>12} {:>12} {:>7}", "method", "median (us)", "p90 (us)", "max (us)", "batch");
     for f in crate::weights::bench::run(n) {
-        println!("{:<12} {:>12.3} {:>12.3} {:>12.1}", f.method.name(), f.median_us, f.p90_us, f.max_us);
+        println!("{:<12} {:>12.3} {:>12.3} {:>12.3} {:>7}", f.method.name(), f.median_us, f.p90_us, f.max_us, f.batch);
     }
+    println!("{}", batch_note());
     Ok(())
+}
+
+/// How to read the `batch` column of the weights timings.
+pub fn batch_note() -> String {
+    format!(
+        "batch: solves per timing sample. A method faster than {} us per solve is timed that many consecutive \
+         solves per sample, each sample divided by it, so that reading the clock (tens of ns) does not dominate \
+         sub-0.1 us solves; its max is then the slowest batch's mean, not the slowest single solve. Batch 1 = \
+         one solve per sample. Per-call figures: `cargo bench --bench weights` (criterion).",
+        crate::weights::bench::MIN_SAMPLE_US
+    )
 }

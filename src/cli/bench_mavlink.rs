@@ -3,9 +3,10 @@
 //!
 //! Latency: this process plays a lockstep vehicle on its own thread (blocking std socket, the
 //! bundled physics between steps). Per control step it sends ACTUATOR_OUTPUT_STATUS,
-//! LOCAL_POSITION_NED and ATTITUDE_QUATERNION, then ODOMETRY (which completes the state), and
-//! times from just before the ODOMETRY datagram is sent until the HIL_ACTUATOR_CONTROLS for that
-//! step is received. The first sample of each run (it includes building the controller) is
+//! LOCAL_POSITION_NED and ATTITUDE_QUATERNION, then ODOMETRY (which completes the state), then
+//! the ground-station messages that fell due (the bundled SITL's set at PX4 rates), and times from
+//! just before the ODOMETRY datagram is sent until the HIL_ACTUATOR_CONTROLS for that step is
+//! received. The first sample of each run (it includes building the controller) is
 //! left out. Real-time factor: the mission flown by the bundled SITL, the service and a ground
 //! station (as `ccdrl demo`), sim seconds over wall seconds from MISSION_START to "mission
 //! complete".
@@ -129,6 +130,8 @@ fn fake_vehicle(sock: &StdUdp, svc: SocketAddr, p: &VehicleParams, m: &Mission, 
     };
     let mut buf = [0u8; 2048];
     let mut out = Vec::with_capacity(m.steps(p) + 1);
+    let mut gcs_set = ccdrl_mav::streams::StreamSet::new(&ccdrl_mav::streams::VEHICLE_GCS_SET);
+    let (origin, mut due) = (ccdrl_mav::geo::Origin::new(m.home), Vec::new());
     for k in 0..=m.steps(p) {
         let v = &st.vehicle;
         let w = wire::encode_state(&Measurement { t: st.t(), state: v.state, arms: v.arms, rotors: v.rotors });
@@ -137,6 +140,11 @@ fn fake_vehicle(sock: &StdUdp, svc: SocketAddr, p: &VehicleParams, m: &Mission, 
         send(&telemetry::attitude(&w))?;
         let t0 = Instant::now();
         send(&telemetry::odometry(&w))?;
+        due.clear();
+        gcs_set.due(w.time_usec, &mut due);
+        for &(id, at) in &due {
+            send(&ccdrl_mav::gcs_telemetry::by_id(id, &w, &origin, at, p.n_max))?;
+        }
         let c = loop {
             let n = match sock.recv_from(&mut buf) {
                 Ok((n, _)) => n,

@@ -19,9 +19,9 @@ use std::time::Instant;
 /// Times one cc-DRL tick (weights of new arm lengths, every nonzero-weight policy, blend) for
 /// each blend method. Every tick gets fresh arm lengths, so the weights are always re-solved
 /// (the worst case; in flight Algorithm 3 reuses them while the arms are still).
-pub fn run(policies: &Path, n: usize) -> Result<()> {
+pub fn run(policies: &Path, p: &VehicleParams, n: usize) -> Result<()> {
     anyhow::ensure!(n > 0, "--n must be at least 1");
-    let p = VehicleParams::paper();
+    let p = *p;
     let reference = Reference::figure8();
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     let inputs: Vec<(Measurement, f64)> = (0..n)
@@ -59,12 +59,14 @@ pub fn run(policies: &Path, n: usize) -> Result<()> {
     Ok(())
 }
 
-/// End-to-end PPO throughput with the shipped config (Table III sizes: 2048 steps per update,
-/// K = 10 epochs, minibatch 256): `updates` updates of mode 1 from scratch on the rayon pool.
-pub fn train(updates: usize) -> Result<()> {
+/// End-to-end PPO throughput with the PPO config `config` (the shipped one has Table III sizes:
+/// 2048 steps per update, K = 10 epochs, minibatch 256): `updates` updates of mode 1 of vehicle
+/// `p` from scratch on the rayon pool.
+pub fn train(config: &Path, p: &VehicleParams, updates: usize) -> Result<()> {
+    use anyhow::Context;
     anyhow::ensure!(updates > 0, "--n must be at least 1");
-    let cfg = PpoConfig::load(Path::new("config/ppo.toml"))?;
-    let p = VehicleParams::paper();
+    let cfg = PpoConfig::load(config).with_context(|| format!("loading PPO config {} (--config)", config.display()))?;
+    let p = *p;
     let env_cfg = EnvConfig::for_mode(p, 1);
     let venv = SitlVecEnv::new(env_cfg, cfg.n_envs, cfg.n_random_envs(), 1);
     let hover = hover_speeds(&p, &env_cfg.arms).map(|x| x / p.n_max);

@@ -4,7 +4,8 @@ use std::path::PathBuf;
 /// Which vehicle profile to use.
 #[derive(clap::Args, Debug, Clone)]
 pub struct VehicleArgs {
-    /// Vehicle profiles file.
+    /// Vehicle profiles file (the default is relative to the current directory: the repository
+    /// root).
     #[arg(long, default_value = "config/vehicle.toml")]
     pub vehicle: PathBuf,
     /// Profile name (default: the file's `default`).
@@ -14,8 +15,14 @@ pub struct VehicleArgs {
 
 impl VehicleArgs {
     /// Loads the selected profile.
+    ///
+    /// # Errors
+    /// The file is missing or bad, or has no such profile; the message names the file and says
+    /// which option sets it.
     pub fn load(&self) -> anyhow::Result<ccdrl_sitl::VehicleParams> {
+        use anyhow::Context;
         crate::missions::load_vehicle(&self.vehicle, self.profile.as_deref())
+            .with_context(|| format!("vehicle profiles {} (--vehicle, --profile)", self.vehicle.display()))
     }
 }
 

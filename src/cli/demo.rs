@@ -2,8 +2,14 @@
 //! loopback, starts the mission over MAVLink as a ground station would (MAV_CMD_MISSION_START),
 //! prints the mission's STATUSTEXTs and the flight metrics, and leaves the CSV logs, the .tlog
 //! and SVG plots in the output folder.
+//!
+//! The companion's ground-station traffic is also copied to `--gcs` (127.0.0.1:14550, where
+//! QGroundControl and MAVProxy listen), and what comes back from there goes to the companion,
+//! so a ground station opened first sees the flight and can talk to both components.
+//! `--realtime` flies at wall-clock speed, for watching.
 use std::net::SocketAddr;
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::{bail, Context, Result};
@@ -20,8 +26,8 @@ use tokio::net::UdpSocket;
 
 use super::common::VehicleArgs;
 use crate::flight::{write_csv, LogRow};
-use ccdrl_sitl::scenario::Scenario;
 use crate::service::{run_service, ServicePlan, ServiceReport};
+use ccdrl_sitl::scenario::Scenario;
 
 /// The paper's narrow-channel mission, the demo's default.
 pub const DEFAULT_MISSION: &str = "config/missions/paper_asym.toml";
@@ -42,6 +48,12 @@ pub struct Args {
     /// Scenario file for the simulated vehicle (plant, sensor, wind, initial condition).
     #[arg(long)]
     pub scenario: Option<PathBuf>,
+    /// Also stream to a ground station here (QGroundControl / MAVProxy listen on 14550).
+    #[arg(long, default_value = "127.0.0.1:14550")]
+    pub gcs: SocketAddr,
+    /// Do not stream to `--gcs`.
+    #[arg(long)]
+    pub no_gcs: bool,
     #[command(flatten)]
     pub vehicle: VehicleArgs,
 }
@@ -84,14 +96,44 @@ pub struct MavFlown {
 /// # Errors
 /// A socket cannot be bound, the service fails, or the mission does not complete in time.
 pub async fn fly_over_mavlink(f: &MavFlight) -> Result<MavFlown> {
+    fly_over_mavlink_with(f, None).await
+}
+
+/// [`fly_over_mavlink`], also relaying the companion's ground-station link to and from the
+/// ground station at `external` (see the module docs).
+///
+/// # Errors
+/// As [`fly_over_mavlink`].
+pub async fn fly_over_mavlink_with(f: &MavFlight, external: Option<SocketAddr>) -> Result<MavFlown> {
     let sitl_sock = UdpSocket::bind("127.0.0.1:0").await?;
     let sitl_addr = sitl_sock.local_addr()?;
-    let gcs = UdpSocket::bind("127.0.0.1:0").await?;
+    let gcs = Arc::new(UdpSocket::bind("127.0.0.1:0").await?);
     let v = UdpSocket::bind("127.0.0.1:0").await?;
     let g = UdpSocket::bind("127.0.0.1:0").await?;
     let svc_gcs = g.local_addr()?;
+    let relay = match external {
+        Some(to) => Some((Arc::new(UdpSocket::bind("127.0.0.1:0").await?), to)),
+        None => None,
+    };
+    // The external ground station's datagrams go to the companion from our own socket.
+    let back = relay.as_ref().map(|(ext, _)| {
+        let (ext, gcs) = (ext.clone(), gcs.clone());
+        tokio::spawn(async move {
+            let mut buf = [0u8; 2048];
+            loop {
+                match ext.recv_from(&mut buf).await {
+                    Ok((n, _)) => {
+                        let _ = gcs.send_to(&buf[..n], svc_gcs).await;
+                    }
+                    // ICMP port unreachable while nothing listens there.
+                    Err(_) => tokio::time::sleep(Duration::from_millis(50)).await,
+                }
+            }
+        })
+    });
 
     let mut sc = SitlConfig::new(&f.mission, &f.params, &f.scenario);
+    sc.fence_check = Some(crate::autopilot::fence::vehicle_check(&f.mission, &f.params));
     sc.node.lockstep = !f.realtime;
     let (stop_sim, sim_rx) = tokio::sync::oneshot::channel::<()>();
     let sim = tokio::spawn(run_sitl(sc, sitl_sock, async {
@@ -118,7 +160,14 @@ pub async fn fly_over_mavlink(f: &MavFlight) -> Result<MavFlown> {
         );
     }
     let limit = Duration::from_secs_f64(f.mission.duration + 30.0);
-    let done = ground_station(&gcs, svc_gcs, limit, f.verbose).await;
+    let done = ground_station(&gcs, svc_gcs, relay.as_ref(), limit, f.verbose).await;
+    if let Some(r) = &relay {
+        // The last words of the flight (the companion's "mission complete") reach it too.
+        drain(&gcs, r, Duration::from_millis(500)).await;
+    }
+    if let Some(b) = back {
+        b.abort();
+    }
     let _ = stop_svc.send(());
     let _ = stop_sim.send(());
     let svc = svc.await?.context("companion service")?;
@@ -147,7 +196,11 @@ pub fn run(a: Args) -> Result<()> {
         verbose: true,
     };
     let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
-    let MavFlown { sim, svc, wall } = rt.block_on(fly_over_mavlink(&flight))?;
+    let external = (!a.no_gcs).then_some(a.gcs);
+    if let Some(to) = external {
+        eprintln!("demo: streaming to a ground station at {to} (QGroundControl, MAVProxy)");
+    }
+    let MavFlown { sim, svc, wall } = rt.block_on(fly_over_mavlink_with(&flight, external))?;
 
     let rows = truth_rows(&mission, &sim);
     let stem = mission.name.clone();
@@ -182,7 +235,13 @@ pub fn run(a: Args) -> Result<()> {
 /// A minimal ground station: waits for the companion, starts the mission, prints STATUSTEXTs
 /// until the flight is over ("mission complete" or "motors off" from the companion, "flight
 /// over" or "crash" from the vehicle); returns the wall time from the accepted MISSION_START.
-async fn ground_station(sock: &UdpSocket, companion: SocketAddr, limit: Duration, verbose: bool) -> Result<Duration> {
+async fn ground_station(
+    sock: &UdpSocket,
+    companion: SocketAddr,
+    relay: Option<&(Arc<UdpSocket>, SocketAddr)>,
+    limit: Duration,
+    verbose: bool,
+) -> Result<Duration> {
     let end = tokio::time::Instant::now() + limit;
     let mut buf = [0u8; 2048];
     let mut started = false;
@@ -193,12 +252,17 @@ async fn ground_station(sock: &UdpSocket, companion: SocketAddr, limit: Duration
             bail!("the mission did not complete within {:.0}s", limit.as_secs_f64());
         };
         let (n, _) = r?;
+        if let Some((ext, to)) = relay {
+            let _ = ext.send_to(&buf[..n], to).await;
+        }
         let mut texts = Vec::new();
         let mut have_state = false;
         let mut accepted = false;
         codec::decode_datagram(&buf[..n], None, |f| match f.msg {
             Ok(MavMessage::STATUSTEXT(s)) => texts.push((f.header.component_id, text_of(&s))),
-            Ok(MavMessage::ODOMETRY(_)) => have_state = true,
+            Ok(MavMessage::ODOMETRY(_) | MavMessage::ATTITUDE_QUATERNION(_) | MavMessage::LOCAL_POSITION_NED(_)) => {
+                have_state = true
+            }
             Ok(MavMessage::COMMAND_ACK(a)) if a.command == MavCmd::MAV_CMD_MISSION_START => {
                 accepted = a.result == MavResult::MAV_RESULT_ACCEPTED;
             }
@@ -234,6 +298,15 @@ async fn ground_station(sock: &UdpSocket, companion: SocketAddr, limit: Duration
             sock.send_to(f.as_slice(), companion).await?;
             start_sent = Some(tokio::time::Instant::now());
         }
+    }
+}
+
+/// Relays what the companion still sends for `wait`.
+async fn drain(sock: &UdpSocket, (ext, to): &(Arc<UdpSocket>, SocketAddr), wait: Duration) {
+    let end = tokio::time::Instant::now() + wait;
+    let mut buf = [0u8; 2048];
+    while let Ok(Ok((n, _))) = tokio::time::timeout_at(end, sock.recv_from(&mut buf)).await {
+        let _ = ext.send_to(&buf[..n], to).await;
     }
 }
 

@@ -1,10 +1,10 @@
-//! `ccdrl eval --policy FILE`: deterministic nominal reward, seeded random starts (crashes,
-//! mean/min reward) and the flight metrics of the nominal flight, with the PID baseline.
+//! `ccdrl eval --policy FILE [--vehicle FILE] [--profile NAME]`: deterministic nominal reward,
+//! seeded random starts (crashes, mean/min reward) and the flight metrics of the nominal flight,
+//! with the PID baseline, on the vehicle profile the policy was trained for.
 use crate::policy::controller::Policy;
 use crate::ppo::eval::{fly, nominal_reward, random_starts};
 use crate::ppo::run::EVAL_SEED;
 use crate::sitl::env::EnvConfig;
-use crate::sitl::VehicleParams;
 use anyhow::Context;
 use std::path::PathBuf;
 
@@ -22,12 +22,27 @@ pub struct Args {
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub vehicle: super::common::VehicleArgs,
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let mut pol = Policy::load(&a.policy).with_context(|| format!("loading {}", a.policy.display()))?;
-    let params = VehicleParams::paper();
+    let mut pol =
+        Policy::load(&a.policy).with_context(|| format!("loading policy {} (--policy)", a.policy.display()))?;
+    let params = a.vehicle.load()?;
     let mode = pol.meta.mode;
+    anyhow::ensure!(
+        (pol.meta.n_max - params.n_max).abs() <= 1e-9 * params.n_max
+            && pol.meta.arms.iter().all(|l| (params.l_min - 1e-9..=params.l_max + 1e-9).contains(l)),
+        "policy {} (n_max {} rad/s, arms {:?} m) does not fit the vehicle of {} (n_max {} rad/s, arms {}..{} m)",
+        a.policy.display(),
+        pol.meta.n_max,
+        pol.meta.arms,
+        a.vehicle.vehicle.display(),
+        params.n_max,
+        params.l_min,
+        params.l_max
+    );
     let mut cfg = EnvConfig::for_mode(params, mode);
     cfg.arms = pol.meta.arms;
     let nominal = nominal_reward(&cfg, |o| pol.mean_action(o));

@@ -48,6 +48,21 @@ pub fn run(a: Args) -> Result<()> {
             cfg.gcs.address,
             if plan.signing.is_some() { " (signed)" } else { "" }
         );
+        let start = if plan.flight.autostart {
+            "autostart: the mission starts as soon as the vehicle's state arrives".to_string()
+        } else {
+            format!(
+                "waiting for MAV_CMD_MISSION_START (to 1/191, or to the vehicle 1/1) from the ground station at {}",
+                cfg.gcs.address
+            )
+        };
+        eprintln!(
+            "ccdrl serve: mission {} ({:.0} s, {} channels) with {}; {start}",
+            plan.flight.mission.name,
+            plan.flight.mission.duration,
+            plan.flight.mission.channels.len(),
+            plan.flight.controller
+        );
         let r = run_service(plan, v, g, shutdown_signal()).await.context("running the service")?;
         anyhow::Ok(r)
     })?;

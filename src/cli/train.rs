@@ -1,5 +1,6 @@
 //! `ccdrl train`: PPO training of one mode (`--mode K`) or all 16 (`--all`), with progress bars,
 //! reward curves (CSV + PNG), checkpoints (`--resume`) and neighbour warm starts.
+use super::common::VehicleArgs;
 use crate::policy::file::PolicyFile;
 use crate::ppo::config::PpoConfig;
 use crate::ppo::curve::{plot_png, read_csv};
@@ -29,7 +30,7 @@ pub struct Args {
     /// Training seed (mode k uses seed + k).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// PPO config file.
+    /// PPO config file (the default is relative to the current directory: the repository root).
     #[arg(long, default_value = "config/ppo.toml")]
     pub config: PathBuf,
     /// Output directory for policy files (curves/ and checkpoints/ inside).
@@ -60,6 +61,8 @@ pub struct Args {
     /// Only these modes with `--all` (comma separated), e.g. to finish a partial run.
     #[arg(long, value_delimiter = ',')]
     pub only: Vec<usize>,
+    #[command(flatten)]
+    pub vehicle: VehicleArgs,
 }
 
 /// `git describe --always --dirty` of the working directory, or the package version.
@@ -122,12 +125,16 @@ fn summary_line(r: &ModeResult, params: VehicleParams) -> String {
 const HEADER: &str = "| mode | arms L1 L2 L3 L4 (m) | nominal reward | crashes (20 random starts) | min random-start reward | PID reward | init | steps | seconds |\n|---|---|---|---|---|---|---|---|---|";
 
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let mut cfg = PpoConfig::load(&a.config).with_context(|| format!("loading {}", a.config.display()))?;
+    if a.plot_only {
+        return plot_all(&a.out);
+    }
+    let mut cfg =
+        PpoConfig::load(&a.config).with_context(|| format!("loading PPO config {} (--config)", a.config.display()))?;
     if let Some(lr) = a.warm_lr {
         anyhow::ensure!(lr.is_finite() && lr > 0.0, "--warm-lr must be a positive number, got {lr}");
         cfg.warm_start.lr = lr;
     }
-    let params = VehicleParams::paper();
+    let params = a.vehicle.load()?;
     let rev = source_revision();
     let mp = MultiProgress::new();
     let t0 = std::time::Instant::now();
@@ -160,9 +167,6 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     }
     if let Some(k) = modes.iter().find(|k| !(1..=16).contains(*k)) {
         bail!("--only: mode {k} is not in 1..=16");
-    }
-    if a.plot_only {
-        return plot_all(&a.out);
     }
     let results = train_all(&a, &cfg, params, &rev, &modes, &mp)?;
     let mut lines = vec![HEADER.to_string()];

@@ -35,12 +35,13 @@ fn run_bench(n: usize, json: bool) -> anyhow::Result<()> {
         return Ok(());
     }
     println!(
-        "{:<12} {:>12} {:>12} {:>12}  ({n} seeded points, one solve each)",
-        "method", "median µs", "p90 µs", "max µs"
+        "{:<12} {:>12} {:>12} {:>12} {:>7}  ({n} seeded points)",
+        "method", "median µs", "p90 µs", "max µs", "batch"
     );
     for f in figs {
-        println!("{:<12} {:>12.3} {:>12.3} {:>12.3}", f.method.name(), f.median_us, f.p90_us, f.max_us);
+        println!("{:<12} {:>12.3} {:>12.3} {:>12.3} {:>7}", f.method.name(), f.median_us, f.p90_us, f.max_us, f.batch);
     }
+    println!("{}", super::bench::batch_note());
     Ok(())
 }
 

@@ -342,6 +342,17 @@ mod tests {
     }
 
     #[test]
+    fn the_shipped_config_flies_cc_drl_through_the_papers_channels() {
+        let file = Path::new("config/service.toml");
+        let c = ServiceConfig::load(file).unwrap();
+        assert!(c.mission.ends_with("missions/paper_asym.toml"), "{:?}", c.mission);
+        assert_eq!((c.controller.kind.as_str(), c.autostart), ("ccdrl", false));
+        let plan = super::super::ServicePlan::from_config(&c, file).unwrap();
+        assert_eq!(plan.flight.mission.channels.len(), 2);
+        assert!(matches!(plan.flight.plan, ccdrl_sitl::mission::ArmPlan::Timeline { .. }), "planned");
+    }
+
+    #[test]
     fn a_bad_address_is_an_error_naming_the_key() {
         let e = parse("mission = \"m.toml\"\n[sim]\naddress = \"localhost\"").unwrap_err().to_string();
         assert!(e.contains("address"), "{e}");

@@ -13,8 +13,8 @@ use ccdrl_sitl::wire::{self, WireState};
 use tokio::sync::{broadcast, mpsc, oneshot, watch};
 use tokio::time::Instant;
 
-pub use crate::autopilot::{ControlReport, ControlSetup, ControlStatus};
 use crate::autopilot::{Autopilot, FlightMode, Out};
+pub use crate::autopilot::{ControlReport, ControlSetup, ControlStatus};
 
 use super::params::Tunables;
 
@@ -28,10 +28,13 @@ pub struct StateIn {
 }
 
 /// What the vehicle link tells the control task besides states.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub enum VehicleReport {
     /// The vehicle's HEARTBEAT says its flight is over (touchdown, crash or end of its run).
     FlightOver(String),
+    /// The vehicle's geofence changed: its channels, for the next MISSION_START; the answer is
+    /// Ok or why the arms cannot be planned through them.
+    Channels(Vec<ccdrl_sitl::world::Channel>, oneshot::Sender<Result<(), String>>),
 }
 
 /// A mode change asked by the ground station; the answer is Ok or the reason for refusing
@@ -105,7 +108,13 @@ impl Control {
                     let _ = r.reply.send(res);
                     Vec::new()
                 }
-                Some(VehicleReport::FlightOver(what)) = inp.reports.recv() => self.ap.on_vehicle_ended(&what),
+                Some(r) = inp.reports.recv() => match r {
+                    VehicleReport::FlightOver(what) => self.ap.on_vehicle_ended(&what),
+                    VehicleReport::Channels(c, answer) => {
+                        let _ = answer.send(self.ap.set_channels(c));
+                        Vec::new()
+                    }
+                },
                 _ = hb.tick() => {
                     self.heartbeat().await;
                     Vec::new()

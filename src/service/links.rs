@@ -1,14 +1,24 @@
 //! The two link tasks: the vehicle link (state to the control task, telemetry forwarded to the
-//! ground station at the rates SET_MESSAGE_INTERVAL chose) and the ground-station link
-//! (signing gate, then local handling by the ops task or forwarding to the vehicle).
+//! ground station at the ground-station link's own rates) and the ground-station link (signing
+//! gate, then local handling by the ops task or forwarding to the vehicle).
+//!
+//! The ground-station link's rates (MAVLINK.md "Rates"): the vehicle streams its ground-station
+//! set itself (ATTITUDE, GLOBAL_POSITION_INT, ... at PX4 Normal rates); its state messages come
+//! every control step for the controller and are thinned here to [`FORWARDED_STATE_SET`] (or what
+//! SET_MESSAGE_INTERVAL chose), counted on a [`LinkClock`]: simulated time in lockstep, so a
+//! lockstep flight does not flood the ground station. Forwarded telemetry is packed several
+//! frames to a datagram ([`Link::send_frames`]); anything else goes out alone, in order.
 use std::collections::HashMap;
 use std::sync::Arc;
+use std::time::Duration;
 
-use ccdrl_mav::codec::Signature;
-use ccdrl_mav::link::{Link, RxFrame, MAX_DATAGRAM};
+use ccdrl_mav::codec::{FrameBuf, Signature};
+use ccdrl_mav::link::{Link, RxFrame, BATCH_BYTES, MAX_DATAGRAM};
 use ccdrl_mav::messages::{command_ack_id, command_ack_payload, statustext};
+use ccdrl_mav::mission_protocol;
+use ccdrl_mav::streams::{LinkClock, Rate, StreamSet, FORWARDED_STATE_SET, VEHICLE_GCS_SET};
 use ccdrl_mav::telemetry::StateAssembler;
-use mavlink::dialects::common::{MavResult, MavSeverity};
+use mavlink::dialects::common::{MavMessage, MavResult, MavSeverity};
 use tokio::sync::{broadcast, mpsc, watch};
 use tokio::time::Instant;
 
@@ -20,29 +30,110 @@ use super::COMPANION;
 /// Message rates chosen by SET_MESSAGE_INTERVAL, by message id.
 pub type Intervals = HashMap<u32, Interval>;
 
+/// A copy of a received frame (for a second consumer).
+pub fn copy(f: &RxFrame) -> RxFrame {
+    RxFrame { header: f.header, msg_id: f.msg_id, msg: f.msg.clone(), raw: f.raw, signature: f.signature }
+}
+
+/// The rate setting of a SET_MESSAGE_INTERVAL decision.
+pub fn rate_of(iv: Interval) -> Rate {
+    match iv {
+        Interval::Default => Rate::Default,
+        Interval::Off => Rate::Off,
+        Interval::Every(us) => Rate::Every(us as u64),
+    }
+}
+
+/// Frames of the vehicle the ops task wants: commands, acks and the mission protocol addressed
+/// to the companion, and (copies) HOME_POSITION, the vehicle's HEARTBEAT and its MISSION_ACKs
+/// to others (a fence upload finished: download it).
+fn for_ops(f: &RxFrame, local: bool) -> bool {
+    let from_vehicle = f.header.component_id == 1;
+    match f.msg_id {
+        76 | 77 => local,
+        0 | 242 => from_vehicle,
+        47 => from_vehicle,
+        id => local && mission_protocol::IDS.contains(&id),
+    }
+}
+
+/// The state time stamp of a vehicle state message, µs.
+fn state_time(m: &MavMessage) -> Option<u64> {
+    match m {
+        MavMessage::ODOMETRY(o) => Some(o.time_usec),
+        MavMessage::ACTUATOR_OUTPUT_STATUS(a) => Some(a.time_usec),
+        MavMessage::LOCAL_POSITION_NED(p) => Some(p.time_boot_ms as u64 * 1000),
+        MavMessage::ATTITUDE_QUATERNION(a) => Some(a.time_boot_ms as u64 * 1000),
+        _ => None,
+    }
+}
+
+/// How long forwarded telemetry may wait to share a datagram.
+const BATCH_WAIT: Duration = Duration::from_millis(20);
+
+/// The vehicle link task's channels.
+pub struct VehicleRx {
+    /// The vehicle link.
+    pub vehicle: Arc<Link>,
+    /// The ground-station link.
+    pub gcs: Arc<Link>,
+    /// States to the control task.
+    pub states: mpsc::Sender<StateIn>,
+    /// Vehicle reports to the control task.
+    pub reports: mpsc::Sender<VehicleReport>,
+    /// Ground-station rates from the ops task.
+    pub intervals: watch::Receiver<Intervals>,
+    /// Frames for the ops task.
+    pub ops: mpsc::Sender<RxFrame>,
+}
+
+struct Batch {
+    frames: Vec<FrameBuf>,
+    bytes: usize,
+    since: Instant,
+}
+
+impl Batch {
+    async fn flush(&mut self, gcs: &Link) {
+        if !self.frames.is_empty() {
+            gcs.send_frames(&self.frames).await;
+            self.frames.clear();
+            self.bytes = 0;
+        }
+    }
+}
+
 /// Runs the vehicle link until shutdown.
-pub async fn vehicle_rx(
-    vehicle: Arc<Link>,
-    gcs: Arc<Link>,
-    states: mpsc::Sender<StateIn>,
-    reports: mpsc::Sender<VehicleReport>,
-    intervals: watch::Receiver<Intervals>,
-    mut shutdown: broadcast::Receiver<()>,
-) {
+pub async fn vehicle_rx(io: VehicleRx, mut shutdown: broadcast::Receiver<()>) {
+    let VehicleRx { vehicle, gcs, states, reports, mut intervals, ops } = io;
     let mut over = false;
     let mut buf = Box::new([0u8; MAX_DATAGRAM]);
     let mut frames = Vec::with_capacity(8);
     let mut asm = StateAssembler::default();
-    let mut last_fwd: HashMap<u32, Instant> = HashMap::new();
+    let epoch = Instant::now();
+    let mut clock = LinkClock::new(0.0);
+    let mut rates = StreamSet::new(&FORWARDED_STATE_SET);
+    let mut batch = Batch { frames: Vec::with_capacity(32), bytes: 0, since: epoch };
     loop {
+        let flush_at = batch.since + BATCH_WAIT;
         tokio::select! {
             biased;
             _ = shutdown.recv() => break,
             _ = vehicle.recv(&mut buf, &mut frames) => {}
+            _ = tokio::time::sleep_until(flush_at), if !batch.frames.is_empty() => {
+                batch.flush(&gcs).await;
+                continue;
+            }
         }
         let at = Instant::now();
+        let wall = at.duration_since(epoch).as_secs_f64();
+        if intervals.has_changed().unwrap_or(false) {
+            for (&id, &iv) in intervals.borrow_and_update().iter() {
+                rates.set(id, rate_of(iv));
+            }
+        }
         for f in frames.drain(..) {
-            if let Ok(mavlink::dialects::common::MavMessage::HEARTBEAT(h)) = &f.msg {
+            if let Ok(MavMessage::HEARTBEAT(h)) = &f.msg {
                 // The vehicle's flight-over flag (the bundled SITL sets it at touchdown, a crash or
                 // the end of its lockstep run): tell the control task once per flight.
                 let now_over = f.header.component_id == 1 && h.custom_mode & ccdrl_mav::messages::FLIGHT_OVER != 0;
@@ -52,6 +143,8 @@ pub async fn vehicle_rx(
                 over = now_over;
             }
             let r = match &f.msg {
+                // COMMAND_ACK's target is an extension the dialect leaves out: read it raw.
+                _ if f.msg_id == 77 => route_id(Source::Vehicle, 77, raw_target(&f), COMPANION),
                 Ok(m) => route(Source::Vehicle, m, COMPANION),
                 Err(_) => route_id(Source::Vehicle, f.msg_id, None, COMPANION),
             };
@@ -64,34 +157,37 @@ pub async fn vehicle_rx(
                     }
                 }
             }
-            if r.forward {
-                let iv = intervals.borrow().get(&f.msg_id).copied().unwrap_or(Interval::Default);
-                let due = match iv {
-                    Interval::Default => true,
-                    Interval::Off => false,
-                    Interval::Every(us) => {
-                        last_fwd.get(&f.msg_id).is_none_or(|t| at.duration_since(*t).as_micros() >= us as u128)
-                    }
-                };
-                if due {
-                    last_fwd.insert(f.msg_id, at);
-                    forward(&gcs, &f).await;
+            if for_ops(&f, r.local) && ops.try_send(copy(&f)).is_err() {
+                tracing::debug!(msg_id = f.msg_id, "ops inbox full: vehicle frame dropped");
+            }
+            if !r.forward {
+                continue;
+            }
+            let t = f.msg.as_ref().ok().and_then(state_time);
+            if let Some(t) = t {
+                clock.on_sim(t, wall);
+            }
+            if t.is_some() && !rates.pass(f.msg_id, clock.now(wall)) {
+                continue;
+            }
+            let stream = t.is_some() || VEHICLE_GCS_SET.iter().any(|(id, _)| *id == f.msg_id);
+            if stream {
+                if batch.frames.is_empty() {
+                    batch.since = at;
                 }
+                if batch.bytes + f.raw.len > BATCH_BYTES {
+                    batch.flush(&gcs).await;
+                    batch.since = at;
+                }
+                batch.bytes += f.raw.len;
+                batch.frames.push(f.raw);
+            } else {
+                batch.flush(&gcs).await;
+                gcs.send_frames(&[f.raw]).await;
             }
         }
     }
-}
-
-/// Forwards a frame, re-signing it with the destination's key when that link signs.
-async fn forward(to: &Link, f: &RxFrame) {
-    match (&f.msg, to.signing()) {
-        (Ok(m), true) => {
-            let _ = to.send_as(f.header, m).await;
-        }
-        _ => {
-            let _ = to.send_frame(&f.raw).await;
-        }
-    }
+    batch.flush(&gcs).await;
 }
 
 /// Ids accepted unsigned even with signing on (the MAVLink guide's RADIO_STATUS exception).
@@ -116,9 +212,9 @@ pub async fn gcs_rx(
         for f in frames.drain(..) {
             if gcs.signing() {
                 match f.signature {
-                    Signature::Valid | Signature::Unchecked => {}
+                    Signature::Valid => {}
                     // Unchecked cannot happen on a signing link (it has the key); refuse it anyway.
-                    Signature::Invalid => {
+                    Signature::Invalid | Signature::Unchecked => {
                         gcs.count_refused();
                         continue;
                     }
@@ -150,6 +246,11 @@ pub async fn gcs_rx(
             };
             if r.forward {
                 let _ = vehicle.send_frame(&f.raw).await;
+                // The ground-station link's rates of the forwarded state messages are ours, also
+                // when the ground station asks the vehicle (it answers; we apply them).
+                if !r.local && f.msg_id == 76 && ops.send(copy(&f)).await.is_err() {
+                    return;
+                }
             }
             if r.local && ops.send(f).await.is_err() {
                 return;
@@ -158,16 +259,19 @@ pub async fn gcs_rx(
     }
 }
 
-/// The target of an undecodable COMMAND_LONG / COMMAND_INT (bytes 30-31 / 32-33).
+/// The target of an undecodable COMMAND_LONG / COMMAND_INT (bytes 30-31 / 32-33), or of a
+/// COMMAND_ACK (extension bytes 8-9; None when absent: a broadcast).
 pub fn raw_target(f: &RxFrame) -> Option<(u8, u8)> {
     let p = f.payload();
     let at = match f.msg_id {
         76 => 30,
         75 => 32,
+        77 => 8,
         _ => return None,
     };
     let mut full = [0u8; 64];
     let n = p.len().min(64);
     full[..n].copy_from_slice(&p[..n]); // MAVLink 2 trims trailing zeros
-    Some((full[at], full[at + 1]))
+    let t = (full[at], full[at + 1]);
+    (f.msg_id != 77 || t.0 != 0).then_some(t)
 }

@@ -4,12 +4,13 @@
 //! Tasks, each the only owner of its state, connected by bounded channels (no lock is held
 //! across an await; the links' peer address is a `std` mutex held for a copy):
 //! - vehicle link ([`links::vehicle_rx`]): reassembles states for the control task and
-//!   forwards telemetry to the ground station;
+//!   forwards telemetry to the ground station at that link's own rates;
 //! - ground-station link ([`links::gcs_rx`]): the signing gate and [`router`] rules;
 //! - controller loop ([`control::Control`]): failsafes ([`monitor`]), the pilot (controller +
 //!   arm scheduler), HIL_ACTUATOR_CONTROLS, the companion HEARTBEAT;
 //! - parameters and commands ([`ops::Ops`]): the parameter protocol ([`params`]),
-//!   COMMAND_LONG ([`commands`]), SYS_STATUS;
+//!   COMMAND_LONG ([`commands`]), SYS_STATUS, and the vehicle's geofence kept in step (its
+//!   channels re-plan the arms at the next MISSION_START);
 //! - logging: every frame in and out through the links' tap to [`crate::tlog`].
 //!
 //! Shutdown is a broadcast; the caller's shutdown future (SIGINT/SIGTERM in `ccdrl serve`)
@@ -23,6 +24,7 @@ pub mod ops;
 pub mod params;
 pub mod router;
 pub mod signing;
+mod vehicle_ops;
 
 use std::future::Future;
 use std::net::SocketAddr;
@@ -196,6 +198,7 @@ pub async fn run_service(
     let (report_tx, report_rx) = mpsc::channel(8);
     let (mode_tx, mode_rx) = mpsc::channel(8);
     let (ops_tx, ops_rx) = mpsc::channel(256);
+    let (vops_tx, vops_rx) = mpsc::channel(256);
     let (tun_tx, tun_rx) = watch::channel(plan.tunables);
     let (iv_tx, iv_rx) = watch::channel(links::Intervals::new());
     let (status_tx, status_rx) =
@@ -210,6 +213,7 @@ pub async fn run_service(
     let _ = table.set(params::MAX_RATE, t.max_rate as f32);
 
     let setup = plan.flight.clone();
+    let channels = setup.mission.channels.clone();
     let control = Control::new(setup, vehicle.clone(), gcs.clone(), tun_rx, status_tx);
     let inputs = ControlInputs { states: state_rx, reports: report_rx, modes: mode_rx, shutdown: stop.subscribe() };
     let control = tokio::spawn(control.run(inputs));
@@ -221,9 +225,22 @@ pub async fn run_service(
         intervals: iv_tx,
         status: status_rx,
         modes: mode_tx,
+        reports: report_tx.clone(),
+        channels,
+        fence: Default::default(),
+        deferred: Vec::new(),
+        sys: Default::default(),
     };
-    let ops = tokio::spawn(ops.run(ops_rx, stop.subscribe()));
-    let vrx = tokio::spawn(links::vehicle_rx(vehicle.clone(), gcs.clone(), state_tx, report_tx, iv_rx, stop.subscribe()));
+    let ops = tokio::spawn(ops.run(ops_rx, vops_rx, stop.subscribe()));
+    let vio = links::VehicleRx {
+        vehicle: vehicle.clone(),
+        gcs: gcs.clone(),
+        states: state_tx,
+        reports: report_tx,
+        intervals: iv_rx,
+        ops: vops_tx,
+    };
+    let vrx = tokio::spawn(links::vehicle_rx(vio, stop.subscribe()));
     let grx = tokio::spawn(links::gcs_rx(gcs.clone(), vehicle.clone(), ops_tx, stop.subscribe()));
     tracing::info!(
         vehicle = %vehicle.local_addr().map_or("?".into(), |a| a.to_string()),

@@ -195,17 +195,47 @@ mod tests {
     }
 
     #[test]
-    fn the_candidate_table_is_smaller_than_all_bases() {
-        let n = candidates().len();
-        let all = all_bases().len();
+    fn the_candidate_table_holds_every_basis_feasible_in_r_and_drops_only_the_others() {
+        let cands = candidates();
+        let all = all_bases();
         let t = table();
         let lens: Vec<usize> = (0..t.offsets.len() - 1).map(|c| t.list(c).len()).filter(|&l| l > 0).collect();
         eprintln!(
-            "candidates {n} of {all} nonsingular bases; cells {} total entries {} max {}",
+            "candidates {} of {} nonsingular bases; cells {} total entries {} max {}",
+            cands.len(),
+            all.len(),
             lens.len(),
             t.entries.len(),
             lens.iter().max().unwrap()
         );
-        assert!(n < all);
+        // Completeness (what the solver's optimality rests on): every basis feasible at a point
+        // of R is a candidate. Points: random, and on R's faces (equal coordinates, 0 and 1/2).
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let kept: std::collections::HashSet<[u8; 5]> = cands.iter().map(|b| b.modes).collect();
+        let mut seen = std::collections::HashSet::new();
+        for k in 0..4000 {
+            let mut z: [f64; 4] = std::array::from_fn(|_| match rng.gen_range(0..4) {
+                0 if k % 2 == 0 => 0.0,
+                1 if k % 2 == 0 => 0.5,
+                _ => rng.gen_range(0.0..=0.5),
+            });
+            if k % 3 == 0 {
+                z[2] = z[1];
+            }
+            z.sort_by(|a, b| b.total_cmp(a));
+            for b in &all {
+                if b.feasible_weights(&z).is_some() {
+                    assert!(kept.contains(&b.modes), "basis {:?} is feasible at {z:?} but not a candidate", b.modes);
+                    seen.insert(b.modes);
+                }
+            }
+        }
+        // The counts follow from exact 0/1 data: 3008 of the C(16, 5) = 4368 column sets are
+        // nonsingular, and the certificates drop 354 of them.
+        assert_eq!((cands.len(), all.len()), (2654, 3008));
+        // And the kept ones are not a loose superset: most are feasible at some sampled point.
+        eprintln!("{} of {} candidates feasible at a sampled point", seen.len(), cands.len());
+        assert!(seen.len() * 10 >= cands.len() * 9, "{} of {}", seen.len(), cands.len());
     }
 }

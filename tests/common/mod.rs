@@ -53,17 +53,23 @@ impl Gcs {
     }
 
     pub async fn send(&mut self, msg: &MavMessage) {
+        let f = self.encode(msg);
+        self.sock.send_to(f.as_slice(), self.peer.expect("peer known")).await.unwrap();
+    }
+
+    /// The next frame this ground station would send (signed with its key, if any), unsent.
+    pub fn encode(&mut self, msg: &MavMessage) -> codec::FrameBuf {
         let h = MavHeader { system_id: 255, component_id: 190, sequence: self.seq };
         self.seq = self.seq.wrapping_add(1);
-        let f = codec::encode(h, msg, self.signing.as_ref());
-        self.sock.send_to(f.as_slice(), self.peer.expect("peer known")).await.unwrap();
+        codec::encode(h, msg, self.signing.as_ref())
     }
 
     pub async fn send_raw(&self, bytes: &[u8]) {
         let _ = self.sock.send_to(bytes, self.peer.expect("peer known")).await;
     }
 
-    /// Receives frames until `f` returns Some or `timeout` passes.
+    /// Receives frames until `f` returns Some or `timeout` passes. With a key (`signing`), each
+    /// frame's signature is checked against it ([`Got::signature`] is `Valid` only then).
     pub async fn until<T>(&mut self, timeout: Duration, mut f: impl FnMut(&Got) -> Option<T>) -> Option<T> {
         let end = tokio::time::Instant::now() + timeout;
         let mut buf = [0u8; 2048];
@@ -72,7 +78,7 @@ impl Gcs {
             let Ok((n, from)) = r else { continue };
             self.peer.get_or_insert(from);
             let mut out = None;
-            codec::decode_datagram(&buf[..n], None, |fr| {
+            codec::decode_datagram(&buf[..n], self.signing.as_ref(), |fr| {
                 if out.is_some() {
                     return;
                 }
@@ -209,7 +215,17 @@ pub async fn rig(p: &VehicleParams, mission: &Mission) -> (SitlTask, ServiceTask
 /// As [`rig`], with the controller named `controller` (shipped policies in config/policies).
 /// `mission`'s arm plan must not need scheduling.
 pub async fn rig_with(p: &VehicleParams, mission: &Mission, controller: &str) -> (SitlTask, ServiceTask, Gcs) {
-    let sitl = SitlTask::start(sitl_config(p, mission)).await;
+    rig_in(p, mission, controller, &ccdrl::sitl::scenario::Scenario::default()).await
+}
+
+/// As [`rig_with`], the SITL flying in `scenario` (wind, sensor, initial condition, ...).
+pub async fn rig_in(
+    p: &VehicleParams,
+    mission: &Mission,
+    controller: &str,
+    scenario: &ccdrl::sitl::scenario::Scenario,
+) -> (SitlTask, ServiceTask, Gcs) {
+    let sitl = SitlTask::start(SitlConfig::new(mission, p, scenario)).await;
     let mut gcs = Gcs::bind().await;
     let mut plan = ServicePlan::new(*p, mission.clone(), sitl.addr, PeerMode::Fixed(gcs.addr()));
     plan.flight.controller = controller.into();
@@ -304,15 +320,30 @@ pub async fn rig_gated(
     mission: &Mission,
     tlog: Option<std::path::PathBuf>,
 ) -> (SitlTask, Gate, ServiceTask, Gcs) {
+    rig_gated_with(p, mission, tlog, "pid").await
+}
+
+/// As [`rig_gated`], with the controller named `controller`.
+pub async fn rig_gated_with(
+    p: &VehicleParams,
+    mission: &Mission,
+    tlog: Option<std::path::PathBuf>,
+    controller: &str,
+) -> (SitlTask, Gate, ServiceTask, Gcs) {
     let sitl = SitlTask::start(sitl_config(p, mission)).await;
     let gate = Gate::start(sitl.addr).await;
     let mut gcs = Gcs::bind().await;
     let mut plan = ServicePlan::new(*p, mission.clone(), gate.addr, PeerMode::Fixed(gcs.addr()));
+    plan.flight.controller = controller.into();
     plan.tlog = tlog;
     let svc = ServiceTask::start(plan).await;
     gcs.peer = Some(svc.gcs_addr);
     (sitl, gate, svc, gcs)
 }
+
+/// The controllers the fault tests fly: the PID baseline and the deployed cc-DRL (default
+/// blend, the shipped policies in config/policies).
+pub const CONTROLLERS: [&str; 2] = ["pid", "ccdrl"];
 
 /// A fresh temporary folder for one test.
 pub fn temp_dir(name: &str) -> std::path::PathBuf {
@@ -352,4 +383,22 @@ pub async fn until_raw<T>(
             return out;
         }
     }
+}
+
+/// Runs the async test body `$name(controller: &str)` once per controller of [`CONTROLLERS`]:
+/// tests `$name::pid` and `$name::ccdrl`.
+#[macro_export]
+macro_rules! per_controller {
+    ($($name:ident),+ $(,)?) => {$(
+        mod $name {
+            #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+            async fn pid() {
+                super::$name("pid").await
+            }
+            #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+            async fn ccdrl() {
+                super::$name("ccdrl").await
+            }
+        }
+    )+};
 }

@@ -146,8 +146,11 @@ def main():
         fail(f"no 'mission complete' within {a.mission_timeout} s; texts: {texts}")
     if not any("mission" in x and "started" in x for x in texts):
         fail(f"no 'mission started' STATUSTEXT: {texts}")
-    for t in ("ODOMETRY", "LOCAL_POSITION_NED", "ATTITUDE_QUATERNION", "ACTUATOR_OUTPUT_STATUS"):
-        if telemetry.get(t, 0) < 10:
+    # The ground-station link's rates (MAVLINK.md "Rates"; 5 s mission): ATTITUDE_QUATERNION
+    # 10 Hz, ODOMETRY and ACTUATOR_OUTPUT_STATUS 2 Hz, LOCAL_POSITION_NED 1 Hz.
+    for t, least in (("ODOMETRY", 5), ("LOCAL_POSITION_NED", 3), ("ATTITUDE_QUATERNION", 10),
+                     ("ACTUATOR_OUTPUT_STATUS", 5)):
+        if telemetry.get(t, 0) < least:
             fail(f"too little {t} telemetry: {telemetry}")
     conn.close()
 

@@ -1,13 +1,16 @@
 //! `ccdrl-sitl`: the bundled simulated vehicle on MAVLink (MAVLINK.md). Loads a mission's
 //! world, waits for the companion on `--bind` (default 127.0.0.1:14560) and flies whatever
 //! HIL_ACTUATOR_CONTROLS it sends, in lockstep (default) or real time (`--realtime`, with its
-//! own failsafe). On SIGINT/SIGTERM it prints a one-line JSON summary on stdout.
+//! own failsafe). To ground stations (through the companion) it is an autopilot: a global
+//! position about the mission's `home` (or `--home`), the mission protocol with the channels as
+//! its geofence (an uploaded fence is checked for slots wider than the retracted vehicle; the
+//! companion's scheduler checks the rest). On SIGINT/SIGTERM it prints a one-line JSON summary.
 use std::net::SocketAddr;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use ccdrl_mav::vehicle::{run_sitl, SitlConfig};
-use ccdrl_sitl::mission::Mission;
+use ccdrl_sitl::mission::{Home, Mission};
 use ccdrl_sitl::scenario::Scenario;
 use clap::Parser;
 
@@ -40,6 +43,19 @@ struct Args {
     /// condition, ground); default: the nominal world.
     #[arg(long)]
     scenario: Option<PathBuf>,
+    /// The local frame's origin on the map, `lat,lon,alt` (degrees, degrees, m AMSL); default:
+    /// the mission's `home`.
+    #[arg(long, value_parser = parse_home)]
+    home: Option<Home>,
+}
+
+fn parse_home(s: &str) -> Result<Home, String> {
+    let v: Vec<f64> =
+        s.split(',').map(|x| x.trim().parse::<f64>().map_err(|e| format!("{x:?}: {e}"))).collect::<Result<_, _>>()?;
+    let [lat, lon, alt] = v[..] else { return Err("expected lat,lon,alt".into()) };
+    let h = Home { lat, lon, alt };
+    h.validate().map_err(|(k, why)| format!("{k} {why}"))?;
+    Ok(h)
 }
 
 fn main() -> Result<()> {
@@ -60,6 +76,9 @@ fn main() -> Result<()> {
     cfg.node.failsafe_timeout = a.failsafe_timeout;
     cfg.node.record = false;
     cfg.companion = a.companion;
+    if let Some(h) = a.home {
+        cfg.home = h;
+    }
     let rt = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
     let report = rt.block_on(async {
         let sock = tokio::net::UdpSocket::bind(a.bind).await.with_context(|| format!("binding {}", a.bind))?;

@@ -1,0 +1,111 @@
+//! The ops task's side toward the vehicle (see [`super::ops`]): commands the vehicle hands the
+//! companion (MISSION_START, NAV_LAND a ground station sent it), and the vehicle's geofence kept
+//! in step ([`FenceSync`]: downloaded at start and after every accepted upload, its channels
+//! handed to the autopilot, which re-plans the arms for the next MISSION_START; a MISSION_START
+//! that arrives meanwhile waits for it).
+use ccdrl_mav::fence::SyncOut;
+use ccdrl_mav::gcs_telemetry::origin_of_home;
+use ccdrl_mav::link::RxFrame;
+use ccdrl_mav::messages::statustext;
+use ccdrl_mav::mission_protocol::Proto;
+use ccdrl_sitl::world::Channel;
+use mavlink::dialects::common::{MavCmd, MavMessage, MavSeverity, COMMAND_LONG_DATA};
+use tokio::sync::oneshot;
+
+use super::control::VehicleReport;
+use super::ops::{Ops, OpsReport};
+use super::COMPANION;
+
+impl Ops {
+    /// A frame from the vehicle (see `links::for_ops`).
+    pub(super) async fn on_vehicle(
+        &mut self,
+        f: RxFrame,
+        now: f64,
+        rep: &mut OpsReport,
+        sys: &mut tokio::time::Interval,
+        sys_off: &mut bool,
+    ) {
+        let outs = match (f.msg_id, &f.msg) {
+            (242, Ok(MavMessage::HOME_POSITION(h))) if f.header.component_id == 1 => {
+                self.fence.on_home(origin_of_home(h), now)
+            }
+            (0, _) if f.header.component_id == 1 => self.fence.on_heard(now),
+            (76, _) => return self.on_frame(f, true, rep, sys, sys_off).await,
+            (id, _) if ccdrl_mav::mission_protocol::IDS.contains(&id) => match Proto::parse(id, f.payload()) {
+                Some((p, to)) => self.fence.on_proto(&p, to == COMPANION, now, &self.channels),
+                None => return,
+            },
+            _ => return,
+        };
+        self.fence_outs(outs, rep, sys, sys_off).await;
+    }
+
+    pub(super) async fn fence_outs(
+        &mut self,
+        outs: Vec<SyncOut>,
+        rep: &mut OpsReport,
+        sys: &mut tokio::time::Interval,
+        sys_off: &mut bool,
+    ) {
+        if outs.is_empty() {
+            return;
+        }
+        for o in outs {
+            match o {
+                SyncOut::Send(p) => {
+                    let (id, crc, payload) = p.encode((1, 1));
+                    self.vehicle.send_payload(id, crc, &payload).await;
+                }
+                SyncOut::RequestHome => {
+                    let req = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+                        param1: 242.0,
+                        command: MavCmd::MAV_CMD_REQUEST_MESSAGE,
+                        target_system: 1,
+                        target_component: 1,
+                        ..Default::default()
+                    });
+                    self.vehicle.send(&req).await;
+                }
+                SyncOut::Fence(Ok(channels)) => self.adopt(channels).await,
+                SyncOut::Fence(Err(e)) => {
+                    self.say(MavSeverity::MAV_SEVERITY_WARNING, &format!("vehicle fence: {}", e.why)).await;
+                }
+                SyncOut::Failed(why) => {
+                    self.say(MavSeverity::MAV_SEVERITY_WARNING, &format!("fence download failed: {why}")).await;
+                }
+            }
+        }
+        if !self.fence.busy() {
+            for (f, v) in std::mem::take(&mut self.deferred) {
+                Box::pin(self.on_frame(f, v, rep, sys, sys_off)).await;
+            }
+        }
+    }
+
+    /// The vehicle's fence's channels, handed to the autopilot if they differ from the current.
+    async fn adopt(&mut self, channels: Vec<Channel>) {
+        if channels == self.channels {
+            return;
+        }
+        let (tx, rx) = oneshot::channel();
+        let n = channels.len();
+        if self.reports.send(VehicleReport::Channels(channels.clone(), tx)).await.is_err() {
+            return;
+        }
+        match rx.await.unwrap_or_else(|_| Err("control task stopped".into())) {
+            Ok(()) => {
+                self.channels = channels;
+                self.say(MavSeverity::MAV_SEVERITY_INFO, &format!("fence: {n} channels, arms re-planned")).await;
+            }
+            Err(why) => {
+                self.say(MavSeverity::MAV_SEVERITY_WARNING, &format!("fence not plannable, kept: {why}")).await;
+            }
+        }
+    }
+
+    async fn say(&self, sev: MavSeverity, text: &str) {
+        tracing::info!(target: "service", "{text}");
+        self.gcs.send(&statustext(sev, text)).await;
+    }
+}
