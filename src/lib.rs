@@ -9,10 +9,10 @@
 //! - [`scheduler`]: the arm-length scheduler for narrow-channel missions
 //! - [`cli`]: the `ccdrl` subcommands
 pub mod autopilot;
+pub mod catalog;
 pub mod cli;
-pub mod controllers;
 pub mod flight;
-pub mod missions;
+pub mod mission_setup;
 pub mod plot;
 pub mod policy;
 pub mod ppo;

@@ -13,7 +13,7 @@ use std::sync::Arc;
 
 use ccdrl::autopilot::{controls_in_range, Autopilot, ControlSetup, FlightMode, Out};
 use ccdrl::flight::{fly, FlyOptions};
-use ccdrl::service::params::Tunables;
+use ccdrl::service::tunables::Tunables;
 use ccdrl::sitl::controller::{Controller, Measurement};
 use ccdrl::sitl::mission::Mission;
 use ccdrl::sitl::scenario::Scenario;
@@ -66,7 +66,7 @@ const GOOD: usize = 10;
 
 fn failing(p: &VehicleParams, inner: &str, how: Failure) -> (Failing, Arc<AtomicUsize>) {
     let calls = Arc::new(AtomicUsize::new(0));
-    let inner = ccdrl::controllers::build(inner, p, &Default::default()).unwrap();
+    let inner = ccdrl::catalog::build(inner, p, &Default::default()).unwrap();
     (Failing { inner, good: GOOD, how, n_max: p.n_max, calls: calls.clone() }, calls)
 }
 

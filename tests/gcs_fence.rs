@@ -33,7 +33,7 @@ async fn edit_and_fly(p: &VehicleParams, m: &Mission, width: f64) -> Flown {
     cfg.fence_check = Some(ccdrl::autopilot::fence::vehicle_check(m, p));
     let sitl = common::SitlTask::start(cfg).await;
     let mut plan = ServicePlan::new(*p, m.clone(), sitl.addr, PeerMode::Learn);
-    plan.flight.plan = ccdrl::missions::plan_arms(m, p).unwrap();
+    plan.flight.plan = ccdrl::mission_setup::plan_arms(m, p).unwrap();
     let svc = common::ServiceTask::start(plan).await;
     let args = ["--port".to_string(), svc.gcs_addr.port().to_string(), "--width".into(), width.to_string()];
     let summary = summary(spawn("gcs_fence.py", &args), Duration::from_secs(40)).await;
@@ -43,7 +43,7 @@ async fn edit_and_fly(p: &VehicleParams, m: &Mission, width: f64) -> Flown {
 }
 
 fn paper_asym(p: &VehicleParams) -> Mission {
-    ccdrl::missions::load_mission(std::path::Path::new("config/missions/paper_asym.toml"), p).unwrap()
+    ccdrl::mission_setup::load_mission(std::path::Path::new("config/missions/paper_asym.toml"), p).unwrap()
 }
 
 /// Every logged arm setpoint is `plan`'s at that time.
@@ -72,10 +72,10 @@ async fn uploading_a_fence_with_wider_channels_changes_the_next_flights_arm_plan
     assert_eq!(s["mission_start"], serde_json::json!([1, 0]), "started through the vehicle");
     assert!(f.events.iter().any(|e| e == "arms re-planned for 2 fence channels"), "{:?}", f.events);
 
-    let old = ccdrl::missions::plan_arms(&m, &p).unwrap();
+    let old = ccdrl::mission_setup::plan_arms(&m, &p).unwrap();
     let mut wide = m.clone();
     wide.channels.iter_mut().for_each(|c| c.width = 0.60);
-    let new = ccdrl::missions::plan_arms(&wide, &p).unwrap();
+    let new = ccdrl::mission_setup::plan_arms(&wide, &p).unwrap();
     assert_ne!(old, new);
     assert_eq!(f.log.len(), m.steps(&p), "the whole mission flown");
     assert!(follows(&f.log, &new, &p), "the flight follows the wide channels' plan");
@@ -96,7 +96,7 @@ async fn an_infeasible_fence_is_refused_and_the_old_plan_stays() {
     assert!(has(&s["texts"], 1, "fence refused: ch 1"), "the STATUSTEXT says why");
     assert_eq!(s["before"], s["after"], "the old fence stays");
     assert!(!f.events.iter().any(|e| e.contains("re-planned")), "{:?}", f.events);
-    let old = ccdrl::missions::plan_arms(&m, &p).unwrap();
+    let old = ccdrl::mission_setup::plan_arms(&m, &p).unwrap();
     assert_eq!(f.log.len(), m.steps(&p));
     assert!(follows(&f.log, &old, &p), "the flight follows the old plan");
     let r = &f.sim.report;

@@ -67,7 +67,7 @@ fn fence_file(channels: &[ccdrl::sitl::world::Channel], home: ccdrl::sitl::missi
 async fn mavproxy_gets_the_parameters_lists_and_loads_a_fence_and_starts_the_mission() {
     let bin = mavproxy();
     let p = VehicleParams::paper();
-    let m = ccdrl::missions::load_mission(std::path::Path::new("config/missions/paper_asym.toml"), &p).unwrap();
+    let m = ccdrl::mission_setup::load_mission(std::path::Path::new("config/missions/paper_asym.toml"), &p).unwrap();
     let dir = common::temp_dir("mavproxy");
     let mut wide = m.channels.clone();
     wide.iter_mut().for_each(|c| c.width = 0.6);
@@ -79,7 +79,7 @@ async fn mavproxy_gets_the_parameters_lists_and_loads_a_fence_and_starts_the_mis
     cfg.fence_check = Some(ccdrl::autopilot::fence::vehicle_check(&m, &p));
     let sitl = common::SitlTask::start(cfg).await;
     let mut plan = ServicePlan::new(p, m.clone(), sitl.addr, PeerMode::Fixed(([127, 0, 0, 1], port).into()));
-    plan.flight.plan = ccdrl::missions::plan_arms(&m, &p).unwrap();
+    plan.flight.plan = ccdrl::mission_setup::plan_arms(&m, &p).unwrap();
     let svc = common::ServiceTask::start(plan).await;
 
     let mut child = tokio::process::Command::new(python())
@@ -146,7 +146,7 @@ async fn mavproxy_gets_the_parameters_lists_and_loads_a_fence_and_starts_the_mis
     assert!(svc.control.events.iter().any(|e| e == "arms re-planned for 2 fence channels"), "{:?}", svc.control.events);
     let mut wm = m.clone();
     wm.channels = wide;
-    let new = ccdrl::missions::plan_arms(&wm, &p).unwrap();
+    let new = ccdrl::mission_setup::plan_arms(&wm, &p).unwrap();
     assert_eq!(svc.control.log.len(), m.steps(&p));
     assert!(svc.control.log.iter().all(|r| {
         let sp = new.setpoints(r.t, p.l_min);

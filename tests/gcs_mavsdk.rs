@@ -19,14 +19,14 @@ mod common;
 async fn mavsdk_sees_position_attitude_armed_health_and_statustext() {
     require("mavsdk");
     let p = VehicleParams::paper();
-    let m = ccdrl::missions::load_mission(std::path::Path::new("config/missions/paper_asym.toml"), &p).unwrap();
+    let m = ccdrl::mission_setup::load_mission(std::path::Path::new("config/missions/paper_asym.toml"), &p).unwrap();
     let port = free_port();
     let mut cfg = common::sitl_config(&p, &m);
     cfg.node.lockstep = false;
     cfg.node.record = false;
     let sitl = common::SitlTask::start(cfg).await;
     let mut plan = ServicePlan::new(p, m.clone(), sitl.addr, PeerMode::Fixed(([127, 0, 0, 1], port).into()));
-    plan.flight.plan = ccdrl::missions::plan_arms(&m, &p).unwrap();
+    plan.flight.plan = ccdrl::mission_setup::plan_arms(&m, &p).unwrap();
     plan.flight.lockstep = false;
     let svc = common::ServiceTask::start(plan).await;
 

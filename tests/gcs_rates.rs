@@ -20,8 +20,9 @@ mod common;
 async fn a_lockstep_demo_streams_the_ground_station_set_at_its_rates_in_sim_time_and_loses_no_statustext() {
     require("pymavlink");
     let p = VehicleParams::paper();
-    let mission = ccdrl::missions::load_mission(std::path::Path::new("config/missions/paper_asym.toml"), &p).unwrap();
-    let plan = ccdrl::missions::plan_arms(&mission, &p).unwrap();
+    let mission =
+        ccdrl::mission_setup::load_mission(std::path::Path::new("config/missions/paper_asym.toml"), &p).unwrap();
+    let plan = ccdrl::mission_setup::plan_arms(&mission, &p).unwrap();
     let port = free_port();
     let mut client = spawn("gcs_rates.py", &["listen".into(), "--port".into(), port.to_string()]);
     wait_line(&mut client, "READY", Duration::from_secs(20)).await;

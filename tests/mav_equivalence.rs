@@ -73,7 +73,8 @@ async fn a_lockstep_mavlink_flight_is_the_quantised_in_process_flight_bit_for_bi
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_lockstep_mavlink_ccdrl_flight_with_moving_arms_is_the_quantised_in_process_flight() {
     let p = VehicleParams::paper();
-    let mission = ccdrl::missions::load_mission(std::path::Path::new("config/missions/morph_sweep.toml"), &p).unwrap();
+    let mission =
+        ccdrl::mission_setup::load_mission(std::path::Path::new("config/missions/morph_sweep.toml"), &p).unwrap();
     let (sitl, svc, mut gcs) = rig_with(&p, &mission, "ccdrl").await;
     gcs.until(Duration::from_secs(5), |g| matches!(g.msg, ccdrl::mav::msgs::MavMessage::ODOMETRY(_)).then_some(()))
         .await

@@ -1,7 +1,7 @@
 //! Policy files round-trip bit for bit through safetensors, and a corrupt, truncated or
 //! mismatched file is rejected with an error that names the file and the problem.
+use ccdrl::policy::actor_net::ActorCritic;
 use ccdrl::policy::file::{PolicyFile, PolicyMeta};
-use ccdrl::policy::net::ActorCritic;
 use rand::SeedableRng;
 use std::path::PathBuf;
 

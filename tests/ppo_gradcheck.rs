@@ -2,8 +2,8 @@
 //! The analytic gradient of the full PPO loss (eq. 23 clipped surrogate with entropy bonus, plus
 //! the eq. 21 critic MSE) w.r.t. every actor and critic parameter matches central finite
 //! differences, in f64.
+use ccdrl::policy::batched_mlp::{Mlp, Workspace, IN};
 use ccdrl::policy::beta;
-use ccdrl::policy::mlp::{Mlp, Workspace, IN};
 use ccdrl::ppo::loss::{actor_loss_grad, critic_loss_grad, ACT, HEAD};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -9,7 +9,7 @@
 //! after about 230k steps; nominal reward 35.3 at the end). With Adam's betas swapped, the run
 //! ends at a nominal reward of 41.5 (it would pass "+100") with a policy that sinks to the
 //! ground after 8.5 s: this test fails it.
-use ccdrl::policy::controller::Policy;
+use ccdrl::policy::single::Policy;
 use ccdrl::ppo::config::PpoConfig;
 use ccdrl::ppo::eval::{fly, nominal_reward};
 use ccdrl::ppo::run::{curve_path, policy_path, train_mode, Init, ModeJob};
@@ -29,7 +29,7 @@ fn a_short_training_run_on_the_sitl_env_turns_a_crashing_policy_into_one_that_fl
     let hover = hover_speeds(&p, &env_cfg.arms).map(|n| n / p.n_max);
     let untrained =
         Trainer::new(cfg.clone(), SitlVecEnv::new(env_cfg, cfg.n_envs, cfg.n_random_envs(), seed), seed, hover);
-    let net = ccdrl::policy::net::PolicyNet::new(&untrained.ac.actor, untrained.obs_norm());
+    let net = ccdrl::policy::actor_net::PolicyNet::new(&untrained.ac.actor, untrained.obs_norm());
     let before = nominal_reward(&env_cfg, |o| net.mean_action(o));
     let nominal = EnvConfig { start: ccdrl::sitl::env::StartDist::Nominal, ..env_cfg };
     let (_, crashed) =

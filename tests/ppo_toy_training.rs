@@ -1,6 +1,6 @@
 //! PPO learns: on the synthetic point-mass task (`ccdrl::ppo::toy`), a short training run raises
 //! the deterministic return from fixed starts well above the untrained policy's.
-use ccdrl::policy::net::PolicyNet;
+use ccdrl::policy::actor_net::PolicyNet;
 use ccdrl::ppo::config::PpoConfig;
 use ccdrl::ppo::toy::{ToyEnv, HOVER};
 use ccdrl::ppo::trainer::Trainer;

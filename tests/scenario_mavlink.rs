@@ -17,7 +17,12 @@ use common::*;
 
 const S: Duration = Duration::from_secs(1);
 
-async fn fly_mavlink(p: &VehicleParams, m: &Mission, sc: &Scenario, controller: &str) -> ccdrl::mav::vehicle::SitlReport {
+async fn fly_mavlink(
+    p: &VehicleParams,
+    m: &Mission,
+    sc: &Scenario,
+    controller: &str,
+) -> ccdrl::mav::vehicle::SitlReport {
     let sitl = SitlTask::start(SitlConfig::new(m, p, sc)).await;
     let mut gcs = Gcs::bind().await;
     let mut plan = ServicePlan::new(*p, m.clone(), sitl.addr, PeerMode::Fixed(gcs.addr()));
@@ -69,7 +74,8 @@ async fn after_a_crash_the_lockstep_sitl_stops_stepping() {
     let p = VehicleParams::paper();
     let m = figure8(&p);
     // Half the thrust the controller believes: it cannot hold height and falls to the ground.
-    let sc = Scenario { plant: ccdrl::sitl::scenario::PlantSpec { k_f: 0.5, ..Default::default() }, ..Default::default() };
+    let sc =
+        Scenario { plant: ccdrl::sitl::scenario::PlantSpec { k_f: 0.5, ..Default::default() }, ..Default::default() };
     let sim = fly_mavlink(&p, &m, &sc, "pid").await;
     assert!(sim.report.end.is_crash(), "{:?}", sim.report);
     assert_eq!(sim.report.end, FlightEnd::CrashGround, "{:?}", sim.report);

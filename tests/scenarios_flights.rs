@@ -2,7 +2,7 @@
 //! against nominal, a seed reproduces its flight exactly (also from the scenario stored in the
 //! JSON line), different seeds differ, and a Monte Carlo sweep draws unit attitudes and bounded
 //! rates, one seed per case shared by every controller.
-use ccdrl::controllers::ControllerOpts;
+use ccdrl::catalog::ControllerOpts;
 use ccdrl::flight::{fly, FlyOptions};
 use ccdrl::scenarios::{self, Record, Sweep};
 use ccdrl::sitl::VehicleParams;
@@ -86,7 +86,7 @@ sensor = { sigma_p = 0.01, sigma_v = 0.05, sigma_att = 0.01, sigma_w = 0.02 }
 
     // The scenario in the line alone reproduces the flight.
     let m = &sweep.missions[0];
-    let c = ccdrl::controllers::build("pid", &sweep.params, &ControllerOpts::default()).unwrap();
+    let c = ccdrl::catalog::build("pid", &sweep.params, &ControllerOpts::default()).unwrap();
     let opts = FlyOptions { scenario: a.scenario, ..FlyOptions::default() };
     let r = fly(&m.mission, &sweep.params, &m.plan, c, &opts).report;
     assert_eq!(r.reward.to_bits(), a.report.reward.unwrap().to_bits());

@@ -3,7 +3,7 @@
 //! geometry-aware PID there, and does not crash from 20 seeded random starts. The files also
 //! load with Python's `safetensors` package with the documented tensor names.
 use ccdrl::policy::blend::mode_file;
-use ccdrl::policy::controller::Policy;
+use ccdrl::policy::single::Policy;
 use ccdrl::ppo::eval::{fly, nominal_reward, random_starts};
 use ccdrl::ppo::run::{EVAL_SEED, EVAL_STARTS};
 use ccdrl::sitl::env::EnvConfig;

@@ -310,7 +310,7 @@ mod tests {
     use ccdrl_sitl::mission::Home;
 
     fn paper() -> Vec<Channel> {
-        vec![Channel::paper(-0.7071), Channel::paper(0.7071)]
+        vec![Channel::paper(-std::f64::consts::FRAC_1_SQRT_2), Channel::paper(std::f64::consts::FRAC_1_SQRT_2)]
     }
 
     #[test]

@@ -78,7 +78,7 @@ mod tests {
     #[test]
     fn a_point_maps_to_lat_lon_and_back() {
         let o = Origin::new(Home::default());
-        for (n, e) in [(0.0, 0.0), (1.0, -2.0), (-0.7071, 0.2), (150.0, 300.0)] {
+        for (n, e) in [(0.0, 0.0), (1.0, -2.0), (-0.707, 0.2), (150.0, 300.0)] {
             let (lat, lon) = o.to_global(n, e);
             let (n2, e2) = o.to_local(lat, lon);
             assert!((n - n2).abs() < 1e-6 && (e - e2).abs() < 1e-6, "{n} {e} -> {n2} {e2}");
@@ -91,8 +91,8 @@ mod tests {
     #[test]
     fn integer_lat_lon_resolve_about_a_centimetre() {
         let o = Origin::new(Home::default());
-        let (lat, lon) = o.to_global_e7(0.2, 0.7071);
+        let (lat, lon) = o.to_global_e7(0.2, 0.707);
         let (n, e) = o.to_local_e7(lat, lon);
-        assert!((n - 0.2).abs() < 0.006 && (e - 0.7071).abs() < 0.006, "{n} {e}");
+        assert!((n - 0.2).abs() < 0.006 && (e - 0.707).abs() < 0.006, "{n} {e}");
     }
 }

@@ -4,7 +4,7 @@
 //! - [`codec`]: MAVLink 2 framing of one datagram (the `mavlink` crate's reader over the
 //!   datagram's bytes, plus the counters of what it rejected), encoding and signing.
 //! - [`link`]: a UDP endpoint with counters and a .tlog tap.
-//! - [`params`]: a typed parameter table and the parameter protocol.
+//! - [`param_protocol`]: a typed parameter table and the parameter protocol.
 //! - [`messages`], [`telemetry`]: message builders; state messages <-> `ccdrl_sitl::wire`.
 //! - [`vehicle`]: the simulated vehicle on MAVLink (`run_sitl`): a thin async shell around the
 //!   pure `ccdrl_sitl::node::VehicleNode`; [`vehicle_gcs`]: its ground-station side.
@@ -19,7 +19,7 @@ pub mod link;
 pub mod messages;
 pub mod mission_protocol;
 pub mod mission_wire;
-pub mod params;
+pub mod param_protocol;
 pub mod streams;
 pub mod telemetry;
 pub mod vehicle;

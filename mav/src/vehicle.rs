@@ -29,7 +29,7 @@ use tokio::time::Instant;
 
 use crate::link::{Link, PeerMode, RxFrame, StatsSnapshot, MAX_DATAGRAM};
 use crate::messages::{self, statustext, FLIGHT_OVER};
-use crate::params::{ParamDef, ParamReply, ParamTable};
+use crate::param_protocol::{ParamDef, ParamReply, ParamTable};
 use crate::telemetry;
 pub use crate::vehicle_gcs::FenceCheck;
 use crate::vehicle_gcs::{Act, GcsSide};

@@ -33,7 +33,10 @@ const COMPANION: (u8, u8) = (1, 191);
 /// A check of a fence's channels beyond the vehicle's own ([`fence::basic_check`]): the
 /// companion's arm scheduler, when the SITL runs in its process.
 #[derive(Clone)]
-pub struct FenceCheck(pub Arc<dyn Fn(&[Channel]) -> Result<(), String> + Send + Sync>);
+pub struct FenceCheck(pub Arc<FenceCheckFn>);
+
+/// The function a [`FenceCheck`] holds.
+pub type FenceCheckFn = dyn Fn(&[Channel]) -> Result<(), String> + Send + Sync;
 
 impl fmt::Debug for FenceCheck {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -41,8 +44,9 @@ impl fmt::Debug for FenceCheck {
     }
 }
 
-/// What the shell must send.
+/// What the shell must send (short-lived: the size of a `MavMessage` is fine here).
 #[derive(Debug)]
+#[allow(clippy::large_enum_variant)]
 pub enum Act {
     /// A message.
     Msg(MavMessage),

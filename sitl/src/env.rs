@@ -2,9 +2,9 @@
 //! observation, Beta-space actions scaled to rotor speeds, the reward of eq. 20b, crash versus
 //! time-limit endings, seeded nominal or randomised starts.
 use crate::frames::quat_from_euler;
+use crate::metrics::FlightEnd;
 use crate::observation::{observe, OBS_DIM};
 use crate::params::VehicleParams;
-use crate::metrics::FlightEnd;
 use crate::reward::RewardParams;
 use crate::scenario::GroundSpec;
 use crate::state::State;

@@ -42,8 +42,8 @@ pub mod state;
 pub mod stepper;
 pub mod trajectory;
 pub mod vehicle;
-pub mod wire;
 pub mod wind;
+pub mod wire;
 pub mod world;
 
 pub use controller::{Controller, Measurement};

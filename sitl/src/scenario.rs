@@ -170,7 +170,11 @@ impl Scenario {
         if let Some(q) = i.quaternion {
             let n = q.iter().map(|x| x * x).sum::<f64>().sqrt();
             if !(n.is_finite() && (n - 1.0).abs() < 1e-6) {
-                return Err(ConfigError::invalid(file, "initial.quaternion", format!("must be a unit quaternion, |q| = {n}")));
+                return Err(ConfigError::invalid(
+                    file,
+                    "initial.quaternion",
+                    format!("must be a unit quaternion, |q| = {n}"),
+                ));
             }
         }
         if !self.ground.z.is_finite() {

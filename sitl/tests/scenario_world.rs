@@ -16,7 +16,13 @@ use ccdrl_sitl::{hover_speeds, Command, State, Vehicle, VehicleParams};
 use nalgebra::Vector3;
 
 fn course(reference: Reference, steps: usize) -> Course {
-    Course { reference, world: World { channels: vec![] }, reward: RewardParams::default(), ground: GroundSpec::default(), steps }
+    Course {
+        reference,
+        world: World { channels: vec![] },
+        reward: RewardParams::default(),
+        ground: GroundSpec::default(),
+        steps,
+    }
 }
 
 /// Open loop from rest at `z0` with every rotor at `frac` of the hover speed.
@@ -104,7 +110,9 @@ fn cells() -> Vec<(&'static str, Scenario)> {
     });
     add("motor_tau", &|s| s.plant.motor_tau = Some(0.03));
     add("arm_rate", &|s| s.plant.arm_rate = Some(0.05));
-    add("noise", &|s| s.sensor = SensorSpec { sigma_p: 0.005, sigma_v: 0.025, sigma_att: 0.005, sigma_w: 0.01, latency: 0 });
+    add("noise", &|s| {
+        s.sensor = SensorSpec { sigma_p: 0.005, sigma_v: 0.025, sigma_att: 0.005, sigma_w: 0.01, latency: 0 }
+    });
     add("latency", &|s| s.sensor.latency = 1);
     add("wind", &|s| s.wind = WindSpec { force: [0.3, 0.0, 0.0], sigma_g: 0.0, tau_g: 1.0 });
     add("gusts", &|s| s.wind.sigma_g = 0.5);
@@ -141,12 +149,21 @@ fn each_perturbation_changes_the_flight_and_its_seed_reproduces_it_exactly() {
 #[test]
 fn the_arm_rate_of_the_plant_slows_the_arms() {
     let mut v_fast = Vehicle::new(VehicleParams::paper(), State::at_rest(Vector3::zeros()), [0.15; 4]);
-    let slow = Scenario { plant: ccdrl_sitl::scenario::PlantSpec { arm_rate: Some(0.05), ..Default::default() }, ..Default::default() };
-    let mut v_slow = Vehicle::new(slow.plant_params(&VehicleParams::paper()), State::at_rest(Vector3::zeros()), [0.15; 4]);
+    let slow = Scenario {
+        plant: ccdrl_sitl::scenario::PlantSpec { arm_rate: Some(0.05), ..Default::default() },
+        ..Default::default()
+    };
+    let mut v_slow =
+        Vehicle::new(slow.plant_params(&VehicleParams::paper()), State::at_rest(Vector3::zeros()), [0.15; 4]);
     let cmd = Command { rotors: [374.418; 4], arm_setpoints: [0.25; 4] };
     v_fast.step(&cmd);
     v_slow.step(&cmd);
-    assert!((v_fast.arms[0] - 0.16).abs() < 1e-9 && (v_slow.arms[0] - 0.155).abs() < 1e-9, "{:?} {:?}", v_fast.arms, v_slow.arms);
+    assert!(
+        (v_fast.arms[0] - 0.16).abs() < 1e-9 && (v_slow.arms[0] - 0.155).abs() < 1e-9,
+        "{:?} {:?}",
+        v_fast.arms,
+        v_slow.arms
+    );
 }
 
 fn mean_std(x: &[f64]) -> (f64, f64) {
@@ -165,7 +182,12 @@ fn sensor_noise_has_the_stated_mean_and_sigma() {
     let mut cols: Vec<Vec<f64>> = (0..12).map(|_| Vec::with_capacity(n)).collect();
     for k in 0..n {
         let m = s.measure(&v, k as f64 * 0.1);
-        let d = [m.state.p - v.state.p, m.state.v - v.state.v, (v.state.q.inverse() * m.state.q).scaled_axis(), m.state.w - v.state.w];
+        let d = [
+            m.state.p - v.state.p,
+            m.state.v - v.state.v,
+            (v.state.q.inverse() * m.state.q).scaled_axis(),
+            m.state.w - v.state.w,
+        ];
         for (i, x) in d.iter().flat_map(|d| d.iter()).enumerate() {
             cols[i].push(*x);
         }

@@ -23,7 +23,7 @@ pub fn replan(mission: &Mission, params: &VehicleParams, channels: &[Channel]) -
     let mut m = mission.clone();
     m.channels = channels.to_vec();
     m.validate(Path::new("fence"), params).map_err(|e| e.to_string())?;
-    let plan = crate::missions::plan_arms(&m, params).map_err(|e| {
+    let plan = crate::mission_setup::plan_arms(&m, params).map_err(|e| {
         tracing::info!(target: "service", "fence not plannable: {e:#}");
         short_reason(&e)
     })?;

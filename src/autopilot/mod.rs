@@ -24,10 +24,10 @@ use mavlink::dialects::common::{MavSeverity, MavState};
 use nalgebra::Vector3;
 
 use crate::flight::{LogRow, Pilot};
-use crate::service::params::Tunables;
+use crate::service::tunables::Tunables;
 use arms::ArmAnnouncer;
-pub use tick::controls_in_range;
 use monitor::{Monitor, Verdict};
+pub use tick::controls_in_range;
 
 /// Descent rate of the land mode, m/s.
 pub const LAND_RATE: f64 = 0.3;
@@ -68,10 +68,10 @@ pub struct ControlSetup {
     pub mission: Mission,
     /// Its arm plan (a scheduled plan already planned).
     pub plan: ArmPlan,
-    /// The configured controller (`controllers::build` name).
+    /// The configured controller (`catalog::build` name).
     pub controller: String,
     /// Its policies and blend.
-    pub controller_opts: crate::controllers::ControllerOpts,
+    pub controller_opts: crate::catalog::ControllerOpts,
     /// Lockstep simulator.
     pub lockstep: bool,
     /// Start the mission on the first valid state.
@@ -257,17 +257,26 @@ impl Autopilot {
             Verdict::Invalid { first } => {
                 self.report.invalid_states += 1;
                 if first {
-                    self.say(MavSeverity::MAV_SEVERITY_CRITICAL, "invalid state (NaN/bad attitude): not commanding".into());
+                    self.say(
+                        MavSeverity::MAV_SEVERITY_CRITICAL,
+                        "invalid state (NaN/bad attitude): not commanding".into(),
+                    );
                 }
                 return self.take();
             }
             Verdict::Jumped { from, to } => {
-                self.say(MavSeverity::MAV_SEVERITY_CRITICAL, format!("time jumped {from:.1}->{to:.1}s: not commanding"));
+                self.say(
+                    MavSeverity::MAV_SEVERITY_CRITICAL,
+                    format!("time jumped {from:.1}->{to:.1}s: not commanding"),
+                );
                 self.latest = None;
                 return self.take();
             }
             Verdict::Restarted { from, to } => {
-                self.say(MavSeverity::MAV_SEVERITY_CRITICAL, format!("time went back {from:.1}->{to:.1}s: mission stopped"));
+                self.say(
+                    MavSeverity::MAV_SEVERITY_CRITICAL,
+                    format!("time went back {from:.1}->{to:.1}s: mission stopped"),
+                );
                 self.mode = FlightMode::Idle;
                 self.active = Active::None;
                 self.sent_for = None;
@@ -396,10 +405,11 @@ impl Autopilot {
         }
         let controller = match self.custom.take() {
             Some(c) => c,
-            None => crate::controllers::build(&kind, &self.setup.params, &opts).map_err(|e| format!("{e:#}"))?,
+            None => crate::catalog::build(&kind, &self.setup.params, &opts).map_err(|e| format!("{e:#}"))?,
         };
         let name = controller.name();
-        let mut pilot = Pilot::new(self.setup.params, self.setup.mission.reference, self.setup.plan.clone(), controller);
+        let mut pilot =
+            Pilot::new(self.setup.params, self.setup.mission.reference, self.setup.plan.clone(), controller);
         pilot.reset();
         let steps = self.setup.mission.steps(&self.setup.params);
         self.active = Active::Mission { pilot: Box::new(pilot), t0: m.t, steps };

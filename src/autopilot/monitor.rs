@@ -77,7 +77,6 @@ impl Monitor {
 mod tests {
     use super::*;
 
-
     #[test]
     fn a_nan_state_is_refused_once_loudly_then_quietly_and_recovery_is_reported() {
         let mut m = Monitor::default();

@@ -11,7 +11,7 @@ use nalgebra::Vector3;
 use super::{Active, Autopilot, FlightMode, Latest, Out, LAND_RATE};
 use crate::flight::pilot::check_output;
 use crate::flight::LogRow;
-use crate::service::params::Tunables;
+use crate::service::tunables::Tunables;
 
 /// Every control is finite, rotors in [0, 1] and arms in [-1, 1] (MAVLINK.md).
 pub fn controls_in_range(c: &[f32; 8]) -> bool {
@@ -162,7 +162,9 @@ impl Autopilot {
             return None;
         }
         let (rec, r, arms) = match &mut self.active {
-            Active::Hold { rec, at, arms, .. } => (rec, RefPoint { p: *at, v: Vector3::zeros(), a: Vector3::zeros() }, *arms),
+            Active::Hold { rec, at, arms, .. } => {
+                (rec, RefPoint { p: *at, v: Vector3::zeros(), a: Vector3::zeros() }, *arms)
+            }
             Active::Land { rec, from, t0, arms } => {
                 let fall = (m.t - *t0) * LAND_RATE;
                 let r = RefPoint {

@@ -16,7 +16,7 @@ pub struct Args {
     /// What to measure: sim, weights, tick, train, mavlink.
     pub what: String,
     /// Directory of the 16 mode policies (`tick`, `mavlink`).
-    #[arg(long, default_value = crate::controllers::DEFAULT_POLICIES)]
+    #[arg(long, default_value = crate::catalog::DEFAULT_POLICIES)]
     pub policies: std::path::PathBuf,
     /// Samples for `weights` and `tick`; PPO updates (of 2048 steps) for `train`.
     #[arg(long)]
@@ -52,13 +52,13 @@ pub fn run(a: Args) -> Result<()> {
         "sim" => bench_sim(&a.vehicle.load()?, a.steps, a.batch),
         "mavlink" => {
             let params = a.vehicle.load()?;
-            let mission = crate::missions::load_mission(&a.mission, &params)?;
-            let plan = crate::missions::plan_arms(&mission, &params)?;
-            let opts = crate::controllers::ControllerOpts {
+            let mission = crate::mission_setup::load_mission(&a.mission, &params)?;
+            let plan = crate::mission_setup::plan_arms(&mission, &params)?;
+            let opts = crate::catalog::ControllerOpts {
                 policies: a.policies.clone(),
-                blend: a.blend.unwrap_or(crate::controllers::DEFAULT_BLEND),
+                blend: a.blend.unwrap_or(crate::catalog::DEFAULT_BLEND),
             };
-            crate::controllers::build(&a.controller, &params, &opts)?;
+            crate::catalog::build(&a.controller, &params, &opts)?;
             let s = super::bench_mavlink::Setup { params, mission, plan, controller: a.controller.clone(), opts };
             super::bench_mavlink::run(&s, a.runs)
         }

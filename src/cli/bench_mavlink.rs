@@ -39,7 +39,7 @@ pub struct Setup {
     /// Controller name.
     pub controller: String,
     /// Its options.
-    pub opts: crate::controllers::ControllerOpts,
+    pub opts: crate::catalog::ControllerOpts,
 }
 
 /// Runs both measurements and prints them.

@@ -21,7 +21,7 @@ impl VehicleArgs {
     /// which option sets it.
     pub fn load(&self) -> anyhow::Result<ccdrl_sitl::VehicleParams> {
         use anyhow::Context;
-        crate::missions::load_vehicle(&self.vehicle, self.profile.as_deref())
+        crate::mission_setup::load_vehicle(&self.vehicle, self.profile.as_deref())
             .with_context(|| format!("vehicle profiles {} (--vehicle, --profile)", self.vehicle.display()))
     }
 }
@@ -46,7 +46,7 @@ pub struct ControllerArgs {
     #[arg(long, default_value = "ccdrl")]
     pub controller: String,
     /// Directory of the 16 mode policies (mode01.safetensors .. mode16.safetensors).
-    #[arg(long, default_value = crate::controllers::DEFAULT_POLICIES)]
+    #[arg(long, default_value = crate::catalog::DEFAULT_POLICIES)]
     pub policies: PathBuf,
     /// Blend method of `ccdrl` (default: the project's chosen default, see README).
     #[arg(long)]
@@ -54,11 +54,11 @@ pub struct ControllerArgs {
 }
 
 impl ControllerArgs {
-    /// The options `controllers::build` takes.
-    pub fn opts(&self) -> crate::controllers::ControllerOpts {
-        crate::controllers::ControllerOpts {
+    /// The options `catalog::build` takes.
+    pub fn opts(&self) -> crate::catalog::ControllerOpts {
+        crate::catalog::ControllerOpts {
             policies: self.policies.clone(),
-            blend: self.blend.unwrap_or(crate::controllers::DEFAULT_BLEND),
+            blend: self.blend.unwrap_or(crate::catalog::DEFAULT_BLEND),
         }
     }
 
@@ -67,6 +67,6 @@ impl ControllerArgs {
         &self,
         params: &ccdrl_sitl::VehicleParams,
     ) -> anyhow::Result<Box<dyn ccdrl_sitl::controller::Controller>> {
-        crate::controllers::build(&self.controller, params, &self.opts())
+        crate::catalog::build(&self.controller, params, &self.opts())
     }
 }

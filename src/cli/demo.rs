@@ -67,10 +67,10 @@ pub struct MavFlight {
     pub mission: Mission,
     /// Its arm plan, planned.
     pub plan: ArmPlan,
-    /// Controller name (`controllers::build`).
+    /// Controller name (`catalog::build`).
     pub controller: String,
     /// Its policies and blend.
-    pub controller_opts: crate::controllers::ControllerOpts,
+    pub controller_opts: crate::catalog::ControllerOpts,
     /// The simulated world (the companion keeps the nominal profile).
     pub scenario: Scenario,
     /// Real-time simulator instead of lockstep.
@@ -177,8 +177,8 @@ pub async fn fly_over_mavlink_with(f: &MavFlight, external: Option<SocketAddr>) 
 
 pub fn run(a: Args) -> Result<()> {
     let params = a.vehicle.load()?;
-    let mission = crate::missions::load_mission(&a.mission, &params)?;
-    let plan = crate::missions::plan_arms(&mission, &params)?;
+    let mission = crate::mission_setup::load_mission(&a.mission, &params)?;
+    let plan = crate::mission_setup::plan_arms(&mission, &params)?;
     let name = a.ctl.build(&params)?.name();
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let flight = MavFlight {

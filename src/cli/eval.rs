@@ -1,7 +1,7 @@
 //! `ccdrl eval --policy FILE [--vehicle FILE] [--profile NAME]`: deterministic nominal reward,
 //! seeded random starts (crashes, mean/min reward) and the flight metrics of the nominal flight,
 //! with the PID baseline, on the vehicle profile the policy was trained for.
-use crate::policy::controller::Policy;
+use crate::policy::single::Policy;
 use crate::ppo::eval::{fly, nominal_reward, random_starts};
 use crate::ppo::run::EVAL_SEED;
 use crate::sitl::env::EnvConfig;

@@ -102,7 +102,7 @@ pub fn fly_one(
     name: &str,
     opts: &FlyOptions,
 ) -> Result<Flown> {
-    let c = crate::controllers::build(name, params, &ctl.opts())?;
+    let c = crate::catalog::build(name, params, &ctl.opts())?;
     let name = c.name();
     let result = fly(mission, params, plan, c, opts);
     Ok(Flown { name, result })
@@ -114,14 +114,15 @@ fn csv_name(out: &Path, mission: &Mission, name: &str) -> PathBuf {
 
 pub fn run(a: Args) -> Result<()> {
     let params = a.vehicle.load()?;
-    let mission = crate::missions::load_mission(&a.mission, &params)?;
-    let names = if a.compare { crate::controllers::compare_names() } else { vec![a.ctl.controller.clone()] };
-    let plan = crate::missions::plan_arms(&mission, &params)?;
+    let mission = crate::mission_setup::load_mission(&a.mission, &params)?;
+    let names = if a.compare { crate::catalog::compare_names() } else { vec![a.ctl.controller.clone()] };
+    let plan = crate::mission_setup::plan_arms(&mission, &params)?;
     let mut opts = FlyOptions { quantise: a.quantise, ..Default::default() };
     if let Some(p) = &a.scenario {
         opts.scenario = ccdrl_sitl::scenario::Scenario::load(p)?;
     }
-    let flights = names.iter().map(|n| fly_one(&mission, &plan, &params, &a.ctl, n, &opts)).collect::<Result<Vec<_>>>()?;
+    let flights =
+        names.iter().map(|n| fly_one(&mission, &plan, &params, &a.ctl, n, &opts)).collect::<Result<Vec<_>>>()?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     for f in &flights {
         let csv = csv_name(&a.out, &mission, &f.name);

@@ -38,7 +38,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub shard: Option<ShardArg>,
     /// Directory of the 16 mode policies.
-    #[arg(long, default_value = crate::controllers::DEFAULT_POLICIES)]
+    #[arg(long, default_value = crate::catalog::DEFAULT_POLICIES)]
     pub policies: PathBuf,
     /// Blend method of `ccdrl` (default: the project's default).
     #[arg(long)]
@@ -80,9 +80,9 @@ pub fn run(a: Args) -> Result<()> {
 
 fn run_sweep(a: RunArgs) -> Result<()> {
     let params = a.vehicle.load()?;
-    let opts = crate::controllers::ControllerOpts {
+    let opts = crate::catalog::ControllerOpts {
         policies: a.policies.clone(),
-        blend: a.blend.unwrap_or(crate::controllers::DEFAULT_BLEND),
+        blend: a.blend.unwrap_or(crate::catalog::DEFAULT_BLEND),
     };
     let sweep = Sweep::load(&a.file, &params, &opts)?;
     let shard = shard::resolve(a.shard, |k| std::env::var(k).ok())?;

@@ -15,8 +15,8 @@ pub struct Args {
 
 pub fn run(a: Args) -> Result<()> {
     let params = a.vehicle.load()?;
-    let mission = crate::missions::load_mission(&a.mission, &params)?;
-    let Some(s) = crate::missions::schedule(&mission, &params)? else {
+    let mission = crate::mission_setup::load_mission(&a.mission, &params)?;
+    let Some(s) = crate::mission_setup::schedule(&mission, &params)? else {
         bail!("{}: the arm plan is not `scheduled`; nothing to plan", a.mission.display());
     };
     println!("mission {}: {} window(s)", mission.name, s.windows.len());

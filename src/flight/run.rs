@@ -5,7 +5,7 @@
 //! the same autopilot decisions (aborts, recovery), so the two agree bit for bit.
 use super::log::LogRow;
 use crate::autopilot::{Autopilot, ControlReport, ControlSetup, Out};
-use crate::service::params::Tunables;
+use crate::service::tunables::Tunables;
 use ccdrl_sitl::controller::Controller;
 use ccdrl_sitl::frames::euler_zyx;
 use ccdrl_sitl::metrics::FlightReport;
@@ -63,7 +63,7 @@ pub fn fly(
         mission: mission.clone(),
         plan: plan.clone(),
         controller: controller.name(),
-        controller_opts: crate::controllers::ControllerOpts::default(),
+        controller_opts: crate::catalog::ControllerOpts::default(),
         lockstep: true,
         autostart: true,
     };

@@ -5,8 +5,8 @@
 //! of Algorithm 3), then `u = sum_{chi_i != 0} chi_i * a_mean,i(s) * n_max` (lines 8-16). Only the
 //! modes with nonzero weight are evaluated: at most 5 for `maxnorm`/`simplex`/`slsqp`, 1 for
 //! `nearest`, up to 16 for `multilinear`. Allocation-free per tick.
-use super::controller::Policy;
 use super::file::PolicyError;
+use super::single::Policy;
 use crate::weights::{BlendMethod, Weights, N_MODES};
 use ccdrl_sitl::controller::{Controller, Measurement};
 use ccdrl_sitl::observation::observe;

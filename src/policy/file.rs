@@ -16,8 +16,8 @@
 //! `eval_reward`, `source_revision`, `seed`, `warm_start_from`, `hyperparameters` (JSON of
 //! `config/ppo.toml`), and for checkpoints `adam_t`, `ret_rms` (JSON [mean, var, count]).
 
-use super::mlp::{layout, n_params, Mlp, IN};
-use super::net::{ActorCritic, ACT};
+use super::actor_net::{ActorCritic, ACT};
+use super::batched_mlp::{layout, n_params, Mlp, IN};
 use super::obs_norm::RunningMeanStd;
 use safetensors::tensor::TensorView;
 use safetensors::{Dtype, SafeTensors};

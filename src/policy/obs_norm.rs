@@ -3,7 +3,7 @@
 //! Observation normalisation is one of the "documented improvements" allowed by issue 3; the
 //! statistics are frozen into each policy file, so inference normalises exactly as training did.
 
-use super::mlp::IN;
+use super::batched_mlp::IN;
 
 /// Running mean/variance of a vector of `N` values (as Stable-Baselines3's `RunningMeanStd`).
 #[derive(Clone, Debug, PartialEq)]

@@ -5,7 +5,7 @@
 //! `config/ppo.toml`).
 
 use super::vec_env::{EnvStep, Outcome, VecEnv, ACT};
-use crate::policy::mlp::IN;
+use crate::policy::batched_mlp::IN;
 use ccdrl_sitl::batch::{BatchEnv, BatchStep};
 use ccdrl_sitl::env::{Done, EnvConfig, StartDist};
 

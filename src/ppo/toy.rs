@@ -7,7 +7,7 @@
 //! (truncation). Starts are uniform in [-1, 1]^3 at rest. Not a model of the vehicle.
 
 use super::vec_env::{EnvStep, Outcome, VecEnv, ACT};
-use crate::policy::mlp::IN;
+use crate::policy::batched_mlp::IN;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 

@@ -4,9 +4,9 @@
 use super::loss::ActorStats;
 use super::trainer::Real;
 use super::vec_env::ACT;
+use crate::policy::batched_mlp::{Mlp, Workspace, IN};
 use crate::policy::beta;
 use crate::policy::float::Float;
-use crate::policy::mlp::{Mlp, Workspace, IN};
 use crate::policy::obs_norm::ObsNorm;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -3,7 +3,7 @@
 //! `ccdrl_sitl::batch::BatchEnv` implements it through [`super::sitl_env::SitlVecEnv`]; tests
 //! may use small synthetic environments.
 
-use crate::policy::mlp::IN;
+use crate::policy::batched_mlp::IN;
 
 /// Number of action dimensions (rotors).
 pub const ACT: usize = 4;

@@ -7,7 +7,7 @@
 //! name = "robustness"            # output folder out/scenarios/<name>/ (letters, digits, _ - .)
 //! description = "..."
 //! missions = ["../missions/paper_asym.toml"]   # relative to this file
-//! controllers = ["pid", "ccdrl", "single:1"]   # names of `ccdrl::controllers::build`
+//! controllers = ["pid", "ccdrl", "single:1"]   # names of `ccdrl::catalog::build`
 //! seeds = 5                      # flights of a random cell (noise or gusts); others fly once
 //! seed = 1                       # master seed: each (cell, run) derives its own
 //!

@@ -2,8 +2,8 @@
 //! seeds, or a Monte Carlo of seeded initial conditions. Every cell is a named partial
 //! [`Scenario`] (MODEL.md "The ground, uncertainty and disturbances") laid over the optional
 //! `[base]`; the format is documented in `src/scenarios/mod.rs`.
-use crate::controllers::ControllerOpts;
-use crate::service::params::Tunables;
+use crate::catalog::ControllerOpts;
+use crate::service::tunables::Tunables;
 use anyhow::{Context, Result};
 use ccdrl_sitl::error::{read_toml, ConfigError};
 use ccdrl_sitl::mission::{ArmPlan, Mission};
@@ -221,7 +221,7 @@ impl Sweep {
             return Err(ConfigError::invalid(file, "controllers", format!("`{c}` is listed twice")).into());
         }
         for (i, c) in f.controllers.iter().enumerate() {
-            crate::controllers::build(c, params, opts)
+            crate::catalog::build(c, params, opts)
                 .map_err(|e| ConfigError::invalid(file, format!("controllers[{i}]"), format!("{e:#}")))?;
         }
         match (&f.monte_carlo, f.seeds) {
@@ -242,9 +242,9 @@ impl Sweep {
         let mut missions = Vec::new();
         for p in &f.missions {
             let path = if p.is_absolute() { p.clone() } else { dir.join(p) };
-            let mission = crate::missions::load_mission(&path, params)
+            let mission = crate::mission_setup::load_mission(&path, params)
                 .with_context(|| format!("{}: key `missions`", file.display()))?;
-            let plan = crate::missions::plan_arms(&mission, params)?;
+            let plan = crate::mission_setup::plan_arms(&mission, params)?;
             missions.push(SweepMission { path, mission, plan });
         }
         if let Some(m) = duplicate(missions.iter().map(|m| m.mission.name.as_str())) {

@@ -174,7 +174,7 @@ impl Default for LogConfig {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerConfig {
-    /// A name `ccdrl::controllers::build` knows (`pid`, `ccdrl`, `single:K`, ...).
+    /// A name `ccdrl::catalog::build` knows (`pid`, `ccdrl`, `single:K`, ...).
     pub kind: String,
     /// Directory of the 16 mode policy files (relative to this file).
     pub policies: PathBuf,
@@ -184,14 +184,14 @@ pub struct ControllerConfig {
 
 impl Default for ControllerConfig {
     fn default() -> Self {
-        ControllerConfig { kind: "pid".into(), policies: "policies".into(), blend: crate::controllers::DEFAULT_BLEND }
+        ControllerConfig { kind: "pid".into(), policies: "policies".into(), blend: crate::catalog::DEFAULT_BLEND }
     }
 }
 
 impl ControllerConfig {
-    /// The options `controllers::build` takes.
-    pub fn opts(&self) -> crate::controllers::ControllerOpts {
-        crate::controllers::ControllerOpts { policies: self.policies.clone(), blend: self.blend }
+    /// The options `catalog::build` takes.
+    pub fn opts(&self) -> crate::catalog::ControllerOpts {
+        crate::catalog::ControllerOpts { policies: self.policies.clone(), blend: self.blend }
     }
 }
 

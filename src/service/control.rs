@@ -16,7 +16,7 @@ use tokio::time::Instant;
 use crate::autopilot::{Autopilot, FlightMode, Out};
 pub use crate::autopilot::{ControlReport, ControlSetup, ControlStatus};
 
-use super::params::Tunables;
+use super::tunables::Tunables;
 
 /// A new vehicle state from the vehicle link.
 #[derive(Debug, Clone, Copy)]

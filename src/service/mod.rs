@@ -8,7 +8,7 @@
 //! - ground-station link ([`links::gcs_rx`]): the signing gate and [`router`] rules;
 //! - controller loop ([`control::Control`]): failsafes ([`monitor`]), the pilot (controller +
 //!   arm scheduler), HIL_ACTUATOR_CONTROLS, the companion HEARTBEAT;
-//! - parameters and commands ([`ops::Ops`]): the parameter protocol ([`params`]),
+//! - parameters and commands ([`ops::Ops`]): the parameter protocol ([`tunables`]),
 //!   COMMAND_LONG ([`commands`]), SYS_STATUS, and the vehicle's geofence kept in step (its
 //!   channels re-plan the arms at the next MISSION_START);
 //! - logging: every frame in and out through the links' tap to [`crate::tlog`].
@@ -21,9 +21,9 @@ pub mod config;
 pub mod control;
 pub mod links;
 pub mod ops;
-pub mod params;
 pub mod router;
 pub mod signing;
+pub mod tunables;
 mod vehicle_ops;
 
 use std::future::Future;
@@ -31,7 +31,7 @@ use std::net::SocketAddr;
 use std::path::PathBuf;
 
 use ccdrl_mav::link::{Link, PeerMode, StatsSnapshot};
-use ccdrl_mav::params::ParamTable;
+use ccdrl_mav::param_protocol::ParamTable;
 use ccdrl_sitl::mission::Mission;
 use ccdrl_sitl::VehicleParams;
 use tokio::net::UdpSocket;
@@ -40,7 +40,7 @@ use tokio::sync::{broadcast, mpsc, watch};
 pub use config::{LinkMode, ServiceConfig, ServiceError};
 use control::{Control, ControlInputs, ControlReport, ControlSetup, ControlStatus};
 use ops::{Ops, OpsReport};
-use params::Tunables;
+use tunables::Tunables;
 
 /// The companion's MAVLink identity (MAVLINK.md).
 pub const COMPANION: (u8, u8) = (1, 191);
@@ -72,20 +72,20 @@ impl ServicePlan {
     pub fn from_config(c: &ServiceConfig, file: &std::path::Path) -> Result<Self, ServiceError> {
         let bad =
             |key: &str, reason: String| ServiceError::Invalid { file: file.to_path_buf(), key: key.into(), reason };
-        let params = crate::missions::load_vehicle(&c.vehicle, c.profile.as_deref())
+        let params = crate::mission_setup::load_vehicle(&c.vehicle, c.profile.as_deref())
             .map_err(|e| bad("vehicle", format!("{e:#}")))?;
         let mission =
-            crate::missions::load_mission(&c.mission, &params).map_err(|e| bad("mission", format!("{e:#}")))?;
-        let plan = crate::missions::plan_arms(&mission, &params).map_err(|e| bad("mission", format!("{e:#}")))?;
-        crate::controllers::build(&c.controller.kind, &params, &c.controller.opts())
+            crate::mission_setup::load_mission(&c.mission, &params).map_err(|e| bad("mission", format!("{e:#}")))?;
+        let plan = crate::mission_setup::plan_arms(&mission, &params).map_err(|e| bad("mission", format!("{e:#}")))?;
+        crate::catalog::build(&c.controller.kind, &params, &c.controller.opts())
             .map_err(|e| bad("controller.kind", format!("{e:#}")))?;
-        let mut table = ParamTable::new(params::SERVICE_PARAMS);
+        let mut table = ParamTable::new(tunables::SERVICE_PARAMS);
         for (key, id, v) in [
-            ("failsafe.state_timeout", params::STATE_TMO, c.failsafe.state_timeout),
-            ("failsafe.max_time_jump", params::TJUMP, c.failsafe.max_time_jump),
-            ("failsafe.crash_distance", params::CRASH_DIST, c.failsafe.crash_distance),
-            ("failsafe.max_tilt_deg", params::MAX_TILT, c.failsafe.max_tilt_deg),
-            ("failsafe.max_rate", params::MAX_RATE, c.failsafe.max_rate),
+            ("failsafe.state_timeout", tunables::STATE_TMO, c.failsafe.state_timeout),
+            ("failsafe.max_time_jump", tunables::TJUMP, c.failsafe.max_time_jump),
+            ("failsafe.crash_distance", tunables::CRASH_DIST, c.failsafe.crash_distance),
+            ("failsafe.max_tilt_deg", tunables::MAX_TILT, c.failsafe.max_tilt_deg),
+            ("failsafe.max_rate", tunables::MAX_RATE, c.failsafe.max_rate),
         ] {
             table.set(id, v as f32).map_err(|e| bad(key, e.to_string()))?;
         }
@@ -125,13 +125,13 @@ impl ServicePlan {
                 mission,
                 plan,
                 controller: "pid".into(),
-                controller_opts: crate::controllers::ControllerOpts::default(),
+                controller_opts: crate::catalog::ControllerOpts::default(),
                 lockstep: true,
                 autostart: false,
             },
             vehicle_peer,
             gcs_peer,
-            tunables: Tunables::from_table(&ParamTable::new(params::SERVICE_PARAMS)),
+            tunables: Tunables::from_table(&ParamTable::new(tunables::SERVICE_PARAMS)),
             signing: None,
             tlog: None,
             csv: None,
@@ -204,13 +204,13 @@ pub async fn run_service(
     let (status_tx, status_rx) =
         watch::channel(ControlStatus { mode: crate::autopilot::FlightMode::Idle, fault: false, t: 0.0, commands: 0 });
 
-    let mut table = ParamTable::new(params::SERVICE_PARAMS);
+    let mut table = ParamTable::new(tunables::SERVICE_PARAMS);
     let t = plan.tunables;
-    let _ = table.set(params::STATE_TMO, t.state_timeout as f32);
-    let _ = table.set(params::TJUMP, t.max_time_jump as f32);
-    let _ = table.set(params::CRASH_DIST, t.crash_distance as f32);
-    let _ = table.set(params::MAX_TILT, t.max_tilt.to_degrees() as f32);
-    let _ = table.set(params::MAX_RATE, t.max_rate as f32);
+    let _ = table.set(tunables::STATE_TMO, t.state_timeout as f32);
+    let _ = table.set(tunables::TJUMP, t.max_time_jump as f32);
+    let _ = table.set(tunables::CRASH_DIST, t.crash_distance as f32);
+    let _ = table.set(tunables::MAX_TILT, t.max_tilt.to_degrees() as f32);
+    let _ = table.set(tunables::MAX_RATE, t.max_rate as f32);
 
     let setup = plan.flight.clone();
     let channels = setup.mission.channels.clone();

@@ -16,7 +16,7 @@ use ccdrl_mav::link::{Link, RxFrame};
 use ccdrl_mav::messages::{
     autopilot_version, command_ack_id, command_ack_payload, ftp_nak, heartbeat, statustext, sys_status,
 };
-use ccdrl_mav::params::{ParamReply, ParamTable};
+use ccdrl_mav::param_protocol::{ParamReply, ParamTable};
 use ccdrl_mav::streams::FORWARDED_STATE_SET;
 use ccdrl_sitl::world::Channel;
 use mavlink::dialects::common::{MavMessage, MavResult, MavSeverity, MavState, MESSAGE_INTERVAL_DATA};
@@ -26,7 +26,7 @@ use tokio::time::Instant;
 use super::commands::{decide, id as cmd_id, result, Decision, Interval, Requested};
 use super::control::{ControlStatus, ModeRequest, VehicleReport};
 use super::links::{raw_target, Intervals};
-use super::params::{Tunables, SYS_RATE};
+use super::tunables::{Tunables, SYS_RATE};
 use super::COMPANION;
 
 /// The ops task's inputs and outputs.
@@ -98,7 +98,7 @@ impl SysMeter {
         let load =
             if wall > 0.0 { (busy.saturating_sub(self.busy).as_secs_f64() / wall * 1000.0).round() } else { 0.0 };
         let (r, d) = (received.saturating_sub(self.received), dropped.saturating_sub(self.dropped));
-        let drop_rate = if r > 0 { (d.min(r) * 10_000 / r) as u16 } else { 0 };
+        let drop_rate = (d.min(r) * 10_000).checked_div(r).unwrap_or(0) as u16;
         *self = SysMeter { at, busy, received, dropped };
         (load.min(1000.0) as u16, drop_rate)
     }

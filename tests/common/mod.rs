@@ -138,7 +138,7 @@ pub fn p7(a: f32, b: f32) -> [f32; 7] {
 
 /// The 20 s figure-8 mission shipped in config/.
 pub fn figure8(p: &VehicleParams) -> Mission {
-    ccdrl::missions::load_mission(std::path::Path::new("config/missions/figure8.toml"), p).unwrap()
+    ccdrl::mission_setup::load_mission(std::path::Path::new("config/missions/figure8.toml"), p).unwrap()
 }
 
 /// The in-process flight of `mission` with the controller named `name` and its own arm plan.
@@ -148,7 +148,7 @@ pub fn fly_in_process(
     name: &str,
     opts: &ccdrl::flight::FlyOptions,
 ) -> ccdrl::flight::FlightResult {
-    let c = ccdrl::controllers::build(name, p, &Default::default()).unwrap();
+    let c = ccdrl::catalog::build(name, p, &Default::default()).unwrap();
     ccdrl::flight::fly(m, p, &m.arms, c, opts)
 }
 

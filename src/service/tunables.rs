@@ -1,6 +1,6 @@
 //! The companion's parameters (served over the parameter protocol), each declared once with
 //! unit, default and range. Changes take effect at the next control tick.
-use ccdrl_mav::params::ParamDef;
+use ccdrl_mav::param_protocol::ParamDef;
 
 /// Controller at the next MISSION_START: 0 = the configured `controller.kind`, 1 = PID.
 pub const CTRL_KIND: &str = "CC_CTRL";
@@ -129,11 +129,11 @@ impl Tunables {
 
     /// The defaults of the table.
     pub fn defaults() -> Self {
-        Self::from_table(&ccdrl_mav::params::ParamTable::new(SERVICE_PARAMS))
+        Self::from_table(&ccdrl_mav::param_protocol::ParamTable::new(SERVICE_PARAMS))
     }
 
     /// Reads the table.
-    pub fn from_table(t: &ccdrl_mav::params::ParamTable) -> Self {
+    pub fn from_table(t: &ccdrl_mav::param_protocol::ParamTable) -> Self {
         Tunables {
             force_pid: t.get(CTRL_KIND) == 1.0,
             blend: t.get(BLEND) as u8,
@@ -154,7 +154,7 @@ mod blend_tests {
 
     #[test]
     fn cc_blend_selects_the_blend_method_and_zero_keeps_the_configured_one() {
-        let mut t = Tunables::from_table(&ccdrl_mav::params::ParamTable::new(SERVICE_PARAMS));
+        let mut t = Tunables::from_table(&ccdrl_mav::param_protocol::ParamTable::new(SERVICE_PARAMS));
         assert_eq!(t.blend_method(), None);
         let want = [
             BlendMethod::Maxnorm,

@@ -1,8 +1,8 @@
 //! A trained mode policy as a flight controller: `observe()` -> normalise -> actor -> Beta mean
 //! -> times n_max (the deterministic action of Section III-A). Allocation-free per tick.
 
+use super::actor_net::{PolicyNet, ACT};
 use super::file::{PolicyError, PolicyFile, PolicyMeta};
-use super::net::{PolicyNet, ACT};
 use super::obs_norm::ObsNorm;
 use ccdrl_sitl::controller::{Controller, Measurement};
 use ccdrl_sitl::observation::{observe, OBS_DIM};

@@ -1,8 +1,8 @@
 //! The actor-critic pair of Section III-B and the allocation-free f64 inference network.
 
+use super::batched_mlp::{Mlp, HIDDEN, IN};
 use super::beta;
 use super::float::Float;
-use super::mlp::{Mlp, HIDDEN, IN};
 use super::obs_norm::{ObsNorm, RunningMeanStd};
 use rand::Rng;
 
@@ -151,7 +151,7 @@ fn layer<const I: usize, const O: usize>(w: &[[f64; O]; I], x: &[f64; I], b: &[f
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::policy::mlp::Workspace;
+    use crate::policy::batched_mlp::Workspace;
     use rand::SeedableRng;
 
     #[test]
