@@ -195,7 +195,6 @@ pub fn vehicle_sensors() -> MavSysStatusSensor {
         | S::MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
         | S::MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
         | S::MAV_SYS_STATUS_PREARM_CHECK
-        | S::MAV_SYS_STATUS_GEOFENCE
 }
 
 /// The vehicle's SYS_STATUS: every sensor present and enabled, all healthy unless the vehicle

@@ -70,6 +70,9 @@ async def main():
     summary = {k: (v if k == "status_text" else [v[0], v[-1]]) for k, v in out.items()}
     summary["counts"] = {k: len(v) for k, v in out.items()}
     summary["armed_seen"] = sorted(set(out.get("armed", [])))
+    # MAVSDK reads SYS_STATUS of every component of the system: the vehicle's (all sensors) and
+    # the companion's (its own) alternate; the vehicle's must have been all good.
+    summary["health_all_ok_seen"] = any(all(h.values()) for h in out.get("health", []))
     summary["ok"] = True
     print(json.dumps(summary))
     mavsdk.destroy()
