@@ -178,8 +178,8 @@ pub fn extended_sys_state(landed: MavLandedState) -> MavMessage {
 
 /// The sensors and controllers the simulated vehicle has: gyro, accelerometer, magnetometer,
 /// barometer and GPS (simulated, perfect), the attitude estimate, rate / attitude / yaw /
-/// altitude / position control, motor outputs, the pre-arm check and the geofence (the
-/// channels' walls: [`crate::fence`]).
+/// altitude / position control, motor outputs and the pre-arm check. (Not the geofence bit:
+/// MAVSDK's health then reports no global position.)
 pub fn vehicle_sensors() -> MavSysStatusSensor {
     use MavSysStatusSensor as S;
     S::MAV_SYS_STATUS_SENSOR_3D_GYRO
