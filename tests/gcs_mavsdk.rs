@@ -59,9 +59,10 @@ async fn mavsdk_sees_position_attitude_armed_health_and_statustext() {
     let norm: f64 = q.iter().map(|v| v.as_f64().unwrap().powi(2)).sum();
     assert!((norm - 1.0).abs() < 1e-3, "a unit quaternion: {q:?}");
     assert_eq!(s["armed_seen"], serde_json::json!([false, true]), "disarmed on the stand, then armed");
-    // Health from the vehicle's SYS_STATUS bits and HOME_POSITION: all good (MAVSDK also reads
-    // the companion's SYS_STATUS, which has no GPS or pre-arm bits, so its health alternates).
+    // Health from SYS_STATUS bits and HOME_POSITION: all good, and it stays good (MAVSDK reads
+    // the companion's SYS_STATUS as the system's too; it merges the vehicle's bits).
     assert_eq!(s["health_all_ok_seen"], true, "{}", s["health"]);
+    assert_eq!(s["health_lost_after_ok"], 0, "health flapped: {}", s["health"]);
     assert_eq!(s["home"][1][0].as_f64().map(|v| (v - home.lat).abs() < 1e-6), Some(true), "{}", s["home"]);
     let texts: Vec<&str> = s["status_text"].as_array().unwrap().iter().map(|t| t.as_str().unwrap()).collect();
     assert!(texts.iter().any(|t| t.contains("armed: following actuator commands")), "{texts:?}");

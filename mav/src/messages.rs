@@ -35,21 +35,49 @@ pub fn statustext(severity: MavSeverity, text: &str) -> MavMessage {
     MavMessage::STATUSTEXT(STATUSTEXT_DATA { severity, text: text[..end].into() })
 }
 
+/// The sensor bits of a vehicle's SYS_STATUS.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VehicleSensors {
+    /// `onboard_control_sensors_present`.
+    pub present: MavSysStatusSensor,
+    /// `onboard_control_sensors_enabled`.
+    pub enabled: MavSysStatusSensor,
+    /// `onboard_control_sensors_health`.
+    pub health: MavSysStatusSensor,
+}
+
 /// The companion's SYS_STATUS: `errors_comm` (saturating at 65535), `load_permille` (`load`,
 /// 0-1000 ‰ of the main loop's time busy) and `drop_rate_centi_percent` (`drop_rate_comm`,
-/// 0-10000 c% of the received packets dropped), each capped at its field's range; the sensor
+/// 0-10000 c% of the received packets dropped), each capped at its field's range; its control
 /// bits present and enabled, and healthy unless a failsafe holds the commands back.
-pub fn sys_status(errors_comm: u64, load_permille: u16, drop_rate_centi_percent: u16, healthy: bool) -> MavMessage {
+///
+/// Ground stations that do not filter SYS_STATUS by component (MAVSDK's telemetry) read every
+/// SYS_STATUS of the system as the system's, so the bits of the `vehicle`'s last SYS_STATUS
+/// are merged in: without them its GPS and pre-arm bits would flap off once a second. The
+/// companion's own control bits then carry its health (a failsafe clears them).
+pub fn sys_status(
+    errors_comm: u64,
+    load_permille: u16,
+    drop_rate_centi_percent: u16,
+    healthy: bool,
+    vehicle: Option<VehicleSensors>,
+) -> MavMessage {
     let sensors = MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_GYRO
         | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
         | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
         | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
         | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
         | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS;
+    let own = if healthy { sensors } else { MavSysStatusSensor::empty() };
+    let v = vehicle.unwrap_or(VehicleSensors {
+        present: MavSysStatusSensor::empty(),
+        enabled: MavSysStatusSensor::empty(),
+        health: MavSysStatusSensor::empty(),
+    });
     MavMessage::SYS_STATUS(SYS_STATUS_DATA {
-        onboard_control_sensors_present: sensors,
-        onboard_control_sensors_enabled: sensors,
-        onboard_control_sensors_health: if healthy { sensors } else { MavSysStatusSensor::empty() },
+        onboard_control_sensors_present: sensors | v.present,
+        onboard_control_sensors_enabled: sensors | v.enabled,
+        onboard_control_sensors_health: own | (v.health - sensors),
         load: load_permille.min(1000),
         voltage_battery: u16::MAX,
         current_battery: -1,

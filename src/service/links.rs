@@ -51,7 +51,7 @@ fn for_ops(f: &RxFrame, local: bool) -> bool {
     let from_vehicle = f.header.component_id == 1;
     match f.msg_id {
         76 | 77 => local,
-        0 | 242 => from_vehicle,
+        0 | 1 | 242 => from_vehicle,
         47 => from_vehicle,
         id => local && mission_protocol::IDS.contains(&id),
     }

@@ -230,6 +230,7 @@ pub async fn run_service(
         fence: Default::default(),
         deferred: Vec::new(),
         sys: Default::default(),
+        vehicle_sensors: None,
     };
     let ops = tokio::spawn(ops.run(ops_rx, vops_rx, stop.subscribe()));
     let vio = links::VehicleRx {

@@ -14,7 +14,7 @@ use std::time::Duration;
 use ccdrl_mav::fence::FenceSync;
 use ccdrl_mav::link::{Link, RxFrame};
 use ccdrl_mav::messages::{
-    autopilot_version, command_ack_id, command_ack_payload, ftp_nak, heartbeat, statustext, sys_status,
+    autopilot_version, command_ack_id, command_ack_payload, ftp_nak, heartbeat, statustext, sys_status, VehicleSensors,
 };
 use ccdrl_mav::param_protocol::{ParamReply, ParamTable};
 use ccdrl_mav::streams::FORWARDED_STATE_SET;
@@ -55,6 +55,8 @@ pub struct Ops {
     pub deferred: Vec<(RxFrame, bool)>,
     /// SYS_STATUS's load and drop rate.
     pub sys: SysMeter,
+    /// The sensor bits of the vehicle's last SYS_STATUS, merged into the companion's own.
+    pub vehicle_sensors: Option<VehicleSensors>,
 }
 
 /// SYS_STATUS's measured fields, each over the time since the previous SYS_STATUS (or since the
@@ -152,7 +154,7 @@ impl Ops {
         let errors = g.bad_datagrams + v.bad_datagrams + g.refused_unsigned;
         let (load, drop_rate) = self.sys.measure(g.datagrams + v.datagrams, errors);
         let healthy = !self.status.borrow().fault;
-        self.gcs.send(&sys_status(errors, load, drop_rate, healthy)).await;
+        self.gcs.send(&sys_status(errors, load, drop_rate, healthy, self.vehicle_sensors)).await;
     }
 
     async fn ack(&self, rep: &mut OpsReport, cmd: u16, res: u8) {

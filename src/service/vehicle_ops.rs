@@ -6,7 +6,7 @@
 use ccdrl_mav::fence::SyncOut;
 use ccdrl_mav::gcs_telemetry::origin_of_home;
 use ccdrl_mav::link::RxFrame;
-use ccdrl_mav::messages::statustext;
+use ccdrl_mav::messages::{statustext, VehicleSensors};
 use ccdrl_mav::mission_protocol::Proto;
 use ccdrl_sitl::world::Channel;
 use mavlink::dialects::common::{MavCmd, MavMessage, MavSeverity, COMMAND_LONG_DATA};
@@ -29,6 +29,14 @@ impl Ops {
         let outs = match (f.msg_id, &f.msg) {
             (242, Ok(MavMessage::HOME_POSITION(h))) if f.header.component_id == 1 => {
                 self.fence.on_home(origin_of_home(h), now)
+            }
+            (1, Ok(MavMessage::SYS_STATUS(v))) if f.header.component_id == 1 => {
+                self.vehicle_sensors = Some(VehicleSensors {
+                    present: v.onboard_control_sensors_present,
+                    enabled: v.onboard_control_sensors_enabled,
+                    health: v.onboard_control_sensors_health,
+                });
+                return;
             }
             (0, _) if f.header.component_id == 1 => self.fence.on_heard(now),
             (76, _) => return self.on_frame(f, true, rep, sys, sys_off).await,

@@ -70,9 +70,12 @@ async def main():
     summary = {k: (v if k == "status_text" else [v[0], v[-1]]) for k, v in out.items()}
     summary["counts"] = {k: len(v) for k, v in out.items()}
     summary["armed_seen"] = sorted(set(out.get("armed", [])))
-    # MAVSDK reads SYS_STATUS of every component of the system: the vehicle's (all sensors) and
-    # the companion's (its own) alternate; the vehicle's must have been all good.
-    summary["health_all_ok_seen"] = any(all(h.values()) for h in out.get("health", []))
+    # MAVSDK reads SYS_STATUS of every component of the system as the system's (the vehicle's
+    # and the companion's, which merges the vehicle's bits into its own): once all good, health
+    # must stay all good on a nominal flight.
+    oks = [all(h.values()) for h in out.get("health", [])]
+    summary["health_all_ok_seen"] = any(oks)
+    summary["health_lost_after_ok"] = sum(1 for a, b in zip(oks, oks[1:]) if a and not b)
     summary["ok"] = True
     print(json.dumps(summary))
     mavsdk.destroy()
