@@ -8,6 +8,10 @@
 //! | `single:K` | the mode-K policy alone (`single:1` is the paper's "RL" baseline) |
 //! | `ccdrl` | cc-DRL (Algorithm 3) with the default blend ([`ControllerOpts::blend`]) |
 //! | `maxnorm`, `simplex`, `multilinear`, `nearest`, `slsqp` | cc-DRL with that blend method |
+//!
+//! A policy controller may name its policy directory after an `@`: `ccdrl@config/policies/nominal`
+//! or `single:1@out/train` fly that set instead of [`ControllerOpts::policies`] (so one sweep can
+//! compare two sets).
 use crate::policy::blend::{load_mode, CcDrl};
 use crate::weights::BlendMethod;
 use anyhow::{bail, Context, Result};
@@ -54,6 +58,13 @@ const KNOWN: &str = "pid, recovery, single:K (K = 1..16), ccdrl, maxnorm, simple
 /// # Errors
 /// An unknown name, or policy files that are missing, corrupt or do not match the vehicle.
 pub fn build(spec: &str, params: &VehicleParams, opts: &ControllerOpts) -> Result<Box<dyn Controller>> {
+    if let Some((name, dir)) = spec.split_once('@') {
+        if name == "pid" || name == "recovery" || dir.is_empty() {
+            bail!("controller `{spec}`: only policy controllers take `@DIR`, and DIR must not be empty");
+        }
+        let o = ControllerOpts { policies: PathBuf::from(dir), ..opts.clone() };
+        return Ok(Box::new(Named { name: spec.to_string(), inner: build(name, params, &o)? }));
+    }
     if spec == "pid" {
         return Ok(Box::new(GeometricPid::new(*params, PidGains::default())));
     }
@@ -77,4 +88,38 @@ pub fn build(spec: &str, params: &VehicleParams, opts: &ControllerOpts) -> Resul
     };
     let c = CcDrl::load(&opts.policies, params, method).with_context(|| format!("controller `{spec}`"))?;
     Ok(Box::new(c.named(spec)))
+}
+
+/// A controller under another name (`ccdrl@DIR`: tables say which set flew).
+struct Named {
+    name: String,
+    inner: Box<dyn Controller>,
+}
+
+impl Controller for Named {
+    fn name(&self) -> String {
+        self.name.clone()
+    }
+    fn reset(&mut self) {
+        self.inner.reset()
+    }
+    fn update(&mut self, m: &ccdrl_sitl::controller::Measurement, r: &ccdrl_sitl::trajectory::RefPoint) -> [f64; 4] {
+        self.inner.update(m, r)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_policy_set_is_named_after_an_at_and_flown_under_that_name() {
+        let p = VehicleParams::paper();
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/config/policies");
+        let c = build(&format!("single:3@{dir}"), &p, &ControllerOpts::default()).unwrap();
+        assert_eq!(c.name(), format!("single:3@{dir}"));
+        let e = build("ccdrl@/nonexistent", &p, &ControllerOpts::default()).err().unwrap();
+        assert!(format!("{e:#}").contains("/nonexistent"), "{e:#}");
+        assert!(build("pid@x", &p, &ControllerOpts::default()).is_err());
+    }
 }

@@ -50,7 +50,8 @@ async fn a_lockstep_flight_under_noise_latency_and_gusts_is_the_in_process_fligh
         wind: WindSpec { force: [0.2, 0.0, 0.0], sigma_g: 0.5, tau_g: 1.0 },
         ..Default::default()
     };
-    for controller in ["pid", "ccdrl"] {
+    // The robust set observes rotors20: the service builds that input from ACTUATOR_OUTPUT_STATUS.
+    for controller in ["pid", "ccdrl", "ccdrl@config/policies/robust"] {
         let sim = fly_mavlink(&p, &m, &sc, controller).await;
         let q = fly_in_process(&p, &m, controller, &FlyOptions { quantise: true, scenario: sc, ..Default::default() });
         assert_eq!(sim.trajectory.len(), q.log.len(), "{controller}: same number of steps");

@@ -23,7 +23,7 @@ fn every_shipped_policy_meets_the_quality_bar_on_its_mode() {
         let pol = Policy::load(&mode_file(&dir(), k)).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(pol.meta.mode, k);
         assert_eq!(pol.meta.arms, p.mode_arms(k), "mode {k} arms");
-        let cfg = EnvConfig::for_mode(p, k);
+        let cfg = EnvConfig { variant: pol.variant(), ..EnvConfig::for_mode(p, k) };
         let nominal = nominal_reward(&cfg, |o| pol.mean_action(o));
         let rs = random_starts(&cfg, EVAL_STARTS, EVAL_SEED, |o| pol.mean_action(o));
         let pid = fly(&cfg, &mut GeometricPid::new(p, PidGains::default())).reward;
@@ -41,6 +41,37 @@ fn every_shipped_policy_meets_the_quality_bar_on_its_mode() {
         }
     }
     assert!(failures.is_empty(), "{failures:#?}");
+}
+
+/// The robust set (issue 9, `config/policies/robust/`, built by `ccdrl train --plan
+/// config/train_plan.toml`): each file observes `rotors20`, reproduces its recorded reward, does
+/// not crash from the 20 random starts, and flies the 60 ms motor-lag cell without a crash, where
+/// every policy of the nominal set crashes (checked here for mode 1).
+#[test]
+fn the_robust_set_observes_rotors20_and_survives_60_ms_of_motor_lag() {
+    use ccdrl::ppo::eval::robust_cells;
+    use ccdrl_sitl::observation::ObsVariant;
+    let p = VehicleParams::paper();
+    let robust = dir().join("robust");
+    let mut failures = Vec::new();
+    for k in 1..=16 {
+        let pol = Policy::load(&mode_file(&robust, k)).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(pol.variant(), ObsVariant::Rotors20, "mode {k}");
+        let cfg = EnvConfig { variant: pol.variant(), ..EnvConfig::for_mode(p, k) };
+        let nominal = nominal_reward(&cfg, |o| pol.mean_action(o));
+        assert!((nominal - pol.meta.eval_reward).abs() < 1e-9, "mode {k}: {nominal} vs {}", pol.meta.eval_reward);
+        let rs = random_starts(&cfg, EVAL_STARTS, EVAL_SEED, |o| pol.mean_action(o));
+        let cells = robust_cells(&cfg, 1, |o| pol.mean_action(o));
+        let lag = cells.iter().find(|c| c.0 == "motor_tau 60 ms").expect("the lag cell");
+        if rs.crashes > 0 || lag.2 {
+            failures.push(format!("mode {k}: {} random-start crashes, lag cell {lag:?}", rs.crashes));
+        }
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+    let nominal1 = Policy::load(&mode_file(&dir(), 1)).unwrap();
+    let cfg = EnvConfig::for_mode(p, 1);
+    let cells = robust_cells(&cfg, 1, |o| nominal1.mean_action(o));
+    assert!(cells.iter().any(|c| c.0 == "motor_tau 60 ms" && c.2), "the nominal mode 1 crashes under the lag");
 }
 
 #[test]

@@ -1,7 +1,7 @@
 //! N environments stepped across the cores with rayon. Each copy owns its own random stream
 //! (seed, index), so a seed gives the same result whatever the thread count.
 use crate::env::{Done, Env, EnvConfig};
-use crate::observation::OBS_DIM;
+use crate::observation::OBS_MAX;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -11,8 +11,8 @@ use rayon::prelude::*;
 /// episode, and `episode_return` the finished episode's undiscounted return.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BatchStep {
-    pub obs: [f64; OBS_DIM],
-    pub final_obs: [f64; OBS_DIM],
+    pub obs: [f64; OBS_MAX],
+    pub final_obs: [f64; OBS_MAX],
     pub reward: f64,
     pub done: Done,
     pub episode_return: Option<f64>,
@@ -21,8 +21,8 @@ pub struct BatchStep {
 impl Default for BatchStep {
     fn default() -> Self {
         BatchStep {
-            obs: [0.0; OBS_DIM],
-            final_obs: [0.0; OBS_DIM],
+            obs: [0.0; OBS_MAX],
+            final_obs: [0.0; OBS_MAX],
             reward: 0.0,
             done: Done::Running,
             episode_return: None,
@@ -64,8 +64,13 @@ impl BatchEnv {
         self.envs.iter().map(|(e, _)| e)
     }
 
+    /// Sets the curriculum scale of every copy's randomised world (from the next episode on).
+    pub fn set_scale(&mut self, scale: f64) {
+        self.envs.iter_mut().for_each(|(e, _)| e.scale = scale);
+    }
+
     /// Resets every copy, writing first observations into `obs` (length `len()`).
-    pub fn reset_all(&mut self, obs: &mut [[f64; OBS_DIM]]) {
+    pub fn reset_all(&mut self, obs: &mut [[f64; OBS_MAX]]) {
         assert_eq!(obs.len(), self.envs.len(), "obs buffer length must equal the batch size");
         self.envs.par_iter_mut().zip(obs.par_iter_mut()).for_each(|((e, ret), o)| {
             *o = e.reset();

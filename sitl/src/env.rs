@@ -1,12 +1,18 @@
-//! The training environment of the paper's Section III as MODEL.md states it: 12-dim error-state
-//! observation, Beta-space actions scaled to rotor speeds, the reward of eq. 20b, crash versus
-//! time-limit endings, seeded nominal or randomised starts.
+//! The training environment of the paper's Section III as MODEL.md states it: the policy input of
+//! its [`ObsVariant`] (the paper's 12-dim error state by default), Beta-space actions scaled to
+//! rotor speeds, the reward of eq. 20b on the true state, crash versus time-limit endings, seeded
+//! nominal or randomised starts, and optionally a randomised world per episode ([`Randomise`]:
+//! plant, sensor noise and latency, gusts; the policy's input then goes through the [`Sensor`]).
+use crate::controller::Measurement;
 use crate::frames::quat_from_euler;
 use crate::metrics::FlightEnd;
-use crate::observation::{observe, OBS_DIM};
+use crate::observation::{ObsVariant, PolicyInput, OBS_MAX};
 use crate::params::VehicleParams;
+use crate::randomise::Randomise;
 use crate::reward::RewardParams;
 use crate::scenario::GroundSpec;
+use crate::scenario::Scenario;
+use crate::sensor::Sensor;
 use crate::state::State;
 use crate::stepper::{Course, Stepper};
 use crate::trajectory::Reference;
@@ -37,7 +43,7 @@ impl Done {
 /// The result of one environment step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Step {
-    pub obs: [f64; OBS_DIM],
+    pub obs: [f64; OBS_MAX],
     pub reward: f64,
     pub done: Done,
 }
@@ -70,6 +76,10 @@ pub struct EnvConfig {
     pub start: StartDist,
     /// T_e, steps per episode (Table II: 200, i.e. 20 s).
     pub max_steps: usize,
+    /// What the policy observes.
+    pub variant: ObsVariant,
+    /// A randomised world per episode (training); `None` is the nominal world.
+    pub randomise: Option<Randomise>,
 }
 
 impl EnvConfig {
@@ -82,6 +92,8 @@ impl EnvConfig {
             reward: RewardParams::default(),
             start: StartDist::Nominal,
             max_steps: 200,
+            variant: ObsVariant::Paper12,
+            randomise: None,
         }
     }
 }
@@ -93,6 +105,14 @@ pub struct Env {
     pub cfg: EnvConfig,
     pub stepper: Stepper,
     rng: ChaCha8Rng,
+    sensor: Sensor,
+    input: PolicyInput,
+    /// Curriculum scale of the randomised world, in [0, 1] (see [`Randomise::draw`]).
+    pub scale: f64,
+    /// The scenario of the current episode.
+    pub scenario: Scenario,
+    /// A scenario every episode flies instead of a drawn one (evaluation).
+    pub fixed: Option<Scenario>,
 }
 
 impl Env {
@@ -104,10 +124,20 @@ impl Env {
     /// A new environment drawing its starts from `rng`.
     pub fn with_rng(cfg: EnvConfig, rng: ChaCha8Rng) -> Self {
         let start = cfg.reference.sample(0.0).p;
-        Env { stepper: Self::stepper(&cfg, State::at_rest(start)), cfg, rng }
+        let sc = Scenario::default();
+        Env {
+            stepper: Self::stepper(&cfg, State::at_rest(start), &sc),
+            input: PolicyInput::new(cfg.variant, cfg.params.n_max),
+            cfg,
+            rng,
+            sensor: Sensor::ideal(),
+            scale: 1.0,
+            scenario: sc,
+            fixed: None,
+        }
     }
 
-    fn stepper(cfg: &EnvConfig, s: State) -> Stepper {
+    fn stepper(cfg: &EnvConfig, s: State, sc: &Scenario) -> Stepper {
         let course = Course {
             reference: cfg.reference,
             world: World { channels: Vec::new() },
@@ -115,7 +145,14 @@ impl Env {
             ground: GroundSpec::default(),
             steps: cfg.max_steps,
         };
-        Stepper::new(Vehicle::new(cfg.params, s, cfg.arms), course, Wind::calm())
+        let wind = if sc.wind.sigma_g > 0.0 { Wind::new(sc.wind, sc.seed) } else { Wind::calm() };
+        Stepper::new(Vehicle::new(sc.plant_params(&cfg.params), s, cfg.arms), course, wind)
+    }
+
+    fn measure(&mut self) -> [f64; OBS_MAX] {
+        let t = self.stepper.t();
+        let m: Measurement = self.sensor.measure(&self.stepper.vehicle, t);
+        self.input.build(&m, &self.cfg.reference.sample(t))
     }
 
     /// The simulated vehicle.
@@ -129,7 +166,7 @@ impl Env {
     }
 
     /// Starts a new episode and returns its first observation.
-    pub fn reset(&mut self) -> [f64; OBS_DIM] {
+    pub fn reset(&mut self) -> [f64; OBS_MAX] {
         let r0 = self.cfg.reference.sample(0.0);
         let mut s = State::at_rest(r0.p);
         if let StartDist::Random { pos, vel, att, rate } = self.cfg.start {
@@ -140,14 +177,23 @@ impl Env {
             s.q = quat_from_euler(u(att), u(att), u(att));
             s.w = Vector3::new(u(rate), u(rate), u(rate));
         }
-        self.stepper = Self::stepper(&self.cfg, s);
-        observe(&s, &r0)
+        // Drawn after the start, so a nominal world leaves the start draws as they were.
+        self.scenario = match (&self.fixed, &self.cfg.randomise) {
+            (Some(sc), _) => *sc,
+            (None, Some(r)) => r.draw(&mut self.rng, self.scale),
+            (None, None) => Scenario::default(),
+        };
+        self.sensor = Sensor::new(self.scenario.sensor, self.scenario.seed);
+        self.input.reset();
+        self.stepper = Self::stepper(&self.cfg, s, &self.scenario);
+        self.measure()
     }
 
     /// Applies a0 in (0,1)^4 (u = a0 n_max, clipped to [0, n_max]) for one control interval.
     pub fn step(&mut self, a0: &[f64; 4]) -> Step {
         let n_max = self.cfg.params.n_max;
         let u = a0.map(|a| if a.is_finite() { (a * n_max).clamp(0.0, n_max) } else { 0.0 });
+        self.input.sent(&u);
         let out = self.stepper.step(&Command { rotors: u, arm_setpoints: self.cfg.arms });
         let done = match out.end {
             FlightEnd::Running => Done::Running,
@@ -155,14 +201,15 @@ impl Env {
             // A landing cannot happen on the figure-8; if it does, the episode ends without bootstrap.
             _ => Done::Crashed,
         };
-        let obs = if out.obs.iter().all(|x| x.is_finite()) { out.obs } else { [0.0; OBS_DIM] };
+        let obs = self.measure();
+        let obs = if obs.iter().all(|x| x.is_finite()) { obs } else { [0.0; OBS_MAX] };
         Step { obs, reward: out.reward, done }
     }
 }
 
 /// Runs one episode with `policy` (observation -> a0) from the env's next start; returns the
 /// undiscounted return and whether it crashed.
-pub fn run_episode(env: &mut Env, mut policy: impl FnMut(&[f64; OBS_DIM]) -> [f64; 4]) -> (f64, bool) {
+pub fn run_episode(env: &mut Env, mut policy: impl FnMut(&[f64; OBS_MAX]) -> [f64; 4]) -> (f64, bool) {
     let mut obs = env.reset();
     let mut total = 0.0;
     loop {

@@ -6,11 +6,11 @@
 //! - [`state`], [`mass`], [`dynamics`], [`vehicle`]: rigid body, arm-dependent mass model, RK4
 //! - [`mixer`]: control allocation from the current geometry
 //! - [`trajectory`]: figure-8 (eq. 26), hover, circle
-//! - [`observation`]: THE 12-dim observation builder (eq. 6)
+//! - [`observation`]: THE observation builders (eq. 6, and each policy-input variant)
 //! - [`reward`]: eq. 20b with Table II
 //! - [`stepper`]: THE flight stepper (wind, physics, ground, observation, score) every path uses
 //! - [`scenario`], [`sensor`], [`wind`]: plant/belief split, sensor noise and latency, gusts
-//! - [`env`], [`batch`]: the training environment and its rayon batch
+//! - [`env`], [`batch`], [`randomise`]: the training environment, its rayon batch, domain randomisation
 //! - [`world`], [`metrics`], [`mission`]: channels, flight metrics, mission files
 //! - [`controller`], [`pid`], [`recovery`]: the one `Controller` interface, the geometry-aware baseline
 //!   and the attitude-first recovery controller (the one failsafe)
@@ -33,6 +33,7 @@ pub mod node;
 pub mod observation;
 pub mod params;
 pub mod pid;
+pub mod randomise;
 pub mod recovery;
 pub mod recovery_rotors;
 pub mod reward;

@@ -98,6 +98,17 @@ impl VehicleParams {
         pos("gravity", self.gravity)?;
         pos("physics_dt", self.physics_dt)?;
         pos("control_dt", self.control_dt)?;
+        if self.motor_tau != 0.0 && (self.motor_tau.is_nan() || self.motor_tau < 2.5 * self.physics_dt) {
+            return Err(ConfigError::invalid(
+                file,
+                "motor_tau",
+                format!(
+                    "must be 0 (ideal motors) or at least 2.5 physics_dt = {} s (stiff for RK4), got {}",
+                    2.5 * self.physics_dt,
+                    self.motor_tau
+                ),
+            ));
+        }
         if !(self.m_tip.is_finite() && self.m_tip >= 0.0 && 4.0 * self.m_tip < self.mass) {
             return Err(ConfigError::invalid(
                 file,

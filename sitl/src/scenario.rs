@@ -7,6 +7,11 @@ use crate::params::VehicleParams;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+/// The shortest motor lag a scenario may set (other than 0, ideal motors), s: the lag's
+/// eigenvalue -1/tau must stay well inside RK4's stability region at the 2 ms physics step
+/// (h/tau <= 0.4; RK4 diverges beyond h/tau = 2.79, which made a 0.5 ms lag blow up).
+pub const MIN_MOTOR_TAU: f64 = 0.005;
+
 /// The plant's deviation from the nominal profile. Factors multiply the nominal value; the
 /// absolute values replace it when set.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -146,6 +151,13 @@ impl Scenario {
         pos("plant.k_m", p.k_m)?;
         if let Some(t) = p.motor_tau {
             nonneg("plant.motor_tau", t)?;
+            if t > 0.0 && t < MIN_MOTOR_TAU {
+                return Err(ConfigError::invalid(
+                    file,
+                    "plant.motor_tau",
+                    format!("must be 0 (ideal motors) or at least {MIN_MOTOR_TAU} s (stiff for the RK4 step), got {t}"),
+                ));
+            }
         }
         if let Some(r) = p.arm_rate {
             pos("plant.arm_rate", r)?;

@@ -40,7 +40,7 @@ fn batch_run(threads: usize) -> Vec<u64> {
     pool.install(|| {
         let n = 16;
         let mut b = BatchEnv::new(cfg(), n, 5);
-        let mut obs = vec![[0.0; 12]; n];
+        let mut obs = vec![[0.0; ccdrl_sitl::observation::OBS_MAX]; n];
         b.reset_all(&mut obs);
         let mut out = vec![BatchStep::default(); n];
         let mut rng = ChaCha8Rng::seed_from_u64(3);

@@ -91,7 +91,7 @@ pub fn bench_sim(p: &VehicleParams, steps: usize, batch: usize) -> Result<()> {
     }
     let single = steps as f64 / t0.elapsed().as_secs_f64();
     let mut b = BatchEnv::new(cfg, batch, 1);
-    let mut obs = vec![[0.0; 12]; batch];
+    let mut obs = vec![[0.0; ccdrl_sitl::observation::OBS_MAX]; batch];
     b.reset_all(&mut obs);
     let mut out = vec![BatchStep::default(); batch];
     let rounds = (steps / batch).max(1);

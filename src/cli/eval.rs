@@ -2,8 +2,8 @@
 //! seeded random starts (crashes, mean/min reward) and the flight metrics of the nominal flight,
 //! with the PID baseline, on the vehicle profile the policy was trained for.
 use crate::policy::single::Policy;
-use crate::ppo::eval::{fly, nominal_reward, random_starts};
-use crate::ppo::run::EVAL_SEED;
+use crate::ppo::eval::{fly, nominal_reward, random_starts, robust_cells};
+use crate::ppo::run::{EVAL_SEED, ROBUST_SEEDS};
 use crate::sitl::env::EnvConfig;
 use anyhow::Context;
 use std::path::PathBuf;
@@ -45,6 +45,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     );
     let mut cfg = EnvConfig::for_mode(params, mode);
     cfg.arms = pol.meta.arms;
+    cfg.variant = pol.variant();
+    let cells = robust_cells(&cfg, ROBUST_SEEDS, |o| pol.mean_action(o));
     let nominal = nominal_reward(&cfg, |o| pol.mean_action(o));
     let random = random_starts(&cfg, a.episodes, a.seed, |o| pol.mean_action(o));
     let flight = fly(&cfg, &mut pol);
@@ -61,12 +63,19 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             "random_start_seed": a.seed,
             "flight": flight,
             "pid_nominal_reward": pid,
+            "obs_variant": pol.variant().name(),
+            "robustness_cells": cells.iter().map(|(n, r, c)| serde_json::json!({"cell": n, "reward": r, "crashed": c})).collect::<Vec<_>>(),
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
     println!("policy {} (mode {mode}, arms {:?} m)", a.policy.display(), pol.meta.arms);
-    println!("  trained {} steps, source {}", pol.meta.steps_trained, pol.meta.source_revision);
+    println!(
+        "  trained {} steps, source {}, observes {}",
+        pol.meta.steps_trained,
+        pol.meta.source_revision,
+        pol.variant().name()
+    );
     println!("  nominal reward (deterministic): {nominal:.3}   PID on this mode: {pid:.3}");
     println!(
         "  {} random starts (seed {}): {} crashes, mean reward {:.3}, min {:.3}",
@@ -80,5 +89,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         flight.power.map(|p| (p * 100.0).round() / 100.0),
         flight.crashed
     );
+    println!("  robustness cells (figure-8 of this mode, nominal start; each perturbation alone):");
+    for (name, r, crashed) in &cells {
+        println!("    {name:<18} reward {r:8.3}{}", if *crashed { "  CRASH" } else { "" });
+    }
     Ok(())
 }

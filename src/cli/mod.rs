@@ -11,6 +11,7 @@ pub mod schedule;
 pub mod serve;
 pub mod sim;
 pub mod train;
+pub mod train_plan;
 pub mod weights;
 
 /// Logs go to stderr, filtered by `RUST_LOG` (default `info`).

@@ -1,5 +1,7 @@
-//! `ccdrl train`: PPO training of one mode (`--mode K`) or all 16 (`--all`), with progress bars,
-//! reward curves (CSV + PNG), checkpoints (`--resume`) and neighbour warm starts.
+//! `ccdrl train`: PPO training of one mode (`--mode K`), all 16 (`--all`), or a whole training
+//! plan (`--plan FILE`, [`super::train_plan`]), with progress bars, reward curves (CSV + PNG),
+//! checkpoints (`--resume`) and neighbour warm starts. It writes to `out/train/` unless `--out`
+//! says otherwise; the shipped sets in `config/policies*` change only when `--out` names them.
 use super::common::VehicleArgs;
 use crate::policy::file::PolicyFile;
 use crate::ppo::config::PpoConfig;
@@ -16,8 +18,15 @@ use std::sync::{Condvar, Mutex};
 #[derive(clap::Args)]
 pub struct Args {
     /// Mode to train (1..=16, Table IV).
-    #[arg(long, conflicts_with = "all", required_unless_present_any = ["all", "plot_only"])]
+    #[arg(long, conflicts_with_all = ["all", "plan"], required_unless_present_any = ["all", "plot_only", "plan"])]
     pub mode: Option<usize>,
+    /// Run a training plan (every stage, warm start and selection; e.g. config/train_plan.toml).
+    #[arg(long, value_name = "FILE")]
+    pub plan: Option<PathBuf>,
+    /// With `--plan`: train shard I of N (every N-th unit from I), e.g. `--shard 0/4`, `auto`
+    /// (Slurm array / Kubernetes Indexed Job variables) or `none`, for machines sharing `--out`.
+    #[arg(long, requires = "plan", value_name = "I/N")]
+    pub shard: Option<String>,
     /// Train all 16 modes (warm starts per config).
     #[arg(long)]
     pub all: bool,
@@ -33,8 +42,9 @@ pub struct Args {
     /// PPO config file (the default is relative to the current directory: the repository root).
     #[arg(long, default_value = "config/ppo.toml")]
     pub config: PathBuf,
-    /// Output directory for policy files (curves/ and checkpoints/ inside).
-    #[arg(long, default_value = "config/policies")]
+    /// Output directory for policy files (curves/ and checkpoints/ inside). The shipped sets
+    /// (config/policies, config/policies/nominal) change only when named here.
+    #[arg(long, default_value = "out/train")]
     pub out: PathBuf,
     /// Continue from the checkpoints in `<out>/checkpoints/`.
     #[arg(long)]
@@ -108,13 +118,16 @@ pub fn pid_reward(params: VehicleParams, k: usize) -> f64 {
 fn summary_line(r: &ModeResult, params: VehicleParams) -> String {
     let arms = params.mode_arms(r.mode);
     format!(
-        "| {} | {} | {:.2} | {}/{} | {:.2} | {:.2} | {} | {:.1}M | {:.0} |",
+        "| {} | {} | {:.2} | {}/{} | {:.2} | {}/{} | {:.2} | {:.2} | {} | {:.1}M | {:.0} |",
         r.mode,
         arms.map(|l| format!("{l:.2}")).join(" "),
         r.nominal,
         r.random.crashes,
         r.random.episodes,
         r.random.min_reward,
+        r.robust.crashes,
+        r.robust.cells,
+        r.robust.min_reward,
         pid_reward(params, r.mode),
         r.warm_start_from.map(|k| k.to_string()).unwrap_or_else(|| "scratch".into()),
         r.steps as f64 / 1e6,
@@ -122,11 +135,14 @@ fn summary_line(r: &ModeResult, params: VehicleParams) -> String {
     )
 }
 
-const HEADER: &str = "| mode | arms L1 L2 L3 L4 (m) | nominal reward | crashes (20 random starts) | min random-start reward | PID reward | init | steps | seconds |\n|---|---|---|---|---|---|---|---|---|";
+const HEADER: &str = "| mode | arms L1 L2 L3 L4 (m) | nominal reward | crashes (20 random starts) | min random-start reward | crashes (robustness cells) | min cell reward | PID reward | init | steps | seconds |\n|---|---|---|---|---|---|---|---|---|---|---|";
 
 pub fn run(a: Args) -> anyhow::Result<()> {
     if a.plot_only {
         return plot_all(&a.out);
+    }
+    if let Some(plan_file) = &a.plan {
+        return run_plan(&a, plan_file);
     }
     let mut cfg =
         PpoConfig::load(&a.config).with_context(|| format!("loading PPO config {} (--config)", a.config.display()))?;
@@ -183,6 +199,47 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     std::fs::write(&summary, format!("{table}\n\nwall time {wall:.0} s\n"))
         .with_context(|| format!("writing {}", summary.display()))?;
     plot_all(&a.out)
+}
+
+fn run_plan(a: &Args, plan_file: &Path) -> anyhow::Result<()> {
+    let plan = crate::ppo::plan::Plan::load(plan_file).map_err(anyhow::Error::msg)?;
+    anyhow::ensure!(
+        a.mode.is_none() && !a.refine && a.from.is_none() && a.only.is_empty() && a.steps.is_none(),
+        "--plan runs the plan's own stages; --mode, --refine, --from, --only and --steps do not apply"
+    );
+    let shard = super::train_plan::shard_of(a.shard.as_deref())?;
+    let params = a.vehicle.load()?;
+    let run = super::train_plan::PlanRun {
+        plan: &plan,
+        plan_file: plan_file.to_path_buf(),
+        out: a.out.clone(),
+        jobs: a.jobs,
+        shard,
+        params,
+        source_revision: source_revision(),
+        poll: std::time::Duration::from_secs(5),
+    };
+    println!(
+        "plan `{}`: {} units, {:.1}M env steps, {} at a time, shard {}/{}, into {}",
+        plan.spec.name,
+        plan.units.len(),
+        plan.total_steps() as f64 / 1e6,
+        a.jobs,
+        shard.0,
+        shard.1,
+        a.out.display()
+    );
+    let t0 = std::time::Instant::now();
+    let assembled = super::train_plan::run(&run, &|line| println!("{line}"))?;
+    let wall = t0.elapsed().as_secs_f64();
+    if assembled {
+        print!("{}", std::fs::read_to_string(a.out.join("summary.md")).unwrap_or_default());
+        if plan.complete() {
+            plot_all(&a.out)?;
+        }
+        println!("wrote {}/mode01..16.safetensors, summary.md, plan.json in {wall:.0} s wall", a.out.display());
+    }
+    Ok(())
 }
 
 /// Fig. 5 analogue: every mode's curve in one plot, `<out>/curves/all_modes.png`.

@@ -21,11 +21,17 @@ pub struct ActorCritic<F: Float> {
 }
 
 impl<F: Float> ActorCritic<F> {
-    /// Orthogonal initialisation (paper trick 1) with the given gains and zero biases.
+    /// Orthogonal initialisation (paper trick 1) with the given gains and zero biases, for the
+    /// paper's 12 inputs.
     pub fn orthogonal<R: Rng>(rng: &mut R, hidden_gain: f64, actor_head: f64, critic_head: f64) -> Self {
+        Self::orthogonal_in(rng, ccdrl_sitl::observation::OBS_DIM, hidden_gain, actor_head, critic_head)
+    }
+
+    /// As [`ActorCritic::orthogonal`] for `dim` inputs (an observation variant's width).
+    pub fn orthogonal_in<R: Rng>(rng: &mut R, dim: usize, hidden_gain: f64, actor_head: f64, critic_head: f64) -> Self {
         Self {
-            actor: Mlp::orthogonal(rng, 2 * ACT, hidden_gain, actor_head),
-            critic: Mlp::orthogonal(rng, 1, hidden_gain, critic_head),
+            actor: Mlp::orthogonal_in(rng, 2 * ACT, dim, hidden_gain, actor_head),
+            critic: Mlp::orthogonal_in(rng, 1, dim, hidden_gain, critic_head),
             obs_rms: RunningMeanStd::default(),
         }
     }

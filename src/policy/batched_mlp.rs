@@ -1,7 +1,9 @@
-//! A 12 -> 64 -> 64 -> O multilayer perceptron with tanh hidden layers (the paper's Section III-B).
+//! A 12 -> 64 -> 64 -> O multilayer perceptron with tanh hidden layers (the paper's Section III-B),
+//! its input zero-padded to [`IN`] = the widest observation variant (20): a variant with `d`
+//! inputs holds zero weights in columns `d..IN`, so the padding never changes an output.
 //!
 //! The parameters live in one flat vector (so Adam and gradient clipping see one slice), in the
-//! order `l1.weight [64,12]`, `l1.bias [64]`, `l2.weight [64,64]`, `l2.bias [64]`,
+//! order `l1.weight [64,IN]`, `l1.bias [64]`, `l2.weight [64,64]`, `l2.bias [64]`,
 //! `head.weight [O,64]`, `head.bias [O]`, every weight row-major `[out, in]` as in PyTorch.
 //! Batched forward and backward passes use a preallocated [`Workspace`], so the training loop
 //! does not allocate.
@@ -10,8 +12,8 @@ use super::float::Float;
 use rand::Rng;
 use rand_distr::StandardNormal;
 
-/// Input width: the 12-dim observation of eq. 6.
-pub const IN: usize = 12;
+/// Input width: the widest policy input (`ObsVariant::Rotors20`); eq. 6 is its first 12.
+pub const IN: usize = ccdrl_sitl::observation::OBS_MAX;
 /// Hidden width of both hidden layers (Section III-B).
 pub const HIDDEN: usize = 64;
 
@@ -97,12 +99,27 @@ pub fn orthogonal<R: Rng>(rng: &mut R, rows: usize, cols: usize, gain: f64) -> V
     w
 }
 
+/// A row-major `[rows, from]` matrix widened to `[rows, to]` with zero columns (or cut to its
+/// first `to` columns when `to < from`).
+pub fn pad_columns<T: Copy + Default>(w: &[T], from: usize, to: usize) -> Vec<T> {
+    w.chunks_exact(from.max(1))
+        .flat_map(|row| (0..to).map(move |j| if j < from { row[j] } else { T::default() }))
+        .collect()
+}
+
 impl<F: Float> Mlp<F> {
-    /// Orthogonal initialisation: hidden gain `hidden_gain`, head gain `head_gain`, zero biases.
+    /// Orthogonal initialisation for the paper's 12 inputs (see [`Mlp::orthogonal_in`]).
     pub fn orthogonal<R: Rng>(rng: &mut R, out: usize, hidden_gain: f64, head_gain: f64) -> Self {
+        Self::orthogonal_in(rng, out, ccdrl_sitl::observation::OBS_DIM, hidden_gain, head_gain)
+    }
+
+    /// Orthogonal initialisation of a network with `dim` inputs (the rest of `IN` zero): hidden
+    /// gain `hidden_gain`, head gain `head_gain`, zero biases. The first layer is drawn as a
+    /// `[64, dim]` matrix, so a variant's networks do not depend on the padding.
+    pub fn orthogonal_in<R: Rng>(rng: &mut R, out: usize, dim: usize, hidden_gain: f64, head_gain: f64) -> Self {
         let mut params = Vec::with_capacity(n_params(out));
         let mut push = |w: Vec<f64>| params.extend(w.into_iter().map(F::from_f64));
-        push(orthogonal(rng, HIDDEN, IN, hidden_gain));
+        push(pad_columns(&orthogonal(rng, HIDDEN, dim, hidden_gain), dim, IN));
         push(vec![0.0; HIDDEN]);
         push(orthogonal(rng, HIDDEN, HIDDEN, hidden_gain));
         push(vec![0.0; HIDDEN]);

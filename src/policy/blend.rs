@@ -9,7 +9,7 @@ use super::file::PolicyError;
 use super::single::Policy;
 use crate::weights::{BlendMethod, Weights, N_MODES};
 use ccdrl_sitl::controller::{Controller, Measurement};
-use ccdrl_sitl::observation::observe;
+use ccdrl_sitl::observation::{ObsVariant, PolicyInput};
 use ccdrl_sitl::trajectory::RefPoint;
 use ccdrl_sitl::VehicleParams;
 use std::path::{Path, PathBuf};
@@ -69,6 +69,8 @@ pub struct CcDrl {
     /// Arm lengths the cached weights are for (NaN: none yet).
     last_l: [f64; 4],
     chi: Weights,
+    /// The one input builder of the modes' shared variant (its memory is the blended command).
+    input: PolicyInput,
 }
 
 impl CcDrl {
@@ -78,16 +80,30 @@ impl CcDrl {
     /// [`BlendError`] naming the first file that is missing, corrupt or mismatched.
     pub fn load(dir: &Path, params: &VehicleParams, method: BlendMethod) -> Result<Self, BlendError> {
         let modes = (1..=N_MODES).map(|k| load_mode(dir, k, params)).collect::<Result<Vec<_>, _>>()?;
+        let v = modes[0].variant();
+        if let Some(p) = modes.iter().find(|p| p.variant() != v) {
+            return Err(BlendError::Mismatch {
+                file: mode_file(dir, p.meta.mode),
+                why: format!(
+                    "observes `{}`, but mode 1 observes `{}`: the blend needs one variant",
+                    p.variant().name(),
+                    v.name()
+                ),
+            });
+        }
         Ok(Self::new(modes, params, method))
     }
 
     /// From 16 loaded policies in mode order.
     ///
     /// # Panics
-    /// If `modes.len() != 16`.
+    /// If `modes.len() != 16` or the policies observe different variants.
     pub fn new(modes: Vec<Policy>, params: &VehicleParams, method: BlendMethod) -> Self {
         assert_eq!(modes.len(), N_MODES, "cc-DRL needs the 16 mode policies");
+        let v: ObsVariant = modes[0].variant();
+        assert!(modes.iter().all(|p| p.variant() == v), "cc-DRL needs one observation variant");
         Self {
+            input: PolicyInput::new(v, params.n_max),
             modes,
             method,
             name: "ccdrl".into(),
@@ -145,6 +161,7 @@ impl Controller for CcDrl {
     fn reset(&mut self) {
         self.last_l = [f64::NAN; 4];
         self.chi = [0.0; N_MODES];
+        self.input.reset();
     }
 
     fn update(&mut self, m: &Measurement, r: &RefPoint) -> [f64; 4] {
@@ -152,7 +169,7 @@ impl Controller for CcDrl {
             return [f64::NAN; 4]; // a fault: the autopilot withholds it and reports
         }
         self.refresh(&m.arms);
-        let s = observe(&m.state, r);
+        let s = self.input.build(m, r);
         let mut a = [0.0; 4];
         for (chi, p) in self.chi.iter().zip(&self.modes) {
             if *chi != 0.0 {
@@ -163,6 +180,8 @@ impl Controller for CcDrl {
             }
         }
         let n = self.n_max;
-        a.map(|x| (x * n).clamp(0.0, n))
+        let u = a.map(|x| (x * n).clamp(0.0, n));
+        self.input.sent(&u);
+        u
     }
 }

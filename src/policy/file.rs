@@ -10,15 +10,19 @@
 //! | `critic.l1.weight` ... `critic.head.bias` | F32 | as the actor, head [1, 64] / [1] |
 //! | `obs_norm.mean` / `obs_norm.var` | F64 | [12] / [12] |
 //!
+//! A policy of another observation variant (metadata `obs_variant`, e.g. `rotors20`) has its
+//! width `d` in place of 12. Files without the key are `paper12`.
+//!
 //! Checkpoints (`--resume`) add `adam.actor.m`, `adam.actor.v`, `adam.critic.m`, `adam.critic.v`
 //! (F32, flat). Metadata keys (all strings): `format` (= `ccdrl-policy/1`), `mode`, `arms`
 //! (JSON array, m), `n_max` (rad/s), `obs_clip`, `obs_count`, `head_layout`, `steps_trained`,
 //! `eval_reward`, `source_revision`, `seed`, `warm_start_from`, `hyperparameters` (JSON of
-//! `config/ppo.toml`), and for checkpoints `adam_t`, `ret_rms` (JSON [mean, var, count]).
+//! `config/ppo.toml`), `obs_variant`, and for checkpoints `adam_t`, `ret_rms` (JSON [mean, var, count]).
 
 use super::actor_net::{ActorCritic, ACT};
-use super::batched_mlp::{layout, n_params, Mlp, IN};
+use super::batched_mlp::{layout, n_params, pad_columns, Mlp, IN};
 use super::obs_norm::RunningMeanStd;
+use ccdrl_sitl::observation::ObsVariant;
 use safetensors::tensor::TensorView;
 use safetensors::{Dtype, SafeTensors};
 use std::collections::HashMap;
@@ -71,6 +75,8 @@ pub struct PolicyMeta {
     pub warm_start_from: Option<usize>,
     /// The PPO hyperparameters as JSON.
     pub hyperparameters: String,
+    /// What the policy observes; a controller builds exactly this input.
+    pub variant: ObsVariant,
 }
 
 /// Optimiser and scaler state stored in checkpoints.
@@ -109,6 +115,24 @@ fn f64_bytes(v: &[f64]) -> Vec<u8> {
     v.iter().flat_map(|x| x.to_le_bytes()).collect()
 }
 
+/// The safetensors file with its JSON header's keys in sorted order. `safetensors::serialize`
+/// writes the metadata from a `HashMap`, whose order changes from process to process, so two
+/// identical policies would differ in bytes (and SHA-256). The sorted header has the same
+/// length (compact JSON, same content), so the data offsets stay valid.
+fn canonical_header(mut bytes: Vec<u8>) -> Result<Vec<u8>, String> {
+    let n = bytes.get(..8).map(|b| u64::from_le_bytes(b.try_into().unwrap_or([0; 8])) as usize).unwrap_or(0);
+    let header = bytes.get(8..8 + n).ok_or("safetensors header out of range")?;
+    // serde_json's Map is a BTreeMap here (no preserve_order feature): parsing sorts the keys.
+    let v: serde_json::Value = serde_json::from_slice(header).map_err(|e| format!("safetensors header: {e}"))?;
+    let sorted = serde_json::to_vec(&v).map_err(|e| e.to_string())?;
+    if sorted.len() > n {
+        return Err("sorted safetensors header is longer than the original".into());
+    }
+    bytes[8..8 + sorted.len()].copy_from_slice(&sorted);
+    bytes[8 + sorted.len()..8 + n].fill(b' ');
+    Ok(bytes)
+}
+
 impl PolicyFile {
     /// Writes the file (atomically: a temporary file renamed into place).
     ///
@@ -116,17 +140,31 @@ impl PolicyFile {
     /// [`PolicyError`] naming the file.
     pub fn save(&self, path: &Path) -> Result<(), PolicyError> {
         let mut blobs: Vec<(String, Dtype, Vec<usize>, Vec<u8>)> = Vec::new();
+        let d = self.meta.variant.dim();
         for (prefix, net) in [("actor", &self.ac.actor), ("critic", &self.ac.critic)] {
             let mut off = 0;
             for (name, shape) in layout(net.out) {
                 let n = shape[0] * shape[1];
-                let sh = if shape[1] == 1 { vec![shape[0]] } else { shape.to_vec() };
-                blobs.push((format!("{prefix}.{name}"), Dtype::F32, sh, f32_bytes(&net.params[off..off + n])));
+                let block = &net.params[off..off + n];
+                if name == "l1.weight" {
+                    // Only the variant's columns: the padding is not part of the policy.
+                    if block.chunks_exact(IN).any(|row| row[d..].iter().any(|w| *w != 0.0)) {
+                        return Err(PolicyError::Format {
+                            path: path.to_path_buf(),
+                            reason: format!("{prefix}.l1.weight has weights beyond the {d} inputs of its variant"),
+                        });
+                    }
+                    let w = pad_columns(block, IN, d);
+                    blobs.push((format!("{prefix}.{name}"), Dtype::F32, vec![shape[0], d], f32_bytes(&w)));
+                } else {
+                    let sh = if shape[1] == 1 { vec![shape[0]] } else { shape.to_vec() };
+                    blobs.push((format!("{prefix}.{name}"), Dtype::F32, sh, f32_bytes(block)));
+                }
                 off += n;
             }
         }
-        blobs.push(("obs_norm.mean".into(), Dtype::F64, vec![IN], f64_bytes(&self.ac.obs_rms.mean)));
-        blobs.push(("obs_norm.var".into(), Dtype::F64, vec![IN], f64_bytes(&self.ac.obs_rms.var)));
+        blobs.push(("obs_norm.mean".into(), Dtype::F64, vec![d], f64_bytes(&self.ac.obs_rms.mean[..d])));
+        blobs.push(("obs_norm.var".into(), Dtype::F64, vec![d], f64_bytes(&self.ac.obs_rms.var[..d])));
         let m = &self.meta;
         let mut md: HashMap<String, String> = HashMap::new();
         md.insert("format".into(), FORMAT.into());
@@ -145,6 +183,7 @@ impl PolicyFile {
         md.insert("seed".into(), m.seed.to_string());
         md.insert("warm_start_from".into(), m.warm_start_from.map(|k| k.to_string()).unwrap_or_else(|| "none".into()));
         md.insert("hyperparameters".into(), m.hyperparameters.clone());
+        md.insert("obs_variant".into(), m.variant.name().into());
         if let Some(o) = &self.opt {
             for (name, v) in [
                 ("adam.actor.m", &o.actor_m),
@@ -169,6 +208,8 @@ impl PolicyFile {
             .collect::<Result<_, PolicyError>>()?;
         let bytes = safetensors::serialize(views, &Some(md))
             .map_err(|e| PolicyError::Format { path: path.to_path_buf(), reason: e.to_string() })?;
+        let bytes =
+            canonical_header(bytes).map_err(|reason| PolicyError::Format { path: path.to_path_buf(), reason })?;
         let tmp = path.with_extension("safetensors.tmp");
         let io = |source| PolicyError::Io { path: path.to_path_buf(), source };
         std::fs::write(&tmp, bytes).map_err(io)?;
@@ -227,10 +268,20 @@ impl PolicyFile {
         let f64s = |b: Vec<u8>| -> Vec<f64> {
             b.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8]))).collect()
         };
+        let variant = match md.get("obs_variant") {
+            None => ObsVariant::Paper12,
+            Some(v) => ObsVariant::parse(v).ok_or_else(|| bad(format!("unknown obs_variant `{v}`")))?,
+        };
+        let d = variant.dim();
         let mut nets = Vec::new();
         for (prefix, out) in [("actor", 2 * ACT), ("critic", 1)] {
             let mut params = Vec::with_capacity(n_params(out));
             for (name, shape) in layout(out) {
+                if name == "l1.weight" {
+                    let w = f32s(tensor(&format!("{prefix}.{name}"), Dtype::F32, &[shape[0], d])?);
+                    params.extend(pad_columns(&w, d, IN));
+                    continue;
+                }
                 let sh: Vec<usize> = if shape[1] == 1 { vec![shape[0]] } else { shape.to_vec() };
                 params.extend(f32s(tensor(&format!("{prefix}.{name}"), Dtype::F32, &sh)?));
             }
@@ -241,14 +292,14 @@ impl PolicyFile {
         }
         let critic = nets.pop().ok_or_else(|| bad("no critic".into()))?;
         let actor = nets.pop().ok_or_else(|| bad("no actor".into()))?;
-        let mean = f64s(tensor("obs_norm.mean", Dtype::F64, &[IN])?);
-        let var = f64s(tensor("obs_norm.var", Dtype::F64, &[IN])?);
+        let mean = f64s(tensor("obs_norm.mean", Dtype::F64, &[d])?);
+        let var = f64s(tensor("obs_norm.var", Dtype::F64, &[d])?);
         if var.iter().any(|v| !(v.is_finite() && *v >= 0.0)) || mean.iter().any(|m| !m.is_finite()) {
             return Err(bad("obs_norm statistics are not finite / non-negative".into()));
         }
         let mut obs_rms = RunningMeanStd::<IN>::default();
-        obs_rms.mean.copy_from_slice(&mean);
-        obs_rms.var.copy_from_slice(&var);
+        obs_rms.mean[..d].copy_from_slice(&mean);
+        obs_rms.var[..d].copy_from_slice(&var);
         obs_rms.count = num("obs_count", get("obs_count")?, &bad)?;
         let warm = get("warm_start_from")?;
         let meta = PolicyMeta {
@@ -262,6 +313,7 @@ impl PolicyFile {
             seed: num("seed", get("seed")?, &bad)?,
             warm_start_from: if warm == "none" { None } else { Some(num("warm_start_from", warm, &bad)?) },
             hyperparameters: get("hyperparameters")?,
+            variant,
         };
         let opt = if st.tensor("adam.actor.m").is_ok() {
             let na = [n_params(2 * ACT)];

@@ -1,5 +1,7 @@
 //! PPO hyperparameters (the paper's Table III plus the documented changes), parsed from `config/ppo.toml`.
 
+use ccdrl_sitl::observation::ObsVariant;
+use ccdrl_sitl::randomise::Randomise;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -60,6 +62,43 @@ pub struct WarmStart {
     pub lr: f64,
 }
 
+/// How the shipped policy is picked among a run's candidates (`src/ppo/run.rs`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Selection {
+    /// No crash in the 20 seeded random starts, then the nominal reward (the paper's set).
+    #[default]
+    Nominal,
+    /// Fewest crashes over the robustness cells and the random starts, then the nominal reward.
+    Robust,
+}
+
+/// Domain randomisation during training (issue 9): the world of a share of the environments is
+/// drawn per episode from `world`, with ranges widening from the nominal world over the first
+/// `curriculum` share of the run.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainRandomise {
+    /// Share of the environments (of both the nominal-start and the random-start ones) whose
+    /// world is randomised.
+    pub fraction: f64,
+    /// Share of the run over which the ranges grow from 0 to full (0: full from the start).
+    pub curriculum: f64,
+    /// The ranges.
+    pub world: Randomise,
+}
+
+impl TrainRandomise {
+    /// The curriculum scale at `progress` (share of the run done, 0..1).
+    pub fn scale(&self, progress: f64) -> f64 {
+        if self.curriculum <= 0.0 {
+            1.0
+        } else {
+            (progress / self.curriculum).clamp(0.0, 1.0)
+        }
+    }
+}
+
 /// All trainer hyperparameters. Units: steps are environment steps (0.1 s of flight each).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -116,6 +155,15 @@ pub struct PpoConfig {
     pub eval_every: usize,
     /// Warm starting from a neighbour mode.
     pub warm_start: WarmStart,
+    /// What the policy observes (`paper12`, eq. 6, unless set).
+    #[serde(default)]
+    pub obs_variant: ObsVariant,
+    /// Domain randomisation; absent: the nominal world (the paper's training).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub randomise: Option<TrainRandomise>,
+    /// The rule that picks the shipped policy.
+    #[serde(default)]
+    pub selection: Selection,
 }
 
 impl Default for PpoConfig {
@@ -147,6 +195,9 @@ impl Default for PpoConfig {
             steps: 10_000_000,
             eval_every: 2,
             warm_start: WarmStart { enabled: true, scratch_modes: vec![1, 16], steps: 3_000_000, lr: 1.5e-4 },
+            obs_variant: ObsVariant::Paper12,
+            randomise: None,
+            selection: Selection::Nominal,
         }
     }
 }
@@ -248,6 +299,19 @@ impl PpoConfig {
         }
         if self.eval_every == 0 {
             return bad("eval_every", "must be >= 1".into());
+        }
+        if let Some(r) = &self.randomise {
+            if !(0.0..=1.0).contains(&r.fraction) {
+                return bad("randomise.fraction", format!("must be in [0, 1], got {}", r.fraction));
+            }
+            if !(0.0..=1.0).contains(&r.curriculum) {
+                return bad("randomise.curriculum", format!("must be in [0, 1], got {}", r.curriculum));
+            }
+            r.world.validate().map_err(|reason| PpoError::Invalid {
+                path: path.to_string(),
+                key: "randomise.world",
+                reason,
+            })?;
         }
         Ok(())
     }

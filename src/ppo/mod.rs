@@ -7,6 +7,7 @@
 //! - [`adam`]: the optimiser.
 //! - [`curve`]: the reward-curve CSV and PNG (Fig. 5).
 //! - [`eval`]: nominal reward, seeded random starts and flight metrics of a controller.
+//! - [`plan`]: training plans (stages, warm-start graph, seeds, shards) for `ccdrl train --plan`.
 //! - [`run`]: training one mode end to end (evaluation, best pick, checkpoints, curve).
 //! - [`sitl_env`]: the simulator's batch environment behind that interface.
 //! - [`trainer`]: rollout collection and the K-epoch minibatch update.
@@ -18,6 +19,7 @@ pub mod curve;
 pub mod eval;
 pub mod gae;
 pub mod loss;
+pub mod plan;
 pub mod run;
 pub mod sitl_env;
 pub mod toy;

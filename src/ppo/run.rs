@@ -4,13 +4,15 @@
 //!
 //! The shipped policy is, among the final policy and the 3 best snapshots by nominal reward,
 //! the one with the highest nominal reward that has no crash in 20 seeded random starts (the
-//! fewest crashes if all crash). Every candidate is scored by the same deterministic episode.
+//! fewest crashes if all crash); with `selection = "robust"`, the one with the fewest crashes
+//! over the robustness cells ([`super::eval::robust_score`]) and the random starts, then the
+//! highest nominal reward. Every candidate is scored by the same deterministic episodes.
 //! A refinement (a warm start of a mode from its own earlier policy, `ccdrl train --refine`) also
 //! counts the starting policy as a candidate, so refining never ships a worse policy.
 
-use super::config::PpoConfig;
+use super::config::{PpoConfig, Selection};
 use super::curve::{plot_png, read_csv, write_csv, CurvePoint};
-use super::eval::{nominal_reward, random_starts, RandomStarts};
+use super::eval::{nominal_reward, random_starts, robust_score, RandomStarts, RobustScore};
 use super::sitl_env::SitlVecEnv;
 use super::trainer::{LrSchedule, Real, Trainer, UpdateStats};
 use crate::policy::actor_net::{ActorCritic, PolicyNet};
@@ -24,6 +26,8 @@ use std::time::Instant;
 pub const EVAL_SEED: u64 = 2024;
 /// Number of seeded random evaluation starts.
 pub const EVAL_STARTS: usize = 20;
+/// Seeds of each random robustness cell (noise, gusts) in the selection.
+pub const ROBUST_SEEDS: u64 = 3;
 
 /// Where a mode's training begins.
 #[derive(Clone, Debug)]
@@ -93,6 +97,8 @@ pub struct ModeResult {
     pub nominal: f64,
     /// Its seeded random starts.
     pub random: RandomStarts,
+    /// Its robustness cells.
+    pub robust: RobustScore,
     /// Env steps trained in this run.
     pub steps: u64,
     /// Wall time, s.
@@ -138,8 +144,18 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
     for d in [out.clone(), out.join("curves"), out.join("checkpoints")] {
         std::fs::create_dir_all(&d).map_err(|e| RunError::Output(format!("cannot create {}: {e}", d.display())))?;
     }
-    let env_cfg = EnvConfig::for_mode(job.params, job.mode);
-    let venv = SitlVecEnv::new(env_cfg, cfg.n_envs, cfg.n_random_envs(), job.seed);
+    let env_cfg = EnvConfig { variant: cfg.obs_variant, ..EnvConfig::for_mode(job.params, job.mode) };
+    let venv = SitlVecEnv::randomised(env_cfg, cfg.n_envs, cfg.n_random_envs(), cfg.randomise, job.seed);
+    if let Init::WarmStart { from, file } = &job.init {
+        if file.meta.variant.dim() > cfg.obs_variant.dim() {
+            return Err(RunError::Output(format!(
+                "mode {}: cannot warm-start a `{}` policy from mode {from}'s `{}` policy (wider input)",
+                job.mode,
+                cfg.obs_variant.name(),
+                file.meta.variant.name()
+            )));
+        }
+    }
     let hover = hover_speeds(&job.params, &env_cfg.arms).map(|n| n / job.params.n_max);
     let warm_from = match &job.init {
         Init::Scratch => None,
@@ -153,6 +169,14 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
     let mut curve: Vec<CurvePoint> = Vec::new();
     let mut tr = if job.resume && ckpt.exists() {
         let f = PolicyFile::load(&ckpt)?;
+        if f.meta.variant != cfg.obs_variant {
+            return Err(RunError::Output(format!(
+                "{}: checkpoint observes `{}`, the config `{}`",
+                ckpt.display(),
+                f.meta.variant.name(),
+                cfg.obs_variant.name()
+            )));
+        }
         let mut tr = Trainer::from_agent(cfg.clone(), venv, job.seed ^ f.meta.steps_trained, f.ac.clone(), schedule);
         tr.steps_done = f.meta.steps_trained;
         if let Some(o) = f.opt {
@@ -190,6 +214,7 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
         seed: job.seed,
         warm_start_from: warm_from,
         hyperparameters: serde_json::to_string(cfg).unwrap_or_default(),
+        variant: cfg.obs_variant,
     };
     // With `keep_better` the existing policy's curve stays in place until this run replaces it.
     let run_curve =
@@ -255,23 +280,28 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
     if let Some(f) = &existing {
         cands.push((f.ac.clone(), true));
     }
-    // (safe, nominal, random starts, (candidate, is the existing file))
-    type Pick = (bool, f64, RandomStarts, (ActorCritic<Real>, bool));
+    // (rank key: lower is better, nominal, random starts, robustness, (candidate, is the existing file))
+    type Pick = (usize, f64, RandomStarts, RobustScore, (ActorCritic<Real>, bool));
     let mut pick: Option<Pick> = None;
     for ac in cands {
         let net = deterministic(&ac.0, cfg);
         let nom = nominal_reward(&env_cfg, |o| net.mean_action(o));
         let rs = random_starts(&env_cfg, EVAL_STARTS, EVAL_SEED, |o| net.mean_action(o));
-        let safe = rs.crashes == 0;
+        let rob = robust_score(&env_cfg, ROBUST_SEEDS, |o| net.mean_action(o));
+        let key = match cfg.selection {
+            Selection::Nominal => usize::from(rs.crashes > 0),
+            Selection::Robust => rs.crashes + rob.crashes,
+        };
         let better = match &pick {
             None => true,
-            Some((ps, pn, _, _)) => (safe && !ps) || (safe == *ps && nom > *pn),
+            Some((pk, pn, ..)) => key < *pk || (key == *pk && nom > *pn),
         };
         if better {
-            pick = Some((safe, nom, rs, ac));
+            pick = Some((key, nom, rs, rob, ac));
         }
     }
-    let (_, nominal, random, (ac, kept)) = pick.ok_or_else(|| RunError::Output("no candidate policy".into()))?;
+    let (_, nominal, random, robust, (ac, kept)) =
+        pick.ok_or_else(|| RunError::Output("no candidate policy".into()))?;
     let curve_err = |e| RunError::Output(format!("curve of mode {}: {e}", job.mode));
     write_csv(&run_curve, &curve).map_err(curve_err)?;
     let result = |file: PathBuf, warm_start_from| ModeResult {
@@ -279,6 +309,7 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
         file,
         nominal,
         random,
+        robust,
         steps: tr.steps_done - start_steps,
         seconds: t0.elapsed().as_secs_f64(),
         warm_start_from,
@@ -290,7 +321,7 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
     let mut ac_out = ac;
     if !cfg.obs_norm {
         ac_out.obs_rms = Default::default();
-        ac_out.obs_rms.var = [1.0 - 1e-8; 12];
+        ac_out.obs_rms.var = [1.0 - 1e-8; crate::policy::batched_mlp::IN];
     }
     PolicyFile { meta: meta(tr.steps_done, nominal), ac: ac_out, opt: None }.save(&file)?;
     if run_curve != curve_path(out, job.mode) {

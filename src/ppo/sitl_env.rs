@@ -2,38 +2,61 @@
 //!
 //! The first `n - n_random` copies start every episode at the nominal start, the last
 //! `n_random` copies at `StartDist::default_random()` starts (see `random_start_fraction` in
-//! `config/ppo.toml`).
+//! `config/ppo.toml`). With domain randomisation, the last `fraction` of each of the two groups
+//! fly a randomised world, its ranges following the curriculum.
 
+use super::config::TrainRandomise;
 use super::vec_env::{EnvStep, Outcome, VecEnv, ACT};
 use crate::policy::batched_mlp::IN;
 use ccdrl_sitl::batch::{BatchEnv, BatchStep};
 use ccdrl_sitl::env::{Done, EnvConfig, StartDist};
 
-/// Nominal-start and random-start `BatchEnv`s with their output buffers.
+/// Nominal-start and random-start `BatchEnv`s (each split into nominal and randomised worlds)
+/// with their output buffers.
 pub struct SitlVecEnv {
     parts: Vec<(BatchEnv, Vec<BatchStep>)>,
     n: usize,
+    randomise: Option<TrainRandomise>,
 }
 
 impl SitlVecEnv {
     /// `n` environments of `cfg`, the last `n_random` of them with random starts; seeded by `seed`.
     pub fn new(cfg: EnvConfig, n: usize, n_random: usize, seed: u64) -> Self {
+        Self::randomised(cfg, n, n_random, None, seed)
+    }
+
+    /// As [`SitlVecEnv::new`], with a randomised world for `randomise.fraction` of each group.
+    pub fn randomised(cfg: EnvConfig, n: usize, n_random: usize, randomise: Option<TrainRandomise>, seed: u64) -> Self {
         let n_random = n_random.min(n);
         let mut parts = Vec::new();
-        let nominal = EnvConfig { start: StartDist::Nominal, ..cfg };
-        let random = EnvConfig { start: StartDist::default_random(), ..cfg };
+        let nominal = EnvConfig { start: StartDist::Nominal, randomise: None, ..cfg };
+        let random = EnvConfig { start: StartDist::default_random(), randomise: None, ..cfg };
         for (c, k, s) in [(nominal, n - n_random, seed), (random, n_random, seed ^ 0x5eed)] {
-            if k > 0 {
-                parts.push((BatchEnv::new(c, k, s), vec![BatchStep::default(); k]));
+            let k_dr = randomise.map(|r| (r.fraction * k as f64).round() as usize).unwrap_or(0).min(k);
+            if k - k_dr > 0 {
+                parts.push((BatchEnv::new(c, k - k_dr, s), vec![BatchStep::default(); k - k_dr]));
+            }
+            if let (Some(r), true) = (randomise, k_dr > 0) {
+                let c = EnvConfig { randomise: Some(r.world), ..c };
+                parts.push((BatchEnv::new(c, k_dr, s ^ 0xd0a1), vec![BatchStep::default(); k_dr]));
             }
         }
-        Self { parts, n }
+        let mut v = Self { parts, n, randomise };
+        v.set_progress(0.0);
+        v
     }
 }
 
 impl VecEnv for SitlVecEnv {
     fn num_envs(&self) -> usize {
         self.n
+    }
+
+    fn set_progress(&mut self, progress: f64) {
+        if let Some(r) = self.randomise {
+            let s = r.scale(progress);
+            self.parts.iter_mut().for_each(|(b, _)| b.set_scale(s));
+        }
     }
 
     fn reset_all(&mut self, obs: &mut [[f64; IN]]) {

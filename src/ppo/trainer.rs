@@ -89,8 +89,14 @@ impl<E: VecEnv> Trainer<E> {
     /// n_max, used when `cfg.head_init` is `Hover`.
     pub fn new(cfg: PpoConfig, env: E, seed: u64, hover_mean: [f64; ACT]) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let mut ac =
-            ActorCritic::<Real>::orthogonal(&mut rng, cfg.hidden_gain, cfg.actor_head_gain, cfg.critic_head_gain);
+        let dim = cfg.obs_variant.dim();
+        let mut ac = ActorCritic::<Real>::orthogonal_in(
+            &mut rng,
+            dim,
+            cfg.hidden_gain,
+            cfg.actor_head_gain,
+            cfg.critic_head_gain,
+        );
         if cfg.head_init == HeadInit::Hover {
             ac.set_hover_head(hover_mean, cfg.hover_concentration);
         }
@@ -196,6 +202,7 @@ impl<E: VecEnv> Trainer<E> {
         let lr_a = self.schedule.lr_actor * frac;
         let lr_c = self.schedule.lr_critic * frac;
         let mut stats = UpdateStats { lr_actor: lr_a, ..Default::default() };
+        self.env.set_progress(self.steps_done as f64 / self.schedule.decay_steps.max(1) as f64);
         self.collect(&mut stats);
         self.advantages();
         self.learn(lr_a, lr_c, &mut stats);

@@ -43,4 +43,6 @@ pub trait VecEnv {
     fn reset_all(&mut self, obs: &mut [[f64; IN]]);
     /// Steps env i with `actions[i]` (a0 in (0,1)^4) and writes `out[i]`.
     fn step_all(&mut self, actions: &[[f64; ACT]], out: &mut [EnvStep]);
+    /// The share of the run done (0..1), before each rollout (a curriculum may follow it).
+    fn set_progress(&mut self, _progress: f64) {}
 }

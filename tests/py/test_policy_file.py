@@ -18,15 +18,32 @@ SHAPES = {
 }
 
 
+WIDTH = {"paper12": 12, "rotors20": 20}
+
+
+def shape(name, variant):
+    # The first layer and the observation statistics have the variant's width.
+    d = WIDTH[variant]
+    s = SHAPES[name]
+    if name.endswith("l1.weight"):
+        return [64, d]
+    if name.startswith("obs_norm"):
+        return [d]
+    return s
+
+
 def test_every_shipped_policy_loads_with_the_documented_tensors_and_metadata():
     files = sorted((ROOT / "config" / "policies").glob("mode*.safetensors"))
+    files += sorted((ROOT / "config" / "policies" / "robust").glob("mode*.safetensors"))
     assert files, "no shipped policies"
     for f in files:
         with safe_open(str(f), framework="numpy") as st:
             assert set(SHAPES) <= set(st.keys())
-            for name, shape in SHAPES.items():
+            variant = st.metadata().get("obs_variant", "paper12")
+            assert variant == ("rotors20" if f.parent.name == "robust" else "paper12"), f
+            for name in SHAPES:
                 t = st.get_tensor(name)
-                assert list(t.shape) == shape, (f, name)
+                assert list(t.shape) == shape(name, variant), (f, name)
                 assert str(t.dtype) == ("float64" if name.startswith("obs_norm") else "float32")
             md = st.metadata()
             assert md["format"] == "ccdrl-policy/1"
@@ -42,4 +59,5 @@ def test_every_shipped_policy_loads_with_the_documented_tensors_and_metadata():
 if __name__ == "__main__":
     test_every_shipped_policy_loads_with_the_documented_tensors_and_metadata()
     n = len(list((ROOT / "config" / "policies").glob("mode*.safetensors")))
-    print(f"{n} policy files ok")
+    r = len(list((ROOT / "config" / "policies" / "robust").glob("mode*.safetensors")))
+    print(f"{n} policy files ok, {r} robust")

@@ -1,0 +1,376 @@
+//! Training plans (issue 9): the whole pipeline that builds a set of 16 mode policies, as one
+//! file (`config/train_plan.toml`) and one command (`ccdrl train --plan FILE`).
+//!
+//! A plan is a list of stages. Each stage trains some modes, each mode from one of:
+//! - `scratch`: fresh networks;
+//! - `neighbour`: a warm start from a mode at Hamming distance 1 trained in an earlier stage or
+//!   earlier in this stage. The source is fixed by the plan, never by which job finishes first:
+//!   the `from` table if it names the mode, else the lowest-numbered such neighbour in the order
+//!   the plan visits modes (stage by stage, breadth first from the stage's already-trained modes);
+//! - `self`: a refinement of the mode's own policy from the previous stage that trained it. The
+//!   starting policy is one of the candidates, so a refinement never ships a worse policy
+//!   (`--keep-better`).
+//!
+//! Each stage-mode is one [`Unit`]; units run in plan order, two at a time on 2 cores, a unit
+//! starting once its source is done. Its seed is `plan.seed + 100 * stage index + mode`. With
+//! a fixed seed and one thread per unit the policy files are bit-identical from run to run.
+//! This module is pure: parsing, checking and ordering; `cli::train_plan` runs the units.
+use super::config::PpoConfig;
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// How a stage's modes begin.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StageInit {
+    /// Fresh networks.
+    Scratch,
+    /// A warm start from a trained neighbour (Hamming distance 1).
+    Neighbour,
+    /// A refinement of the mode's own policy from an earlier stage.
+    #[serde(rename = "self")]
+    Refine,
+}
+
+/// Which modes a stage trains.
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
+#[serde(untagged)]
+pub enum ModeSet {
+    /// `"all"` or `"rest"` (the modes no earlier stage trained).
+    Named(String),
+    /// Explicit modes.
+    List(Vec<usize>),
+}
+
+/// One stage as written in the plan file.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StageSpec {
+    /// Name (its outputs go to `<out>/stages/<name>/`).
+    pub name: String,
+    /// Modes.
+    pub modes: ModeSet,
+    /// Initialisation.
+    pub init: StageInit,
+    /// Env steps per mode.
+    pub steps: u64,
+    /// Initial learning rate (decaying linearly to 0 over the stage); default: the PPO config's
+    /// `lr_actor` from scratch, `warm_start.lr` otherwise.
+    pub lr: Option<f64>,
+    /// Explicit warm-start sources of `neighbour` stages: mode -> source mode (TOML keys are strings).
+    #[serde(default)]
+    pub from: BTreeMap<String, usize>,
+    /// `false`: this stage trains in the nominal world even if the PPO config randomises it.
+    #[serde(default = "yes")]
+    pub randomise: bool,
+    /// Overrides the PPO config's `randomise.curriculum` for this stage (default: the config's
+    /// from scratch, 0 = full ranges at once for warm starts and refinements).
+    pub curriculum: Option<f64>,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// A plan file.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanSpec {
+    /// Name of the set it builds.
+    pub name: String,
+    /// One line on what it is for.
+    #[serde(default)]
+    pub description: String,
+    /// The PPO config, relative to the plan file.
+    pub ppo: PathBuf,
+    /// Base seed.
+    pub seed: u64,
+    /// Stages, in order.
+    #[serde(rename = "stage")]
+    pub stages: Vec<StageSpec>,
+}
+
+/// One mode's training in one stage.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Unit {
+    /// Stage index.
+    pub stage: usize,
+    /// Stage name.
+    pub stage_name: String,
+    /// Mode 1..=16.
+    pub mode: usize,
+    /// Where it starts.
+    pub init: UnitInit,
+    /// Env steps.
+    pub steps: u64,
+    /// Initial learning rate.
+    pub lr: f64,
+    /// Seed.
+    pub seed: u64,
+    /// Whether the unit trains in the PPO config's randomised world.
+    pub randomise: bool,
+    /// Its curriculum share, if overridden.
+    pub curriculum: Option<f64>,
+}
+
+/// A unit's start, resolved to the unit it depends on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum UnitInit {
+    /// Fresh networks.
+    Scratch,
+    /// From the output of unit `unit` (mode `mode`): a neighbour, or the mode itself (refine).
+    From {
+        /// Index of the source unit in [`Plan::units`].
+        unit: usize,
+        /// Its mode.
+        mode: usize,
+    },
+}
+
+/// A checked plan: its PPO config and its units in run order.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// The file's contents.
+    pub spec: PlanSpec,
+    /// The PPO config it names.
+    pub ppo: PpoConfig,
+    /// Units in plan order.
+    pub units: Vec<Unit>,
+    /// For each mode, the unit whose policy is the set's (the last unit that trained it); `None`
+    /// if no stage trains the mode (a partial plan, e.g. a test's; its set is incomplete).
+    pub final_unit: [Option<usize>; 16],
+}
+
+/// Hamming distance of two modes' bit patterns.
+pub fn hamming(a: usize, b: usize) -> u32 {
+    ((a - 1) ^ (b - 1)).count_ones()
+}
+
+impl Plan {
+    /// Reads a plan file and the PPO config it names.
+    ///
+    /// # Errors
+    /// A message naming the file and the problem.
+    pub fn load(path: &Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read plan {}: {e}", path.display()))?;
+        let spec: PlanSpec = toml::from_str(&text).map_err(|e| format!("invalid plan {}: {e}", path.display()))?;
+        let ppo_path = path.parent().unwrap_or(Path::new(".")).join(&spec.ppo);
+        let ppo = PpoConfig::load(&ppo_path).map_err(|e| format!("plan {}: {e}", path.display()))?;
+        Self::new(spec, ppo).map_err(|e| format!("invalid plan {}: {e}", path.display()))
+    }
+
+    /// Checks a plan and resolves every unit's source.
+    ///
+    /// # Errors
+    /// A message naming the stage and the problem.
+    pub fn new(spec: PlanSpec, ppo: PpoConfig) -> Result<Self, String> {
+        if spec.stages.is_empty() {
+            return Err("a plan needs at least one [[stage]]".into());
+        }
+        let mut units: Vec<Unit> = Vec::new();
+        // The latest unit that trained each mode.
+        let mut latest: [Option<usize>; 16] = [None; 16];
+        let mut names = std::collections::HashSet::new();
+        for (si, st) in spec.stages.iter().enumerate() {
+            let at = |why: String| format!("stage `{}`: {why}", st.name);
+            if !names.insert(st.name.clone()) || st.name.is_empty() || st.name.contains(['/', '\\']) {
+                return Err(at("stage names must be unique, non-empty and without slashes".into()));
+            }
+            if let Some(c) = st.curriculum.filter(|c| !(0.0..=1.0).contains(c)) {
+                return Err(at(format!("curriculum must be in [0, 1], got {c}")));
+            }
+            if st.steps == 0 {
+                return Err(at("steps must be >= 1".into()));
+            }
+            if let Some(lr) = st.lr.filter(|lr| !(lr.is_finite() && *lr > 0.0)) {
+                return Err(at(format!("lr must be a positive number, got {lr}")));
+            }
+            let modes: Vec<usize> = match &st.modes {
+                ModeSet::List(v) => v.clone(),
+                ModeSet::Named(n) if n == "all" => (1..=16).collect(),
+                ModeSet::Named(n) if n == "rest" => (1..=16).filter(|k| latest[k - 1].is_none()).collect(),
+                ModeSet::Named(n) => return Err(at(format!("modes must be a list, \"all\" or \"rest\", got \"{n}\""))),
+            };
+            if modes.is_empty() {
+                return Err(at("trains no mode".into()));
+            }
+            let mut seen = [false; 16];
+            for &k in &modes {
+                if !(1..=16).contains(&k) || std::mem::replace(&mut seen[k - 1], true) {
+                    return Err(at(format!("mode {k} is out of 1..=16 or listed twice")));
+                }
+            }
+            let explicit: BTreeMap<usize, usize> = st
+                .from
+                .iter()
+                .map(|(k, v)| k.parse::<usize>().map(|k| (k, *v)).map_err(|_| at(format!("from: `{k}` is not a mode"))))
+                .collect::<Result<_, _>>()?;
+            if st.init != StageInit::Neighbour && !explicit.is_empty() {
+                return Err(at("`from` is only for init = \"neighbour\"".into()));
+            }
+            let lr = st.lr.unwrap_or(if st.init == StageInit::Scratch { ppo.lr_actor } else { ppo.warm_start.lr });
+            let unit = |mode: usize, init: UnitInit| Unit {
+                stage: si,
+                stage_name: st.name.clone(),
+                mode,
+                init,
+                steps: st.steps,
+                lr,
+                seed: spec.seed + 100 * si as u64 + mode as u64,
+                randomise: st.randomise,
+                curriculum: st.curriculum,
+            };
+            match st.init {
+                StageInit::Scratch => {
+                    for &k in &modes {
+                        units.push(unit(k, UnitInit::Scratch));
+                        latest[k - 1] = Some(units.len() - 1);
+                    }
+                }
+                StageInit::Refine => {
+                    for &k in &modes {
+                        let src =
+                            latest[k - 1].ok_or_else(|| at(format!("mode {k} has no earlier policy to refine")))?;
+                        units.push(unit(k, UnitInit::From { unit: src, mode: k }));
+                        latest[k - 1] = Some(units.len() - 1);
+                    }
+                }
+                StageInit::Neighbour => {
+                    // Breadth first: each round takes the pending modes that have a trained
+                    // neighbour now, in mode order, each from its explicit or lowest neighbour.
+                    let mut pending = modes.clone();
+                    pending.sort_unstable();
+                    while !pending.is_empty() {
+                        let ready: Vec<(usize, usize)> = pending
+                            .iter()
+                            .filter_map(|&k| {
+                                let src = match explicit.get(&k) {
+                                    Some(&f) => latest[f.checked_sub(1)?].map(|_| f),
+                                    None => (1..=16).find(|&f| hamming(f, k) == 1 && latest[f - 1].is_some()),
+                                };
+                                src.map(|f| (k, f))
+                            })
+                            .collect();
+                        if ready.is_empty() {
+                            return Err(at(format!("modes {pending:?} have no trained neighbour to start from")));
+                        }
+                        for &(k, f) in &ready {
+                            if let Some(&e) = explicit.get(&k) {
+                                if hamming(e, k) != 1 {
+                                    return Err(at(format!("from: mode {e} is not a neighbour of mode {k}")));
+                                }
+                            }
+                            let src = latest[f - 1].unwrap_or(0);
+                            units.push(unit(k, UnitInit::From { unit: src, mode: f }));
+                            latest[k - 1] = Some(units.len() - 1);
+                        }
+                        pending.retain(|k| !ready.iter().any(|(r, _)| r == k));
+                    }
+                }
+            }
+        }
+        Ok(Plan { spec, ppo, units, final_unit: latest })
+    }
+
+    /// The units of shard `i` of `n` (`--shard I/N`): every n-th unit in plan order, from i.
+    pub fn shard(&self, i: usize, n: usize) -> Vec<usize> {
+        (0..self.units.len()).filter(|u| u % n.max(1) == i).collect()
+    }
+
+    /// True if the plan trains all 16 modes (a complete set).
+    pub fn complete(&self) -> bool {
+        self.final_unit.iter().all(Option::is_some)
+    }
+
+    /// Total env steps of the plan.
+    pub fn total_steps(&self) -> u64 {
+        self.units.iter().map(|u| u.steps).sum()
+    }
+}
+
+/// Where a unit's outputs go: `<out>/stages/<stage>/`.
+pub fn unit_dir(out: &Path, u: &Unit) -> PathBuf {
+    out.join("stages").join(&u.stage_name)
+}
+
+/// The marker a finished unit leaves (its result as JSON), so a rerun skips it.
+pub fn done_marker(out: &Path, u: &Unit) -> PathBuf {
+    unit_dir(out, u).join(format!("mode{:02}.done.json", u.mode))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(stages: &str) -> PlanSpec {
+        toml::from_str(&format!("name = \"t\"\nppo = \"ppo.toml\"\nseed = 1\n{stages}")).unwrap()
+    }
+
+    #[test]
+    fn the_shipped_plan_covers_all_16_modes_with_fixed_neighbour_sources() {
+        let p = Plan::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/config/train_plan.toml"))).unwrap();
+        let mut trained = [false; 16];
+        for (i, u) in p.units.iter().enumerate() {
+            match u.init {
+                UnitInit::Scratch => {}
+                UnitInit::From { unit, mode } => {
+                    assert!(unit < i, "a unit depends only on an earlier one");
+                    assert_eq!(p.units[unit].mode, mode);
+                    assert!(mode == u.mode || hamming(mode, u.mode) == 1, "{u:?}");
+                }
+            }
+            trained[u.mode - 1] = true;
+        }
+        assert!(trained.iter().all(|t| *t) && p.complete());
+    }
+
+    #[test]
+    fn neighbour_sources_follow_the_plan_order_not_the_finish_order() {
+        let s = spec(
+            "[[stage]]\nname = \"a\"\nmodes = [1, 16]\ninit = \"scratch\"\nsteps = 10\n\
+             [[stage]]\nname = \"b\"\nmodes = \"rest\"\ninit = \"neighbour\"\nsteps = 10\nfrom = { \"8\" = 16 }\n",
+        );
+        let p = Plan::new(s, PpoConfig::default()).unwrap();
+        let src = |k: usize| {
+            let u = p.units.iter().find(|u| u.mode == k && u.stage == 1).unwrap();
+            match u.init {
+                UnitInit::From { mode, .. } => mode,
+                UnitInit::Scratch => 0,
+            }
+        };
+        // Mode 2 (0001) has neighbours 1 (0000) and 4, 6, 10: the lowest trained one is 1.
+        assert_eq!(src(2), 1);
+        assert_eq!(src(8), 16, "explicit `from`");
+        // Mode 4 (0011) waits for round 2: its lowest trained neighbour then is 2.
+        assert_eq!(src(4), 2);
+        assert_eq!(p.units.len(), 16);
+        assert_eq!(p.units.iter().filter(|u| u.stage == 1).count(), 14);
+    }
+
+    #[test]
+    fn a_partial_plan_is_incomplete_and_a_plan_that_refines_nothing_is_refused() {
+        let s = spec("[[stage]]\nname = \"a\"\nmodes = [1]\ninit = \"scratch\"\nsteps = 10\n");
+        let p = Plan::new(s, PpoConfig::default()).unwrap();
+        assert!(!p.complete() && p.final_unit[0] == Some(0) && p.final_unit[1].is_none());
+        let s = spec("[[stage]]\nname = \"a\"\nmodes = [3]\ninit = \"self\"\nsteps = 10\n");
+        let e = Plan::new(s, PpoConfig::default()).unwrap_err();
+        assert!(e.contains("stage `a`") && e.contains("no earlier policy"), "{e}");
+        let s = spec(
+            "[[stage]]\nname = \"a\"\nmodes = \"all\"\ninit = \"scratch\"\nsteps = 10\n\
+             [[stage]]\nname = \"b\"\nmodes = [2]\ninit = \"neighbour\"\nsteps = 10\nfrom = { \"2\" = 16 }\n",
+        );
+        let e = Plan::new(s, PpoConfig::default()).unwrap_err();
+        assert!(e.contains("not a neighbour"), "{e}");
+    }
+
+    #[test]
+    fn shards_partition_the_units() {
+        let s = spec("[[stage]]\nname = \"a\"\nmodes = \"all\"\ninit = \"scratch\"\nsteps = 10\n");
+        let p = Plan::new(s, PpoConfig::default()).unwrap();
+        let mut all: Vec<usize> = (0..3).flat_map(|i| p.shard(i, 3)).collect();
+        all.sort_unstable();
+        assert_eq!(all, (0..16).collect::<Vec<_>>());
+        assert_eq!(p.units[5].seed, 1 + 6);
+    }
+}

@@ -1,0 +1,84 @@
+//! `ccdrl train --plan` (issue 9): a short plan of the shipped recipe (the robust PPO config:
+//! rotors20, domain randomisation, robust selection), with a scratch stage, a neighbour warm
+//! start and a refinement, run twice with the same seed on 2 jobs gives policy files with equal
+//! SHA-256; a rerun in the same directory skips the finished units; a policy file names its
+//! observation variant.
+use sha2::{Digest, Sha256};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn ccdrl(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_ccdrl"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env("RUST_BACKTRACE", "0")
+        .output()
+        .expect("ccdrl runs")
+}
+
+fn sha(p: &Path) -> String {
+    let b = std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    Sha256::digest(&b).iter().map(|x| format!("{x:02x}")).collect()
+}
+
+fn plan_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("ccdrl-train-plan-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let ppo = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/ppo_robust.toml");
+    std::fs::copy(ppo, d.join("ppo_robust.toml")).unwrap();
+    std::fs::write(
+        d.join("plan.toml"),
+        "name = \"short\"\nppo = \"ppo_robust.toml\"\nseed = 5\n\
+         [[stage]]\nname = \"scratch\"\nmodes = [1]\ninit = \"scratch\"\nsteps = 122_880\n\
+         [[stage]]\nname = \"neighbours\"\nmodes = [2, 3]\ninit = \"neighbour\"\nsteps = 61_440\n\
+         [[stage]]\nname = \"refine\"\nmodes = [2]\ninit = \"self\"\nsteps = 40_960\n",
+    )
+    .unwrap();
+    d
+}
+
+#[test]
+fn a_plan_run_twice_with_one_seed_gives_bit_identical_policies_and_a_rerun_skips_done_units() {
+    let d = plan_dir("twice");
+    let plan = d.join("plan.toml");
+    let (a, b) = (d.join("a"), d.join("b"));
+    for out in [&a, &b] {
+        let o = ccdrl(&["train", "--plan", plan.to_str().unwrap(), "--out", out.to_str().unwrap(), "--jobs", "2"]);
+        let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+        assert!(o.status.success(), "{text}");
+        assert!(text.contains("neighbours mode  2 (from 1)") && text.contains("refine mode  2 (from 2)"), "{text}");
+    }
+    for k in [1, 2, 3] {
+        let f = format!("mode{k:02}.safetensors");
+        assert_eq!(sha(&a.join(&f)), sha(&b.join(&f)), "{f} differs between two runs of one seed");
+    }
+    // The set holds the refined mode 2, and the stages keep their own files.
+    assert_eq!(sha(&a.join("mode02.safetensors")), sha(&a.join("stages/refine/mode02.safetensors")));
+    assert!(a.join("stages/neighbours/mode02.done.json").exists());
+    let summary = std::fs::read_to_string(a.join("summary.md")).unwrap();
+    assert!(summary.contains("| 2 | refine | 2 |") && summary.contains("| 4 | - | - | not trained"), "{summary}");
+    let f = ccdrl::policy::file::PolicyFile::load(&a.join("mode03.safetensors")).unwrap();
+    assert_eq!(f.meta.variant, ccdrl_sitl::observation::ObsVariant::Rotors20);
+    assert_eq!(f.meta.warm_start_from, Some(1));
+    // A rerun finds every unit done and only reassembles.
+    let before = sha(&a.join("mode02.safetensors"));
+    let o = ccdrl(&["train", "--plan", plan.to_str().unwrap(), "--out", a.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(o.status.success() && text.contains("4 unit(s) already done"), "{text}");
+    assert_eq!(sha(&a.join("mode02.safetensors")), before);
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn shards_split_the_units_and_a_bad_shard_or_plan_is_refused() {
+    let d = plan_dir("bad");
+    let plan = d.join("plan.toml");
+    let o = ccdrl(&["train", "--plan", plan.to_str().unwrap(), "--shard", "2/2"]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && e.contains("--shard 2/2") && e.contains("out of range"), "{e}");
+    std::fs::write(d.join("bad.toml"), "name = \"x\"\nppo = \"ppo_robust.toml\"\nseed = 1\n[[stage]]\nname = \"r\"\nmodes = [3]\ninit = \"self\"\nsteps = 10\n").unwrap();
+    let o = ccdrl(&["train", "--plan", d.join("bad.toml").to_str().unwrap()]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && e.contains("bad.toml") && e.contains("no earlier policy"), "{e}");
+    std::fs::remove_dir_all(&d).ok();
+}
