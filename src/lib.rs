@@ -12,6 +12,7 @@ pub mod autopilot;
 pub mod catalog;
 pub mod cli;
 pub mod flight;
+pub mod flightlog;
 pub mod mission_setup;
 pub mod plot;
 pub mod policy;

@@ -66,6 +66,9 @@ pub struct Autopilot {
     replanned: Option<Box<(Mission, ArmPlan)>>,
 }
 
+/// STATUSTEXTs kept in [`ControlReport::events`].
+pub const EVENTS_KEPT: usize = 1000;
+
 impl Autopilot {
     /// An idle autopilot for `setup`.
     pub fn new(setup: ControlSetup) -> Self {
@@ -127,6 +130,12 @@ impl Autopilot {
         (self.mode != FlightMode::Idle, st, self.mode as u32)
     }
 
+    /// The current mission's per-tick log so far (cleared at each mission start); the last
+    /// row's reward is filled in by the next state.
+    pub fn log(&self) -> &[crate::flight::LogRow] {
+        &self.report.log
+    }
+
     /// The shell sent a command.
     pub fn count_command(&mut self) {
         self.report.commands += 1;
@@ -142,6 +151,11 @@ impl Autopilot {
     }
 
     fn say(&mut self, sev: MavSeverity, text: String) {
+        // A long-running service keeps only the latest events (the report is for tests and the
+        // shutdown summary; every STATUSTEXT is in the flight's .tlog).
+        if self.report.events.len() >= EVENTS_KEPT {
+            self.report.events.drain(..EVENTS_KEPT / 2);
+        }
         self.report.events.push(text.clone());
         self.out.push(Out::Say(sev, text));
     }

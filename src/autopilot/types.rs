@@ -77,7 +77,7 @@ pub struct ControlReport {
     pub log: Vec<LogRow>,
     /// Commands sent (counted by the shell).
     pub commands: u64,
-    /// Every STATUSTEXT the autopilot said.
+    /// The STATUSTEXTs the autopilot said (the latest, at most `EVENTS_KEPT`).
     pub events: Vec<String>,
     /// States refused as invalid (NaN, bad quaternion).
     pub invalid_states: u64,

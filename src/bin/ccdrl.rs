@@ -28,6 +28,8 @@ enum Cmd {
     Serve(ccdrl::cli::serve::Args),
     /// Fly a mission over MAVLink with the bundled SITL and print the metrics.
     Demo(ccdrl::cli::demo::Args),
+    /// The flight logs: `list` the stored flights, `show FLIGHT` one flight's report.
+    Logs(ccdrl::cli::logs::Args),
     /// Fly a scenario sweep (grid or Monte Carlo, optionally one shard) or merge shard outputs.
     Scenarios(ccdrl::cli::scenarios::Args),
 }
@@ -45,5 +47,6 @@ fn main() -> anyhow::Result<()> {
         Cmd::Serve(a) => ccdrl::cli::serve::run(a),
         Cmd::Demo(a) => ccdrl::cli::demo::run(a),
         Cmd::Scenarios(a) => ccdrl::cli::scenarios::run(a),
+        Cmd::Logs(a) => ccdrl::cli::logs::run(a),
     }
 }

@@ -6,6 +6,7 @@ pub mod common;
 pub mod demo;
 pub mod eval;
 pub mod fly;
+pub mod logs;
 pub mod scenarios;
 pub mod schedule;
 pub mod serve;

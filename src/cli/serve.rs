@@ -67,8 +67,8 @@ pub fn run(a: Args) -> Result<()> {
         anyhow::Ok(r)
     })?;
     eprintln!(
-        "ccdrl serve: stopped; {} commands sent, {} tlog frames, {} bad datagrams (vehicle) / {} (gcs), {} refused unsigned",
-        report.control.commands, report.tlog_frames, report.vehicle.bad_datagrams, report.gcs.bad_datagrams, report.gcs.refused_unsigned
+        "ccdrl serve: stopped; {} commands sent, {} flight-log frames, {} tlog frames, {} bad datagrams (vehicle) / {} (gcs), {} refused unsigned",
+        report.control.commands, report.flight_frames, report.tlog_frames, report.vehicle.bad_datagrams, report.gcs.bad_datagrams, report.gcs.refused_unsigned
     );
     Ok(())
 }

@@ -154,19 +154,54 @@ pub struct SigningConfig {
     pub link_id: u8,
 }
 
-/// Logging.
+/// Logging: per-flight logs under `dir` with a size policy, and optionally the whole session
+/// in one .tlog and the last mission in one CSV (the pre-flight-log form, idle included).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct LogConfig {
-    /// The .tlog of all traffic (None = no tlog).
+    /// One folder per flight (`YYYYMMDDTHHMMSSZ_<mission>`) with its .tlog, CSV and report
+    /// (None = no flight logs).
+    pub dir: Option<PathBuf>,
+    /// Write the per-tick CSV into each flight's folder.
+    pub flight_csv: bool,
+    /// Also record the traffic between flights (as `..._idle` folders, under the same caps).
+    pub idle: bool,
+    /// A flight's log continues this long after it ends (disarm, mode idle), s.
+    pub tail: f64,
+    /// A flight's .tlog or CSV that reaches this continues in a next part, MB.
+    pub max_file_mb: f64,
+    /// All flights together; beyond it the oldest flights are removed, MB.
+    pub max_total_mb: f64,
+    /// The whole session's traffic in one .tlog, idle included, no cap (None = none).
     pub tlog: Option<PathBuf>,
-    /// The per-step CSV of what the companion measured and commanded (None = none).
+    /// The last mission's per-step CSV, written at shutdown (None = none).
     pub csv: Option<PathBuf>,
 }
 
 impl Default for LogConfig {
     fn default() -> Self {
-        LogConfig { tlog: Some("out/service.tlog".into()), csv: Some("out/service.csv".into()) }
+        LogConfig {
+            dir: Some("out/flights".into()),
+            flight_csv: true,
+            idle: false,
+            tail: 3.0,
+            max_file_mb: 64.0,
+            max_total_mb: 1024.0,
+            tlog: None,
+            csv: None,
+        }
+    }
+}
+
+impl LogConfig {
+    /// The flight-log policy these keys give.
+    pub fn policy(&self) -> crate::flightlog::Policy {
+        crate::flightlog::Policy {
+            idle: self.idle,
+            tail_us: (self.tail * 1e6) as u64,
+            max_file_bytes: (self.max_file_mb * 1048576.0) as u64,
+            max_total_bytes: (self.max_total_mb * 1048576.0) as u64,
+        }
     }
 }
 
@@ -255,7 +290,7 @@ impl ServiceConfig {
         if let Some(s) = &mut c.signing {
             rel(&mut s.key_file);
         }
-        for p in [&mut c.log.tlog, &mut c.log.csv].into_iter().flatten() {
+        for p in [&mut c.log.tlog, &mut c.log.csv, &mut c.log.dir].into_iter().flatten() {
             rel(p);
         }
         Ok(c)
@@ -287,6 +322,11 @@ impl ServiceConfig {
         pos("failsafe.crash_distance", self.failsafe.crash_distance, 100.0, "m")?;
         pos("failsafe.max_tilt_deg", self.failsafe.max_tilt_deg, 180.0, "deg")?;
         pos("failsafe.max_rate", self.failsafe.max_rate, 50.0, "rad/s")?;
+        if !(self.log.tail.is_finite() && (0.0..=600.0).contains(&self.log.tail)) {
+            return Err(bad("log.tail", format!("must be in [0, 600] s, got {}", self.log.tail)));
+        }
+        pos("log.max_file_mb", self.log.max_file_mb, 1e6, "MB")?;
+        pos("log.max_total_mb", self.log.max_total_mb, 1e7, "MB")?;
         if self.controller.kind.trim().is_empty() {
             return Err(bad("controller.kind", "must name a controller (e.g. `pid`)".into()));
         }
@@ -350,6 +390,20 @@ mod tests {
         let plan = super::super::ServicePlan::from_config(&c, file).unwrap();
         assert_eq!(plan.flight.mission.channels.len(), 2);
         assert!(matches!(plan.flight.plan, ccdrl_sitl::mission::ArmPlan::Timeline { .. }), "planned");
+    }
+
+    #[test]
+    fn flight_logs_are_on_by_default_with_caps_and_idle_off() {
+        let c = parse("mission = \"m.toml\"").unwrap();
+        assert_eq!(c.log.dir, Some(PathBuf::from("out/flights")));
+        assert!(c.log.tlog.is_none() && c.log.csv.is_none());
+        let p = c.log.policy();
+        assert!(!p.idle && p.tail_us == 3_000_000);
+        assert_eq!((p.max_file_bytes, p.max_total_bytes), (64 << 20, 1 << 30));
+        let e = parse("mission = \"m.toml\"\n[log]\nmax_total_mb = 0").unwrap_err().to_string();
+        assert!(e.contains("log.max_total_mb"), "{e}");
+        let e = parse("mission = \"m.toml\"\n[log]\ntail = -1").unwrap_err().to_string();
+        assert!(e.contains("log.tail"), "{e}");
     }
 
     #[test]

@@ -59,6 +59,9 @@ pub struct ControlInputs {
     pub shutdown: broadcast::Receiver<()>,
 }
 
+/// Where the control task hands each finished log row (the per-flight CSV).
+pub type RowSink = Box<dyn FnMut(&crate::flight::LogRow) + Send>;
+
 /// The task's state (one owner: this task).
 pub struct Control {
     ap: Autopilot,
@@ -67,6 +70,7 @@ pub struct Control {
     tun: watch::Receiver<Tunables>,
     status: watch::Sender<ControlStatus>,
     epoch: Instant,
+    rows: Option<(RowSink, usize)>,
 }
 
 impl Control {
@@ -78,7 +82,27 @@ impl Control {
         tun: watch::Receiver<Tunables>,
         status: watch::Sender<ControlStatus>,
     ) -> Self {
-        Control { ap: Autopilot::new(setup), vehicle, gcs, tun, status, epoch: Instant::now() }
+        Control { ap: Autopilot::new(setup), vehicle, gcs, tun, status, epoch: Instant::now(), rows: None }
+    }
+
+    /// Hands every log row, once its reward is known (or the mission is over), to `sink`.
+    pub fn with_rows(mut self, sink: RowSink) -> Self {
+        self.rows = Some((sink, 0));
+        self
+    }
+
+    fn forward_rows(&mut self) {
+        let Some((sink, sent)) = &mut self.rows else { return };
+        let log = self.ap.log();
+        if log.len() < *sent {
+            *sent = 0; // a new mission cleared the log
+        }
+        let last_done = self.ap.mode() == FlightMode::Idle || log.last().is_some_and(|r| !r.reward.is_nan());
+        let ready = if last_done { log.len() } else { log.len().saturating_sub(1) };
+        for r in &log[(*sent).min(ready)..ready] {
+            sink(r);
+        }
+        *sent = (*sent).max(ready);
     }
 
     fn secs(&self, at: Instant) -> f64 {
@@ -123,7 +147,9 @@ impl Control {
                 now = ctl.tick(), if !lockstep => self.ap.on_timer(self.secs(now), &tun),
             };
             self.carry_out(outs).await;
+            self.forward_rows();
         }
+        self.forward_rows();
         let (report, outs) = self.ap.finish();
         for o in outs {
             if let Out::Say(sev, text) = o {

@@ -30,7 +30,7 @@ use std::future::Future;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 
-use ccdrl_mav::link::{Link, PeerMode, StatsSnapshot};
+use ccdrl_mav::link::{Link, PeerMode, StatsSnapshot, TapFrame};
 use ccdrl_mav::param_protocol::ParamTable;
 use ccdrl_sitl::mission::Mission;
 use ccdrl_sitl::VehicleParams;
@@ -41,6 +41,8 @@ pub use config::{LinkMode, ServiceConfig, ServiceError};
 use control::{Control, ControlInputs, ControlReport, ControlSetup, ControlStatus};
 use ops::{Ops, OpsReport};
 use tunables::Tunables;
+
+use crate::flightlog::writer::{Event as LogEvent, FlightLogger};
 
 /// The companion's MAVLink identity (MAVLINK.md).
 pub const COMPANION: (u8, u8) = (1, 191);
@@ -60,8 +62,10 @@ pub struct ServicePlan {
     pub signing: Option<([u8; 32], u8)>,
     /// The .tlog path.
     pub tlog: Option<PathBuf>,
-    /// The companion-side CSV path.
+    /// The companion-side CSV path (the last mission, written at shutdown).
     pub csv: Option<PathBuf>,
+    /// Per-flight logs (folder, policy).
+    pub flights: Option<crate::flightlog::writer::FlightLogConfig>,
 }
 
 impl ServicePlan {
@@ -76,6 +80,7 @@ impl ServicePlan {
             .map_err(|e| bad("vehicle", format!("{e:#}")))?;
         let mission =
             crate::mission_setup::load_mission(&c.mission, &params).map_err(|e| bad("mission", format!("{e:#}")))?;
+        let mission_name = mission.name.clone();
         let plan = crate::mission_setup::plan_arms(&mission, &params).map_err(|e| bad("mission", format!("{e:#}")))?;
         crate::catalog::build(&c.controller.kind, &params, &c.controller.opts())
             .map_err(|e| bad("controller.kind", format!("{e:#}")))?;
@@ -110,6 +115,12 @@ impl ServicePlan {
             },
             tunables: Tunables::from_table(&table),
             signing,
+            flights: c.log.dir.as_ref().map(|dir| crate::flightlog::writer::FlightLogConfig {
+                dir: dir.clone(),
+                policy: c.log.policy(),
+                csv: c.log.flight_csv,
+                mission: mission_name.clone(),
+            }),
             tlog: c.log.tlog.clone(),
             csv: c.log.csv.clone(),
         })
@@ -135,6 +146,7 @@ impl ServicePlan {
             signing: None,
             tlog: None,
             csv: None,
+            flights: None,
         }
     }
 }
@@ -150,8 +162,10 @@ pub struct ServiceReport {
     pub vehicle: StatsSnapshot,
     /// Ground-station link counters.
     pub gcs: StatsSnapshot,
-    /// Frames written to the .tlog.
+    /// Frames written to the session .tlog (`[log] tlog`).
     pub tlog_frames: u64,
+    /// Frames written to the flights' .tlogs (`[log] dir`).
+    pub flight_frames: u64,
 }
 
 /// Binds the two sockets a configuration asks for.
@@ -182,12 +196,28 @@ pub async fn run_service(
     gcs_sock: UdpSocket,
     shutdown: impl Future<Output = ()>,
 ) -> std::io::Result<ServiceReport> {
-    let (tap, writer) = match &plan.tlog {
-        Some(p) => {
-            let (tx, h) = crate::tlog::spawn_writer(crate::tlog::TlogWriter::create(p)?);
-            (Some(tx), Some(h))
-        }
-        None => (None, None),
+    let session = match &plan.tlog {
+        Some(p) => Some(crate::tlog::TlogWriter::create(p)?),
+        None => None,
+    };
+    let (notice_tx, notice_rx) = mpsc::unbounded_channel::<String>();
+    let flights = match &plan.flights {
+        Some(c) => Some(FlightLogger::new(
+            c.clone(),
+            Box::new(move |t| {
+                let _ = notice_tx.send(t);
+            }),
+        )?),
+        None => None,
+    };
+    let rows_wanted = plan.flights.as_ref().is_some_and(|c| c.csv);
+    let (tap, events, writer, bridge) = if session.is_some() || flights.is_some() {
+        let (events, h) = crate::flightlog::writer::spawn(session, flights);
+        let (tap, tap_rx) = mpsc::channel::<TapFrame>(crate::tlog::TAP_CAPACITY);
+        let bridge = tokio::spawn(log_bridge(tap_rx, events.clone()));
+        (Some(tap), Some(events), Some(h), Some(bridge))
+    } else {
+        (None, None, None, None)
     };
     let sd = plan.signing.map(|(k, id)| signing::signing_data(k, id));
     let vehicle = Link::new("vehicle", vehicle_sock, PeerMode::Fixed(plan.vehicle_peer), COMPANION, None, tap.clone());
@@ -214,7 +244,15 @@ pub async fn run_service(
 
     let setup = plan.flight.clone();
     let channels = setup.mission.channels.clone();
-    let control = Control::new(setup, vehicle.clone(), gcs.clone(), tun_rx, status_tx);
+    let mut control = Control::new(setup, vehicle.clone(), gcs.clone(), tun_rx, status_tx);
+    if let (Some(ev), true) = (&events, rows_wanted) {
+        let ev = ev.clone();
+        control = control.with_rows(Box::new(move |r| {
+            let _ = ev.send(LogEvent::Row(*r));
+        }));
+    }
+    drop(events);
+    let notices = tokio::spawn(notify_gcs(gcs.clone(), notice_rx, stop.subscribe()));
     let inputs = ControlInputs { states: state_rx, reports: report_rx, modes: mode_rx, shutdown: stop.subscribe() };
     let control = tokio::spawn(control.run(inputs));
     let ops = Ops {
@@ -256,12 +294,16 @@ pub async fn run_service(
     let ops = ops.await.unwrap_or_default();
     let _ = vrx.await;
     let _ = grx.await;
+    let _ = notices.await;
     let (vs, gs) = (vehicle.stats.snapshot(), gcs.stats.snapshot());
     drop(vehicle);
     drop(gcs);
-    let tlog_frames = match writer {
-        Some(h) => tokio::task::spawn_blocking(move || h.join().unwrap_or(0)).await.unwrap_or(0),
-        None => 0,
+    if let Some(b) = bridge {
+        let _ = b.await;
+    }
+    let (tlog_frames, flight_frames) = match writer {
+        Some(h) => tokio::task::spawn_blocking(move || h.join().unwrap_or((0, 0))).await.unwrap_or((0, 0)),
+        None => (0, 0),
     };
     if let Some(p) = &plan.csv {
         if let Some(d) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -269,5 +311,41 @@ pub async fn run_service(
         }
         crate::flight::write_csv(p, &control.log)?;
     }
-    Ok(ServiceReport { control, ops, vehicle: vs, gcs: gs, tlog_frames })
+    Ok(ServiceReport { control, ops, vehicle: vs, gcs: gs, tlog_frames, flight_frames })
+}
+
+/// Copies the links' tap to the log thread, with a wall-clock tick every 0.5 s (a flight's tail
+/// ends even when no frame comes). Ends when the last link is dropped.
+async fn log_bridge(mut tap: mpsc::Receiver<TapFrame>, events: std::sync::mpsc::Sender<LogEvent>) {
+    let mut tick = tokio::time::interval(std::time::Duration::from_millis(500));
+    loop {
+        tokio::select! {
+            f = tap.recv() => match f {
+                Some(f) => {
+                    let _ = events.send(LogEvent::Frame(f));
+                }
+                None => break,
+            },
+            _ = tick.tick() => {
+                let _ = events.send(LogEvent::Tick(ccdrl_mav::link::unix_us()));
+            }
+        }
+    }
+}
+
+/// Sends the flight logger's notices (a removed flight) to the ground station as STATUSTEXT.
+async fn notify_gcs(
+    gcs: std::sync::Arc<Link>,
+    mut notices: mpsc::UnboundedReceiver<String>,
+    mut stop: broadcast::Receiver<()>,
+) {
+    loop {
+        tokio::select! {
+            _ = stop.recv() => break,
+            Some(t) = notices.recv() => {
+                let msg = ccdrl_mav::messages::statustext(mavlink::dialects::common::MavSeverity::MAV_SEVERITY_WARNING, &t);
+                gcs.send(&msg).await;
+            }
+        }
+    }
 }
