@@ -142,7 +142,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         return plot_all(&a.out);
     }
     if let Some(plan_file) = &a.plan {
-        return run_plan(&a, plan_file);
+        return super::train_plan::run_args(&a, plan_file);
     }
     let mut cfg =
         PpoConfig::load(&a.config).with_context(|| format!("loading PPO config {} (--config)", a.config.display()))?;
@@ -201,49 +201,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     plot_all(&a.out)
 }
 
-fn run_plan(a: &Args, plan_file: &Path) -> anyhow::Result<()> {
-    let plan = crate::ppo::plan::Plan::load(plan_file).map_err(anyhow::Error::msg)?;
-    anyhow::ensure!(
-        a.mode.is_none() && !a.refine && a.from.is_none() && a.only.is_empty() && a.steps.is_none(),
-        "--plan runs the plan's own stages; --mode, --refine, --from, --only and --steps do not apply"
-    );
-    let shard = super::train_plan::shard_of(a.shard.as_deref())?;
-    let params = a.vehicle.load()?;
-    let run = super::train_plan::PlanRun {
-        plan: &plan,
-        plan_file: plan_file.to_path_buf(),
-        out: a.out.clone(),
-        jobs: a.jobs,
-        shard,
-        params,
-        source_revision: source_revision(),
-        poll: std::time::Duration::from_secs(5),
-    };
-    println!(
-        "plan `{}`: {} units, {:.1}M env steps, {} at a time, shard {}/{}, into {}",
-        plan.spec.name,
-        plan.units.len(),
-        plan.total_steps() as f64 / 1e6,
-        a.jobs,
-        shard.0,
-        shard.1,
-        a.out.display()
-    );
-    let t0 = std::time::Instant::now();
-    let assembled = super::train_plan::run(&run, &|line| println!("{line}"))?;
-    let wall = t0.elapsed().as_secs_f64();
-    if assembled {
-        print!("{}", std::fs::read_to_string(a.out.join("summary.md")).unwrap_or_default());
-        if plan.complete() {
-            plot_all(&a.out)?;
-        }
-        println!("wrote {}/mode01..16.safetensors, summary.md, plan.json in {wall:.0} s wall", a.out.display());
-    }
-    Ok(())
-}
-
 /// Fig. 5 analogue: every mode's curve in one plot, `<out>/curves/all_modes.png`.
-fn plot_all(out: &Path) -> anyhow::Result<()> {
+pub(super) fn plot_all(out: &Path) -> anyhow::Result<()> {
     let curves: Vec<(String, Vec<_>)> =
         (1..=16).map(|k| (format!("mode {k}"), read_csv(&curve_path(out, k)))).collect();
     let refs: Vec<(String, &[_])> = curves.iter().map(|(n, c)| (n.clone(), c.as_slice())).collect();

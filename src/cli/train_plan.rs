@@ -311,3 +311,45 @@ fn assemble(r: &PlanRun<'_>, res: &[UnitResult]) -> anyhow::Result<()> {
     std::fs::write(r.out.join("plan.json"), serde_json::to_string_pretty(&json)?)?;
     Ok(())
 }
+
+/// `ccdrl train --plan FILE` with the command's arguments.
+pub fn run_args(a: &super::train::Args, plan_file: &Path) -> anyhow::Result<()> {
+    let plan = crate::ppo::plan::Plan::load(plan_file).map_err(anyhow::Error::msg)?;
+    anyhow::ensure!(
+        a.mode.is_none() && !a.refine && a.from.is_none() && a.only.is_empty() && a.steps.is_none(),
+        "--plan runs the plan's own stages; --mode, --refine, --from, --only and --steps do not apply"
+    );
+    let shard = shard_of(a.shard.as_deref())?;
+    let params = a.vehicle.load()?;
+    let plan_run = PlanRun {
+        plan: &plan,
+        plan_file: plan_file.to_path_buf(),
+        out: a.out.clone(),
+        jobs: a.jobs,
+        shard,
+        params,
+        source_revision: super::train::source_revision(),
+        poll: std::time::Duration::from_secs(5),
+    };
+    println!(
+        "plan `{}`: {} units, {:.1}M env steps, {} at a time, shard {}/{}, into {}",
+        plan.spec.name,
+        plan.units.len(),
+        plan.total_steps() as f64 / 1e6,
+        a.jobs,
+        shard.0,
+        shard.1,
+        a.out.display()
+    );
+    let t0 = std::time::Instant::now();
+    let assembled = run(&plan_run, &|line| println!("{line}"))?;
+    let wall = t0.elapsed().as_secs_f64();
+    if assembled {
+        print!("{}", std::fs::read_to_string(a.out.join("summary.md")).unwrap_or_default());
+        if plan.complete() {
+            super::train::plot_all(&a.out)?;
+        }
+        println!("wrote {}/mode01..16.safetensors, summary.md, plan.json in {wall:.0} s wall", a.out.display());
+    }
+    Ok(())
+}

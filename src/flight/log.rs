@@ -33,22 +33,27 @@ pub fn write_csv(path: &Path, rows: &[LogRow]) -> std::io::Result<()> {
     let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
     writeln!(w, "{CSV_HEADER}")?;
     for r in rows {
-        let mut line = format!("{:.3}", r.t);
-        for v in
-            r.p.iter()
-                .chain(&r.v)
-                .chain(&r.euler)
-                .chain(&r.w)
-                .chain(&r.p_ref)
-                .chain(&r.v_ref)
-                .chain(&r.rotors)
-                .chain(&r.arms)
-                .chain(&r.arm_sp)
-        {
-            line.push_str(&format!(",{v:.9}"));
-        }
-        line.push_str(&format!(",{:.9}", r.reward));
-        writeln!(w, "{line}")?;
+        writeln!(w, "{}", csv_line(r))?;
     }
     w.flush()
+}
+
+/// One CSV row of `r` (the columns of [`CSV_HEADER`]), as [`write_csv`] and the flight logs write it.
+pub fn csv_line(r: &LogRow) -> String {
+    let mut line = format!("{:.3}", r.t);
+    for v in
+        r.p.iter()
+            .chain(&r.v)
+            .chain(&r.euler)
+            .chain(&r.w)
+            .chain(&r.p_ref)
+            .chain(&r.v_ref)
+            .chain(&r.rotors)
+            .chain(&r.arms)
+            .chain(&r.arm_sp)
+    {
+        line.push_str(&format!(",{v:.9}"));
+    }
+    line.push_str(&format!(",{:.9}", r.reward));
+    line
 }

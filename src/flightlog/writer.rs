@@ -384,26 +384,7 @@ pub fn read_report(dir: &Path) -> io::Result<FlightReport> {
     Ok(r)
 }
 
-/// One CSV row of [`LogRow`], as [`crate::flight::write_csv`] writes it (a test holds them
-/// equal).
-pub fn csv_line(r: &LogRow) -> String {
-    let mut line = format!("{:.3}", r.t);
-    for v in
-        r.p.iter()
-            .chain(&r.v)
-            .chain(&r.euler)
-            .chain(&r.w)
-            .chain(&r.p_ref)
-            .chain(&r.v_ref)
-            .chain(&r.rotors)
-            .chain(&r.arms)
-            .chain(&r.arm_sp)
-    {
-        line.push_str(&format!(",{v:.9}"));
-    }
-    line.push_str(&format!(",{:.9}", r.reward));
-    line
-}
+pub use crate::flight::log::csv_line;
 
 /// Runs the log thread: an optional whole-session .tlog (`[log] tlog`, idle included) and
 /// optional per-flight logs, fed by the returned channel. It ends, flushed and closed, when
