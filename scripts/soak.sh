@@ -6,6 +6,11 @@
 # mission, a p99 over the limit, a missed tick or uneven flight sizes.
 #
 #   scripts/soak.sh --minutes N [--out DIR] [--mission FILE] [--p99-max-us US] [--period S]
+#                   [--rt PRIO]
+#
+# --rt PRIO runs the SITL and the service under SCHED_FIFO priority PRIO (`chrt -f`), as a
+# companion computer that also runs other work (training, logging) would deploy them; the
+# ground station stays at normal priority. OUT/run.txt records the command line.
 #
 # Binaries: $CCDRL_BIN_DIR, else ${CARGO_TARGET_DIR:-target}/release (built here if missing).
 # Python: $CCDRL_VENV/bin/python, else .venv-test/bin/python (scripts/install-test-deps.sh).
@@ -17,13 +22,16 @@ minutes=""
 out="out/soak"
 mission="config/missions/paper_asym.toml"
 extra=()
+rt=()
+args="$*"
 while [ $# -gt 0 ]; do
   case "$1" in
     --minutes) minutes="$2"; shift 2 ;;
     --out) out="$2"; shift 2 ;;
     --mission) mission="$2"; shift 2 ;;
     --p99-max-us|--period|--sample|--warmup|--max-rss-growth-kb) extra+=("$1" "$2"); shift 2 ;;
-    -h|--help) sed -n '2,12p' "$0"; exit 0 ;;
+    --rt) rt=(chrt -f "$2"); shift 2 ;;
+    -h|--help) sed -n '2,17p' "$0"; exit 0 ;;
     *) echo "soak.sh: unknown argument $1" >&2; exit 2 ;;
   esac
 done
@@ -46,6 +54,7 @@ mkdir -p "$out"
 out=$(cd "$out" && pwd)
 mission_abs="$root/$mission"
 [ -f "$mission_abs" ] || mission_abs="$mission"
+echo "scripts/soak.sh $args" > "$out/run.txt"
 cat > "$out/service.toml" <<TOML
 # Written by scripts/soak.sh: config/service.toml with this run's ports and log folder.
 mission = "$mission_abs"
@@ -66,9 +75,9 @@ mode = "client"
 dir = "flights"
 TOML
 
-"$bin/ccdrl-sitl" --realtime --mission "$mission_abs" --bind "127.0.0.1:$sitl_port" > "$out/sitl.out" 2> "$out/sitl.err" &
+"${rt[@]}" "$bin/ccdrl-sitl" --realtime --mission "$mission_abs" --bind "127.0.0.1:$sitl_port" > "$out/sitl.out" 2> "$out/sitl.err" &
 sitl_pid=$!
-"$bin/ccdrl" serve --config "$out/service.toml" > "$out/serve.out" 2> "$out/serve.err" &
+"${rt[@]}" "$bin/ccdrl" serve --config "$out/service.toml" > "$out/serve.out" 2> "$out/serve.err" &
 svc_pid=$!
 cleanup() {
   kill -TERM "$svc_pid" 2>/dev/null || true

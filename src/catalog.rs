@@ -15,6 +15,7 @@
 use crate::policy::blend::{load_mode, CcDrl};
 use crate::weights::BlendMethod;
 use anyhow::{bail, Context, Result};
+use ccdrl_sitl::compensate::Compensated;
 use ccdrl_sitl::controller::Controller;
 use ccdrl_sitl::pid::{GeometricPid, PidGains};
 use ccdrl_sitl::recovery::{Recovery, RecoveryGains};
@@ -35,11 +36,15 @@ pub struct ControllerOpts {
     pub policies: PathBuf,
     /// The blend method of `ccdrl`.
     pub blend: BlendMethod,
+    /// Latency and motor-lag compensation, estimated online, around `pid` and the policy
+    /// controllers (`ccdrl_sitl::compensate`; the inner controller itself on the nominal plant).
+    /// `recovery` has its own lag handling.
+    pub compensation: bool,
 }
 
 impl Default for ControllerOpts {
     fn default() -> Self {
-        Self { policies: PathBuf::from(DEFAULT_POLICIES), blend: DEFAULT_BLEND }
+        Self { policies: PathBuf::from(DEFAULT_POLICIES), blend: DEFAULT_BLEND, compensation: true }
     }
 }
 
@@ -58,12 +63,21 @@ const KNOWN: &str = "pid, recovery, single:K (K = 1..16), ccdrl, maxnorm, simple
 /// # Errors
 /// An unknown name, or policy files that are missing, corrupt or do not match the vehicle.
 pub fn build(spec: &str, params: &VehicleParams, opts: &ControllerOpts) -> Result<Box<dyn Controller>> {
+    let c = build_law(spec, params, opts)?;
+    if opts.compensation && spec != "recovery" {
+        return Ok(Box::new(Compensated::new(c, *params)));
+    }
+    Ok(c)
+}
+
+/// The controller named `spec`, without the compensation.
+fn build_law(spec: &str, params: &VehicleParams, opts: &ControllerOpts) -> Result<Box<dyn Controller>> {
     if let Some((name, dir)) = spec.split_once('@') {
         if name == "pid" || name == "recovery" || dir.is_empty() {
             bail!("controller `{spec}`: only policy controllers take `@DIR`, and DIR must not be empty");
         }
         let o = ControllerOpts { policies: PathBuf::from(dir), ..opts.clone() };
-        return Ok(Box::new(Named { name: spec.to_string(), inner: build(name, params, &o)? }));
+        return Ok(Box::new(Named { name: spec.to_string(), inner: build_law(name, params, &o)? }));
     }
     if spec == "pid" {
         return Ok(Box::new(GeometricPid::new(*params, PidGains::default())));

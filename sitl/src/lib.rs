@@ -14,12 +14,14 @@
 //! - [`world`], [`metrics`], [`mission`]: channels, flight metrics, mission files
 //! - [`controller`], [`pid`], [`recovery`]: the one `Controller` interface, the geometry-aware baseline
 //!   and the attitude-first recovery controller (the one failsafe)
+//! - [`compensate`]: latency and motor-lag compensation (estimated online) around any controller
 //! - [`node`]: the SITL vehicle as a pure state machine (`VehicleNode`) under `ccdrl-sitl`'s shell
 //! - [`wire`]: f32 quantisation exactly as on MAVLink
 // Index loops over the four rotors read like the equations they implement.
 #![allow(clippy::needless_range_loop)]
 
 pub mod batch;
+pub mod compensate;
 pub mod controller;
 pub mod dynamics;
 pub mod env;

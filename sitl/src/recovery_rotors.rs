@@ -58,6 +58,8 @@ pub struct LagEstimator {
     /// Sum of the weights and of the weighted decays (each converted to a hold of `hold`).
     weight: f64,
     weighted: f64,
+    /// Sum of the movements of the ticks a first-order response did not explain.
+    rejected: f64,
     /// Time, measured rotor speeds and the command of the last tick.
     last: Option<(f64, [f64; 4], [f64; 4])>,
 }
@@ -75,12 +77,12 @@ impl LagEstimator {
     /// An estimator for motors believed to have time constant `tau` (s), at the hold `hold` (s).
     pub fn new(tau: f64, hold: f64) -> Self {
         let prior = if tau > 0.0 { (-hold / tau).exp().min(MAX_DECAY) } else { 0.0 };
-        LagEstimator { prior, hold, weight: 0.0, weighted: 0.0, last: None }
+        LagEstimator { prior, hold, weight: 0.0, weighted: 0.0, rejected: 0.0, last: None }
     }
 
     /// Forgets the evidence (a new flight).
     pub fn reset(&mut self) {
-        *self = LagEstimator { last: None, weight: 0.0, weighted: 0.0, ..*self };
+        *self = LagEstimator { last: None, weight: 0.0, weighted: 0.0, rejected: 0.0, ..*self };
     }
 
     /// The decay over one hold (0 for ideal motors).
@@ -124,6 +126,7 @@ impl LagEstimator {
         // The least-squares residual, against the movement the response has to explain.
         let residual = (syy - slope * sxy).max(0.0);
         if residual > (1.0 - MIN_FIT) * sxx || !(-0.05..1.0).contains(&slope) {
+            self.rejected += sxx;
             return;
         }
         self.weight += sxx;
@@ -133,6 +136,18 @@ impl LagEstimator {
     /// Remembers this tick's measured speeds and the command sent for the coming hold.
     pub fn record(&mut self, m: &Measurement, command: &[f64; 4]) {
         self.last = Some((m.t, m.rotors, *command));
+    }
+
+    /// Forgets the last tick (its command is not known): the next tick is not fitted.
+    pub fn skip(&mut self) {
+        self.last = None;
+    }
+
+    /// The rotor movement (rad^2/s^2, summed over the fitted ticks) a first-order response to the
+    /// recorded commands explained, less the movement it did not explain: how well the
+    /// commands recorded are the ones these rotors follow.
+    pub fn evidence(&self) -> f64 {
+        self.weight - self.rejected
     }
 }
 

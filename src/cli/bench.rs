@@ -57,6 +57,7 @@ pub fn run(a: Args) -> Result<()> {
             let opts = crate::catalog::ControllerOpts {
                 policies: a.policies.clone(),
                 blend: a.blend.unwrap_or(crate::catalog::DEFAULT_BLEND),
+                ..Default::default()
             };
             crate::catalog::build(&a.controller, &params, &opts)?;
             let s = super::bench_mavlink::Setup { params, mission, plan, controller: a.controller.clone(), opts };

@@ -51,6 +51,9 @@ pub struct ControllerArgs {
     /// Blend method of `ccdrl` (default: the project's chosen default, see README).
     #[arg(long)]
     pub blend: Option<crate::weights::BlendMethod>,
+    /// Fly without the latency and motor-lag compensation (`ccdrl_sitl::compensate`) around the controllers.
+    #[arg(long)]
+    pub no_compensation: bool,
 }
 
 impl ControllerArgs {
@@ -59,6 +62,7 @@ impl ControllerArgs {
         crate::catalog::ControllerOpts {
             policies: self.policies.clone(),
             blend: self.blend.unwrap_or(crate::catalog::DEFAULT_BLEND),
+            compensation: !self.no_compensation,
         }
     }
 

@@ -43,6 +43,9 @@ pub struct RunArgs {
     /// Blend method of `ccdrl` (default: the project's default).
     #[arg(long)]
     pub blend: Option<crate::weights::BlendMethod>,
+    /// Fly without the latency and motor-lag compensation (`ccdrl_sitl::compensate`) around the controllers.
+    #[arg(long)]
+    pub no_compensation: bool,
     #[command(flatten)]
     pub vehicle: VehicleArgs,
 }
@@ -83,6 +86,7 @@ fn run_sweep(a: RunArgs) -> Result<()> {
     let opts = crate::catalog::ControllerOpts {
         policies: a.policies.clone(),
         blend: a.blend.unwrap_or(crate::catalog::DEFAULT_BLEND),
+        compensation: !a.no_compensation,
     };
     let sweep = Sweep::load(&a.file, &params, &opts)?;
     let shard = shard::resolve(a.shard, |k| std::env::var(k).ok())?;

@@ -225,6 +225,13 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
     // The TOP_K best snapshots by deterministic nominal reward.
     const TOP_K: usize = 3;
     let mut best: Vec<(f64, ActorCritic<Real>)> = Vec::with_capacity(TOP_K + 1);
+    // With robust selection, also the TOP_K best by (crashes in the robustness cells, nominal
+    // reward), scored every ROBUST_EVERY-th evaluation (~25 ms each): the snapshots that survive
+    // the cells are rarely the ones with the best nominal reward, so the nominal top-K alone
+    // would hand the final pick only policies that crash.
+    const ROBUST_EVERY: usize = 5;
+    let mut robust_best: Vec<((usize, f64), ActorCritic<Real>)> = Vec::with_capacity(TOP_K + 1);
+    let mut evals = 0usize;
     let mut last_eval = None;
     let mut updates = 0usize;
     let mut last: UpdateStats;
@@ -239,6 +246,16 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
                 best.push((r, tr.ac.clone()));
                 best.sort_by(|x, y| y.0.total_cmp(&x.0));
                 best.truncate(TOP_K);
+            }
+            evals += 1;
+            if cfg.selection == Selection::Robust && evals.is_multiple_of(ROBUST_EVERY) {
+                let key = (robust_score(&env_cfg, ROBUST_SEEDS, |o| net.mean_action(o)).crashes, r);
+                let worse = |a: &(usize, f64), b: &(usize, f64)| a.0 > b.0 || (a.0 == b.0 && a.1 < b.1);
+                if robust_best.len() < TOP_K || robust_best.iter().any(|(b, _)| worse(b, &key)) {
+                    robust_best.push((key, tr.ac.clone()));
+                    robust_best.sort_by(|x, y| x.0 .0.cmp(&y.0 .0).then(y.0 .1.total_cmp(&x.0 .1)));
+                    robust_best.truncate(TOP_K);
+                }
             }
             curve.push(CurvePoint {
                 steps: tr.steps_done,
@@ -270,6 +287,7 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
     // Pick the shipped policy.
     let mut cands = vec![(tr.ac.clone(), false)];
     cands.extend(best.into_iter().map(|(_, b)| (b, false)));
+    cands.extend(robust_best.into_iter().map(|(_, b)| (b, false)));
     if let Init::WarmStart { from, file } = &job.init {
         if *from == job.mode {
             cands.push((file.ac.clone(), false));

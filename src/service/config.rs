@@ -215,18 +215,30 @@ pub struct ControllerConfig {
     pub policies: PathBuf,
     /// Blend method of `ccdrl` (`maxnorm`, `simplex`, `multilinear`, `nearest`, `slsqp`).
     pub blend: crate::weights::BlendMethod,
+    /// Latency and motor-lag compensation, estimated online, around the controller
+    /// (`ccdrl_sitl::compensate`; the controller itself on the nominal plant).
+    pub compensation: bool,
 }
 
 impl Default for ControllerConfig {
     fn default() -> Self {
-        ControllerConfig { kind: "pid".into(), policies: "policies".into(), blend: crate::catalog::DEFAULT_BLEND }
+        ControllerConfig {
+            kind: "pid".into(),
+            policies: "policies".into(),
+            blend: crate::catalog::DEFAULT_BLEND,
+            compensation: true,
+        }
     }
 }
 
 impl ControllerConfig {
     /// The options `catalog::build` takes.
     pub fn opts(&self) -> crate::catalog::ControllerOpts {
-        crate::catalog::ControllerOpts { policies: self.policies.clone(), blend: self.blend }
+        crate::catalog::ControllerOpts {
+            policies: self.policies.clone(),
+            blend: self.blend,
+            compensation: self.compensation,
+        }
     }
 }
 

@@ -1,0 +1,56 @@
+//! The companion's latency and motor-lag compensation (`ccdrl_sitl::compensate`, issue 9): the
+//! shipped nominal cc-DRL flies the channel mission through 60 ms of motor lag and one control
+//! step of latency as in the nominal world, which without the compensation it cannot (it is
+//! aborted or crashes). Both are estimated online; the controller is told neither.
+use ccdrl::catalog::{self, ControllerOpts};
+use ccdrl::flight::{fly, FlyOptions};
+use ccdrl::mission_setup::{load_mission, plan_arms};
+use ccdrl::sitl::scenario::Scenario;
+use ccdrl::sitl::VehicleParams;
+use std::path::Path;
+
+fn flight(sc: &Scenario, compensation: bool) -> (ccdrl::sitl::metrics::FlightReport, Vec<String>) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let p = VehicleParams::paper();
+    let mission = load_mission(&root.join("config/missions/paper_asym.toml"), &p).unwrap();
+    let plan = plan_arms(&mission, &p).unwrap();
+    let opts = ControllerOpts { policies: root.join("config/policies"), compensation, ..ControllerOpts::default() };
+    let c = catalog::build("ccdrl", &p, &opts).unwrap();
+    let r = fly(&mission, &p, &plan, c, &FlyOptions { scenario: *sc, ..FlyOptions::default() });
+    (r.report, r.companion.events)
+}
+
+fn lag(tau: f64) -> Scenario {
+    let mut sc = Scenario::default();
+    sc.plant.motor_tau = Some(tau);
+    sc
+}
+
+fn latency(d: usize) -> Scenario {
+    let mut sc = Scenario::default();
+    sc.sensor.latency = d;
+    sc
+}
+
+#[test]
+fn ccdrl_flies_the_channel_through_motor_lag_and_latency_as_in_the_nominal_world() {
+    let (nominal, _) = flight(&Scenario::default(), true);
+    let (bare, _) = flight(&Scenario::default(), false);
+    assert_eq!(nominal.reward, bare.reward, "on the nominal plant the compensation is the controller itself");
+    for (name, sc) in [("motor_tau 60 ms", lag(0.06)), ("motor_tau 80 ms", lag(0.08)), ("latency 1 step", latency(1))] {
+        let (r, events) = flight(&sc, true);
+        assert!(!r.crashed && r.collisions == 0 && r.channel_passes == 4, "{name}: {r:?}");
+        assert!(
+            r.reward >= 180.0 && nominal.reward - r.reward < 1.5,
+            "{name}: {} against {}",
+            r.reward,
+            nominal.reward
+        );
+        assert!(!events.iter().any(|e| e.contains("abort")), "{name}: {events:?}");
+        let (raw, raw_events) = flight(&sc, false);
+        assert!(
+            raw.crashed || raw_events.iter().any(|e| e.contains("abort")),
+            "{name}: without the compensation the flight should fail: {raw:?}"
+        );
+    }
+}
