@@ -224,8 +224,10 @@ impl<E: VecEnv> Trainer<E> {
             }
             let base = t * n;
             self.buf_obs[base * IN..(base + n) * IN].copy_from_slice(&self.roll_x);
-            self.ac.actor.forward(&self.roll_x, n, &mut self.ws_roll_a);
-            self.ac.critic.forward(&self.roll_x, n, &mut self.ws_roll_c);
+            // Actor and critic are independent: one core each (same arithmetic as in sequence).
+            let (ac, x) = (&self.ac, &self.roll_x);
+            let (wa, wc) = (&mut self.ws_roll_a, &mut self.ws_roll_c);
+            rayon::join(|| ac.actor.forward(x, n, wa), || ac.critic.forward(x, n, wc));
             for i in 0..n {
                 let z = &self.ws_roll_a.out[i * HEAD..(i + 1) * HEAD];
                 let mut logp = 0.0;
@@ -351,26 +353,33 @@ impl<E: VecEnv> Trainer<E> {
                     self.mb_adv[j] = self.buf_adv[k];
                     self.mb_ret[j] = self.buf_ret[k];
                 }
-                // Actor (eq. 23).
-                self.ac.actor.forward(&self.mb_x, mb, &mut self.ws_a);
-                let st = actor_loss_grad(
-                    &self.ws_a.out,
-                    &self.mb_act,
-                    &self.mb_logp,
-                    &self.mb_adv,
-                    self.cfg.clip,
-                    self.cfg.ent_coef,
-                    &mut self.dz,
+                // Actor (eq. 23) and critic (eq. 21) learn from the same minibatch and share no
+                // state, so they run on one core each (the same arithmetic as in sequence, so the
+                // run is bit-identical to a sequential one).
+                let cfg = &self.cfg;
+                let (x, act, logp, adv, ret) = (&self.mb_x, &self.mb_act, &self.mb_logp, &self.mb_adv, &self.mb_ret);
+                let (actor, critic) = (&mut self.ac.actor, &mut self.ac.critic);
+                let (ws_a, dz, grad_a, adam_a) = (&mut self.ws_a, &mut self.dz, &mut self.grad_a, &mut self.adam_actor);
+                let (ws_c, dv, grad_c, adam_c) =
+                    (&mut self.ws_c, &mut self.dv, &mut self.grad_c, &mut self.adam_critic);
+                let (st, vl) = rayon::join(
+                    || {
+                        actor.forward(x, mb, ws_a);
+                        let st = actor_loss_grad(&ws_a.out, act, logp, adv, cfg.clip, cfg.ent_coef, dz);
+                        actor.backward(x, mb, ws_a, dz, grad_a);
+                        clip_grad_norm(grad_a, cfg.max_grad_norm);
+                        adam_a.step(&mut actor.params, grad_a, lr_a);
+                        st
+                    },
+                    || {
+                        critic.forward(x, mb, ws_c);
+                        let vl = critic_loss_grad(&ws_c.out, ret, dv);
+                        critic.backward(x, mb, ws_c, dv, grad_c);
+                        clip_grad_norm(grad_c, cfg.max_grad_norm);
+                        adam_c.step(&mut critic.params, grad_c, lr_c);
+                        vl
+                    },
                 );
-                self.ac.actor.backward(&self.mb_x, mb, &mut self.ws_a, &self.dz, &mut self.grad_a);
-                clip_grad_norm(&mut self.grad_a, self.cfg.max_grad_norm);
-                self.adam_actor.step(&mut self.ac.actor.params, &self.grad_a, lr_a);
-                // Critic (eq. 21).
-                self.ac.critic.forward(&self.mb_x, mb, &mut self.ws_c);
-                let vl = critic_loss_grad(&self.ws_c.out, &self.mb_ret, &mut self.dv);
-                self.ac.critic.backward(&self.mb_x, mb, &mut self.ws_c, &self.dv, &mut self.grad_c);
-                clip_grad_norm(&mut self.grad_c, self.cfg.max_grad_norm);
-                self.adam_critic.step(&mut self.ac.critic.params, &self.grad_c, lr_c);
                 stats.actor.loss += st.loss;
                 stats.actor.entropy += st.entropy;
                 stats.actor.approx_kl += st.approx_kl;
