@@ -120,6 +120,9 @@ impl Controller for Named {
     fn update(&mut self, m: &ccdrl_sitl::controller::Measurement, r: &ccdrl_sitl::trajectory::RefPoint) -> [f64; 4] {
         self.inner.update(m, r)
     }
+    fn status(&self) -> Option<String> {
+        self.inner.status()
+    }
 }
 
 #[cfg(test)]

@@ -1,7 +1,8 @@
 //! The companion's latency and motor-lag compensation (`ccdrl_sitl::compensate`, issue 9): the
 //! shipped nominal cc-DRL flies the channel mission through 60 ms of motor lag and one control
 //! step of latency as in the nominal world, which without the compensation it cannot (it is
-//! aborted or crashes). Both are estimated online; the controller is told neither.
+//! aborted or crashes). Both are estimated online; the controller is told neither, and the
+//! companion says what it found in a STATUSTEXT.
 use ccdrl::catalog::{self, ControllerOpts};
 use ccdrl::flight::{fly, FlyOptions};
 use ccdrl::mission_setup::{load_mission, plan_arms};
@@ -37,8 +38,15 @@ fn ccdrl_flies_the_channel_through_motor_lag_and_latency_as_in_the_nominal_world
     let (nominal, _) = flight(&Scenario::default(), true);
     let (bare, _) = flight(&Scenario::default(), false);
     assert_eq!(nominal.reward, bare.reward, "on the nominal plant the compensation is the controller itself");
-    for (name, sc) in [("motor_tau 60 ms", lag(0.06)), ("motor_tau 80 ms", lag(0.08)), ("latency 1 step", latency(1))] {
+    let said = ["delay 0 steps, motor lag 60 ms", "delay 0 steps, motor lag 80 ms", "delay 1 step, motor lag 0 ms"];
+    for ((name, sc), said) in
+        [("motor_tau 60 ms", lag(0.06)), ("motor_tau 80 ms", lag(0.08)), ("latency 1 step", latency(1))]
+            .into_iter()
+            .zip(said)
+    {
         let (r, events) = flight(&sc, true);
+        // The operator is told what was found (a STATUSTEXT over MAVLink).
+        assert!(events.iter().any(|e| e == &format!("compensating: {said}")), "{name}: {events:?}");
         assert!(!r.crashed && r.collisions == 0 && r.channel_passes == 4, "{name}: {r:?}");
         assert!(
             r.reward >= 180.0 && nominal.reward - r.reward < 1.5,

@@ -85,3 +85,29 @@ async fn after_a_crash_the_lockstep_sitl_stops_stepping() {
     assert_eq!(sim.trajectory.len(), sim.steps);
     assert!(sim.events.iter().any(|e| e.contains("crash")), "{:?}", sim.events);
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn over_mavlink_the_companion_finds_a_60_ms_motor_lag_says_so_and_flies_through_it() {
+    let p = VehicleParams::paper();
+    let m = figure8(&p);
+    let sc = Scenario {
+        plant: ccdrl::sitl::scenario::PlantSpec { motor_tau: Some(0.06), ..Default::default() },
+        ..Default::default()
+    };
+    let sitl = SitlTask::start(SitlConfig::new(&m, &p, &sc)).await;
+    let mut gcs = Gcs::bind().await;
+    let mut plan = ServicePlan::new(p, m.clone(), sitl.addr, PeerMode::Fixed(gcs.addr()));
+    plan.flight.controller = "ccdrl".into();
+    let svc = ServiceTask::start(plan).await;
+    gcs.peer = Some(svc.gcs_addr);
+    until_vehicle_time(&mut gcs, 0.0, 5 * S).await.expect("vehicle telemetry forwarded");
+    assert_eq!(gcs.command(MavCmd::MAV_CMD_MISSION_START, p7(0.0, 0.0)).await, Some(MavResult::MAV_RESULT_ACCEPTED));
+    // Found from ACTUATOR_OUTPUT_STATUS within the first ticks, and said to the ground station.
+    let said = gcs.statustext("compensating:", 10 * S).await.expect("a STATUSTEXT with the estimate");
+    assert!(said == "compensating: delay 0 steps, motor lag 60 ms", "{said}");
+    assert!(gcs.statustext("flight over", 30 * S).await.is_some(), "the flight ended");
+    let _ = svc.stop().await;
+    let r = sitl.stop().await.report;
+    assert!(!r.crashed && r.reward > 180.0, "{r:?}");
+    // Without the compensation the nominal set diverges here (tests/compensation.rs).
+}

@@ -43,6 +43,9 @@ use nalgebra::Matrix3;
 /// Largest latency considered, control steps (MODEL.md: d = 0, 1, 2).
 pub const MAX_LATENCY: usize = 2;
 
+/// How far (s) the lag estimate moves before [`Controller::status`] reports it again.
+pub const REPORT_TAU_STEP: f64 = 0.005;
+
 /// A controller with latency and motor-lag compensation (see the module docs).
 pub struct Compensated<C> {
     inner: C,
@@ -52,6 +55,8 @@ pub struct Compensated<C> {
     fits: [LagEstimator; MAX_LATENCY + 1],
     /// The commands sent, newest first (c_{k-1}, c_{k-2}, ...).
     sent: Vec<[f64; 4]>,
+    /// The estimates last reported by [`Controller::status`] (latency, tau).
+    reported: (usize, f64),
 }
 
 /// The reference `tau` seconds ahead, to second order.
@@ -68,6 +73,7 @@ impl<C: Controller> Compensated<C> {
             j_hub: hub_inertia(&params),
             fits: std::array::from_fn(|_| fit.clone()),
             sent: Vec::with_capacity(MAX_LATENCY + 1),
+            reported: (0, 0.0),
             params,
         }
     }
@@ -111,6 +117,7 @@ impl<C: Controller> Controller for Compensated<C> {
         self.inner.reset();
         self.fits.iter_mut().for_each(LagEstimator::reset);
         self.sent.clear();
+        self.reported = (0, 0.0);
     }
 
     fn update(&mut self, m: &Measurement, r: &RefPoint) -> [f64; 4] {
@@ -137,7 +144,19 @@ impl<C: Controller> Controller for Compensated<C> {
                 None => f.skip(),
             }
         }
+        // The report moves on a new latency or a lag 5 ms away from the one reported.
+        if d != self.reported.0 || (tau - self.reported.1).abs() > REPORT_TAU_STEP {
+            self.reported = (d, tau);
+        }
         cmd
+    }
+
+    fn status(&self) -> Option<String> {
+        let (d, tau) = self.reported;
+        (d > 0 || tau > 0.0).then(|| {
+            // At most 44 characters: a STATUSTEXT carries 50.
+            format!("compensating: delay {d} step{}, motor lag {:.0} ms", if d == 1 { "" } else { "s" }, tau * 1e3)
+        })
     }
 }
 
@@ -183,6 +202,7 @@ mod tests {
             last = a;
         }
         assert_eq!((comp.latency_estimate(), comp.motor_tau_estimate()), (0, 0.0));
+        assert_eq!(comp.status(), None, "nothing to report on the nominal plant");
     }
 
     #[test]
@@ -193,6 +213,11 @@ mod tests {
             let c = fly(Compensated::new(pid(), p), e, d, 15);
             assert_eq!(c.latency_estimate(), d, "tau {tau}, d {d}");
             assert!((c.motor_tau_estimate() - tau).abs() < 1e-6, "tau {tau}, d {d}: {}", c.motor_tau_estimate());
+            let s = c.status().unwrap();
+            assert!(
+                s.contains(&format!("delay {d} step")) && s.contains(&format!("motor lag {:.0} ms", tau * 1e3)),
+                "{s}"
+            );
         }
     }
 }

@@ -24,6 +24,11 @@ pub trait Controller: Send {
     fn reset(&mut self) {}
     /// Rotor speed commands (rad/s, each in [0, n_max]) for this control interval.
     fn update(&mut self, m: &Measurement, r: &RefPoint) -> [f64; 4];
+    /// What the controller has found out about the vehicle, for the operator (the companion
+    /// says it in a STATUSTEXT whenever it changes), e.g. the compensation's estimates.
+    fn status(&self) -> Option<String> {
+        None
+    }
 }
 
 impl Controller for Box<dyn Controller> {
@@ -35,5 +40,8 @@ impl Controller for Box<dyn Controller> {
     }
     fn update(&mut self, m: &Measurement, r: &RefPoint) -> [f64; 4] {
         (**self).update(m, r)
+    }
+    fn status(&self) -> Option<String> {
+        (**self).status()
     }
 }

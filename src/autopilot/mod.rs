@@ -36,9 +36,25 @@ pub use types::{ControlReport, ControlSetup, ControlStatus, FlightMode, Out};
 
 enum Active {
     None,
-    Mission { pilot: Box<Pilot>, t0: f64, steps: usize },
-    Hold { rec: Box<Recovery>, at: Vector3<f64>, arms: [f64; 4], t0: f64 },
-    Land { rec: Box<Recovery>, from: Vector3<f64>, t0: f64, arms: [f64; 4] },
+    /// `said`: the controller's status last said ([`Pilot::status`]).
+    Mission {
+        pilot: Box<Pilot>,
+        t0: f64,
+        steps: usize,
+        said: Option<String>,
+    },
+    Hold {
+        rec: Box<Recovery>,
+        at: Vector3<f64>,
+        arms: [f64; 4],
+        t0: f64,
+    },
+    Land {
+        rec: Box<Recovery>,
+        from: Vector3<f64>,
+        t0: f64,
+        arms: [f64; 4],
+    },
 }
 
 /// The latest usable state: wire time stamp, decoded measurement, arrival time (s).
@@ -336,7 +352,7 @@ impl Autopilot {
             Pilot::new(self.setup.params, self.setup.mission.reference, self.setup.plan.clone(), controller);
         pilot.reset();
         let steps = self.setup.mission.steps(&self.setup.params);
-        self.active = Active::Mission { pilot: Box::new(pilot), t0: m.t, steps };
+        self.active = Active::Mission { pilot: Box::new(pilot), t0: m.t, steps, said: None };
         self.mode = FlightMode::Mission;
         self.arms = ArmAnnouncer::default();
         self.report.log.clear();

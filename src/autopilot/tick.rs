@@ -99,8 +99,14 @@ impl Autopilot {
             return None;
         }
         let mm = Measurement { t: tm, ..m };
-        let Active::Mission { pilot, .. } = &mut self.active else { return None };
-        let tick = match pilot.tick(&mm) {
+        let Active::Mission { pilot, said, .. } = &mut self.active else { return None };
+        let tick = pilot.tick(&mm);
+        let status = pilot.status();
+        let news = (status != *said).then(|| std::mem::replace(said, status.clone()));
+        if let (Some(_), Some(text)) = (news, status) {
+            self.say(MavSeverity::MAV_SEVERITY_NOTICE, text);
+        }
+        let tick = match tick {
             Ok(t) => t,
             Err(fault) => {
                 self.report.withheld += 1;

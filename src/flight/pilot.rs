@@ -63,6 +63,11 @@ impl Pilot {
         Ok(Tick { cmd: Command { rotors: raw, arm_setpoints }, reference })
     }
 
+    /// What the controller reports of the vehicle ([`Controller::status`]).
+    pub fn status(&self) -> Option<String> {
+        self.controller.status()
+    }
+
     /// Resets the controller before a new flight.
     pub fn reset(&mut self) {
         self.controller.reset();
