@@ -29,11 +29,12 @@ from pymavlink import mavutil  # noqa: E402
 ODOMETRY, HIL_ACTUATOR_CONTROLS, STATUSTEXT = 331, 93, 253
 
 
-def rss_kb(pid):
+def rss_kb(pid, field="VmRSS:"):
+    """VmRSS (all resident pages) or RssAnon (heap, stacks: what a leak grows) of pid, kB."""
     try:
         with open(f"/proc/{pid}/status") as f:
             for line in f:
-                if line.startswith("VmRSS:"):
+                if line.startswith(field):
                     return int(line.split()[1])
     except OSError:
         pass
@@ -165,7 +166,7 @@ def main():
     flight_stats = {}
     acked = {}
     csv = open(os.path.join(a.out, "soak.csv"), "w")
-    cols = ["t_s", "svc_rss_kb", "sitl_rss_kb", "svc_cpu_pct", "sitl_cpu_pct", "rejected_frames",
+    cols = ["t_s", "svc_rss_kb", "svc_anon_kb", "sitl_rss_kb", "svc_cpu_pct", "sitl_cpu_pct", "rejected_frames",
             "missions_started", "missions_completed", "flights", "log_bytes", "p99_us", "max_us", "missed_ticks"]
     csv.write(",".join(cols) + "\n")
     while True:
@@ -206,6 +207,7 @@ def main():
                 row[f"{key}_cpu_pct"] = round(100.0 * (c - c0) / hz / max(1e-6, now - w0), 2)
                 prev[pid] = (c, now)
                 row[f"{key}_rss_kb"] = rss_kb(pid)
+            row["svc_anon_kb"] = rss_kb(a.svc_pid, "RssAnon:")
             flights = closed_flights(a.flights)
             for name in flights:
                 if name not in flight_stats:

@@ -109,7 +109,7 @@ pub fn fly_one(
 }
 
 fn csv_name(out: &Path, mission: &Mission, name: &str) -> PathBuf {
-    out.join(format!("{}_{}.csv", mission.name, name.replace(':', "")))
+    out.join(format!("{}_{}.csv", mission.name, crate::flight::log::file_stem(name)))
 }
 
 pub fn run(a: Args) -> Result<()> {

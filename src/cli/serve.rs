@@ -34,9 +34,54 @@ pub async fn shutdown_signal() {
     }
 }
 
+/// Locks every current and future page in RAM (`mlockall`); the error if not permitted. Only
+/// as root or with an unlimited RLIMIT_MEMLOCK: under a finite limit, MCL_FUTURE would make a
+/// later allocation past the limit fail.
+#[cfg(unix)]
+fn lock_memory() -> std::io::Result<()> {
+    let mut lim = libc::rlimit { rlim_cur: 0, rlim_max: 0 };
+    // SAFETY: getrlimit writes the struct it is given; geteuid has no preconditions.
+    let (ok, root) = unsafe { (libc::getrlimit(libc::RLIMIT_MEMLOCK, &mut lim) == 0, libc::geteuid() == 0) };
+    if !root && !(ok && lim.rlim_cur == libc::RLIM_INFINITY) {
+        return Err(std::io::Error::other(format!("RLIMIT_MEMLOCK is {} kB, not unlimited", lim.rlim_cur / 1024)));
+    }
+    // SAFETY: mlockall takes flags only and changes no Rust-visible state.
+    let r = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
+    if r == 0 {
+        Ok(())
+    } else {
+        Err(std::io::Error::last_os_error())
+    }
+}
+
+#[cfg(not(unix))]
+fn lock_memory() -> std::io::Result<()> {
+    Err(std::io::Error::other("not supported on this platform"))
+}
+
+/// One malloc arena for the whole service (glibc). Every mission builds its controller (the 16
+/// policies, about 0.8 MB) on whichever tokio worker starts it; with an arena per thread, the
+/// second worker's arena grew by a copy of it when a later mission started there, a one-time
+/// step of about 1 MB in the soak's RSS (docs/reliability.md). The service allocates little
+/// per tick, so one shared arena costs nothing measurable. Must run before any thread starts.
+fn one_malloc_arena() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets an allocator parameter; called before any other thread exists.
+    unsafe {
+        libc::mallopt(libc::M_ARENA_MAX, 1);
+    }
+}
+
 pub fn run(a: Args) -> Result<()> {
+    one_malloc_arena();
     let cfg = ServiceConfig::load(&a.config)?;
     let plan = ServicePlan::from_config(&cfg, &a.config)?;
+    if cfg.lock_memory {
+        match lock_memory() {
+            Ok(()) => eprintln!("ccdrl serve: memory locked (mlockall)"),
+            Err(e) => eprintln!("ccdrl serve: memory not locked ({e}); page faults may delay ticks"),
+        }
+    }
     let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
     let report = rt.block_on(async {
         let (v, g) = bind(&cfg).await?;

@@ -57,3 +57,9 @@ pub fn csv_line(r: &LogRow) -> String {
     line.push_str(&format!(",{:.9}", r.reward));
     line
 }
+
+/// A file-name form of a controller name: `single:1` -> `single1`,
+/// `ccdrl@config/policies/robust` -> `ccdrlconfigpoliciesrobust` (no separators).
+pub fn file_stem(name: &str) -> String {
+    name.chars().filter(|c| c.is_ascii_alphanumeric() || "-_.".contains(*c)).collect()
+}

@@ -68,7 +68,7 @@ pub fn write_all(out: &Path, stem: &str, mission: &Mission, flights: &[Flight]) 
     for (name, rows) in flights {
         let s: Vec<_> = (0..4).map(|i| series(["n1", "n2", "n3", "n4"][i], rows, |r| (r.t, r.rotors[i]))).collect();
         let c = chart(format!("{stem}: motor speed commands, {name}"), "t (s)", "rad/s");
-        charts.push((format!("rotors_{}", name.replace(':', "")), c, s));
+        charts.push((format!("rotors_{}", super::log::file_stem(name)), c, s));
     }
 
     let mut arms: Vec<_> = (0..4).map(|i| series(["l1", "l2", "l3", "l4"][i], first, |r| (r.t, r.arms[i]))).collect();

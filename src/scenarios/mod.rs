@@ -78,10 +78,7 @@ impl Outcome {
     }
 }
 
-/// A file-name form of a controller name (`single:1` -> `single1`).
-fn file_stem(name: &str) -> String {
-    name.chars().filter(|c| c.is_ascii_alphanumeric() || "-_.".contains(*c)).collect()
-}
+use crate::flight::log::file_stem;
 
 /// Writes the table, the summary and the heat maps of `records` (a whole sweep, in index
 /// order) into `out`; returns the files and the table.

@@ -275,6 +275,16 @@ pub struct ServiceConfig {
     /// Logs.
     #[serde(default)]
     pub log: LogConfig,
+    /// Lock the service's memory in RAM at start (`mlockall`, as real-time flight software
+    /// does): every page resident from the start, so no page fault stalls a tick and the RSS
+    /// does not step up when a code path first runs. Without the privilege (CAP_IPC_LOCK or
+    /// RLIMIT_MEMLOCK) the service says so and runs on.
+    #[serde(default = "yes")]
+    pub lock_memory: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 fn default_vehicle() -> PathBuf {
