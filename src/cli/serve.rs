@@ -42,7 +42,8 @@ fn lock_memory() -> std::io::Result<()> {
     let mut lim = libc::rlimit { rlim_cur: 0, rlim_max: 0 };
     // SAFETY: getrlimit writes the struct it is given; geteuid has no preconditions.
     let (ok, root) = unsafe { (libc::getrlimit(libc::RLIMIT_MEMLOCK, &mut lim) == 0, libc::geteuid() == 0) };
-    if !root && !(ok && lim.rlim_cur == libc::RLIM_INFINITY) {
+    let unlimited = ok && lim.rlim_cur == libc::RLIM_INFINITY;
+    if !(root || unlimited) {
         return Err(std::io::Error::other(format!("RLIMIT_MEMLOCK is {} kB, not unlimited", lim.rlim_cur / 1024)));
     }
     // SAFETY: mlockall takes flags only and changes no Rust-visible state.
