@@ -56,6 +56,30 @@ pub fn run(policies: &Path, p: &VehicleParams, n: usize) -> Result<()> {
         let (med, p99, max) = (quantile(&times, 0.5), quantile(&times, 0.99), quantile(&times, 1.0));
         println!("{:<12} {med:>12.2} {p99:>12.2} {max:>12.1} {:>14.2}", m.name(), evals as f64 / n as f64);
     }
+    // The service's controller: the default blend inside the latency / motor-lag compensation,
+    // fed rotor speeds that echo the command one tick late (d = 0: the estimator only) or two
+    // ticks late (d = 1: the one-step prediction of the late state runs every tick).
+    for d in [0usize, 1] {
+        let inner = CcDrl::load(policies, &p, crate::catalog::DEFAULT_BLEND)?;
+        let mut c = ccdrl_sitl::compensate::Compensated::new(inner, p);
+        let mut sent = vec![hover_speeds(&p, &inputs[0].0.arms); d + 1];
+        let mut times = Vec::with_capacity(n);
+        for (meas, t) in &inputs {
+            let r = reference.sample(*t);
+            let m = Measurement { rotors: sent[sent.len() - 1 - d], ..*meas };
+            let s = Instant::now();
+            let u = c.update(black_box(&m), &r);
+            times.push(s.elapsed().as_secs_f64() * 1e6);
+            sent.push(black_box(u));
+        }
+        anyhow::ensure!(c.latency_estimate() == d, "the bench's latency was not found");
+        times.sort_by(f64::total_cmp);
+        let (med, p99, max) = (quantile(&times, 0.5), quantile(&times, 0.99), quantile(&times, 1.0));
+        println!(
+            "{:<12} {med:>12.2} {p99:>12.2} {max:>12.1}   compensated, delay {d}",
+            crate::catalog::DEFAULT_BLEND.name()
+        );
+    }
     Ok(())
 }
 
