@@ -9,7 +9,7 @@
 //! | `ccdrl` | cc-DRL (Algorithm 3) with the default blend ([`ControllerOpts::blend`]) |
 //! | `maxnorm`, `simplex`, `multilinear`, `nearest`, `slsqp` | cc-DRL with that blend method |
 //!
-//! A policy controller may name its policy directory after an `@`: `ccdrl@config/policies/nominal`
+//! A policy controller may name its policy directory after an `@`: `ccdrl@config/policies/robust`
 //! or `single:1@out/train` fly that set instead of [`ControllerOpts::policies`] (so one sweep can
 //! compare two sets).
 use crate::policy::blend::{load_mode, CcDrl};

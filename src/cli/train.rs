@@ -43,7 +43,7 @@ pub struct Args {
     #[arg(long, default_value = "config/ppo.toml")]
     pub config: PathBuf,
     /// Output directory for policy files (curves/ and checkpoints/ inside). The shipped sets
-    /// (config/policies, config/policies/nominal) change only when named here.
+    /// (config/policies, config/policies/robust) change only when named here.
     #[arg(long, default_value = "out/train")]
     pub out: PathBuf,
     /// Continue from the checkpoints in `<out>/checkpoints/`.
