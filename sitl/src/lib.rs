@@ -27,6 +27,7 @@ pub mod dynamics;
 pub mod env;
 pub mod error;
 pub mod frames;
+pub mod lag_estimate;
 pub mod mass;
 pub mod metrics;
 pub mod mission;

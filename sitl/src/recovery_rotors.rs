@@ -43,113 +43,11 @@
 //! (the yaw kicks above all) change within the hold. It is integrated along the rate the
 //! commands give, and the commands are mixed once more with it.
 use crate::controller::Measurement;
+pub use crate::lag_estimate::LagEstimator;
 use crate::mass::{MassProps, YAW_SIGN};
 use crate::mixer::Mixer;
 use crate::params::VehicleParams;
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
-
-/// The online estimate of the rotors' decay over one hold (see the module docs).
-#[derive(Debug, Clone, PartialEq)]
-pub struct LagEstimator {
-    /// Decay assumed before any evidence (from the nominal profile).
-    prior: f64,
-    /// Nominal hold (the control interval), s.
-    hold: f64,
-    /// Sum of the weights and of the weighted decays (each converted to a hold of `hold`).
-    weight: f64,
-    weighted: f64,
-    /// Sum of the movements of the ticks a first-order response did not explain.
-    rejected: f64,
-    /// Time, measured rotor speeds and the command of the last tick.
-    last: Option<(f64, [f64; 4], [f64; 4])>,
-}
-
-/// Largest decay the estimate reports (tau = 0.4 s at the 0.1 s hold).
-const MAX_DECAY: f64 = 0.78;
-/// Smallest decay that counts as a lag (tau = T/10).
-const MIN_DECAY: f64 = 4.54e-5;
-/// Smallest rotor movement (rad/s, root of the sum of squares over the rotors) a tick must show
-/// to count, and the share of it a first-order response must explain.
-const MIN_MOVE: f64 = 5.0;
-const MIN_FIT: f64 = 0.999;
-
-impl LagEstimator {
-    /// An estimator for motors believed to have time constant `tau` (s), at the hold `hold` (s).
-    pub fn new(tau: f64, hold: f64) -> Self {
-        let prior = if tau > 0.0 { (-hold / tau).exp().min(MAX_DECAY) } else { 0.0 };
-        LagEstimator { prior, hold, weight: 0.0, weighted: 0.0, rejected: 0.0, last: None }
-    }
-
-    /// Forgets the evidence (a new flight).
-    pub fn reset(&mut self) {
-        *self = LagEstimator { last: None, weight: 0.0, weighted: 0.0, rejected: 0.0, ..*self };
-    }
-
-    /// The decay over one hold (0 for ideal motors).
-    pub fn decay(&self) -> f64 {
-        let e = if self.weight > 0.0 { self.weighted / self.weight } else { self.prior };
-        if e < MIN_DECAY {
-            0.0
-        } else {
-            e.min(MAX_DECAY)
-        }
-    }
-
-    /// The estimated time constant, s (0 for ideal motors).
-    pub fn tau(&self) -> f64 {
-        let e = self.decay();
-        if e > 0.0 {
-            -self.hold / e.ln()
-        } else {
-            0.0
-        }
-    }
-
-    /// Learns from the rotor speeds `m.rotors` that the last command produced.
-    pub fn observe(&mut self, m: &Measurement) {
-        let Some((t0, n0, c)) = self.last else { return };
-        let dt = m.t - t0;
-        if !(dt > 0.0 && dt < 4.0 * self.hold) {
-            return;
-        }
-        let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
-        for i in 0..4 {
-            let (x, y) = (n0[i] - c[i], m.rotors[i] - c[i]);
-            sxx += x * x;
-            sxy += x * y;
-            syy += y * y;
-        }
-        if sxx < MIN_MOVE * MIN_MOVE {
-            return;
-        }
-        let slope = sxy / sxx;
-        // The least-squares residual, against the movement the response has to explain.
-        let residual = (syy - slope * sxy).max(0.0);
-        if residual > (1.0 - MIN_FIT) * sxx || !(-0.05..1.0).contains(&slope) {
-            self.rejected += sxx;
-            return;
-        }
-        self.weight += sxx;
-        self.weighted += sxx * slope.max(0.0).powf(self.hold / dt);
-    }
-
-    /// Remembers this tick's measured speeds and the command sent for the coming hold.
-    pub fn record(&mut self, m: &Measurement, command: &[f64; 4]) {
-        self.last = Some((m.t, m.rotors, *command));
-    }
-
-    /// Forgets the last tick (its command is not known): the next tick is not fitted.
-    pub fn skip(&mut self) {
-        self.last = None;
-    }
-
-    /// The rotor movement (rad^2/s^2, summed over the fitted ticks) a first-order response to the
-    /// recorded commands explained, less the movement it did not explain: how well the
-    /// commands recorded are the ones these rotors follow.
-    pub fn evidence(&self) -> f64 {
-        self.weight - self.rejected
-    }
-}
 
 /// A rotor's response over one hold for decay `e` (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
