@@ -9,7 +9,9 @@ STATUSTEXTs. Every --sample seconds it records, into soak.csv:
   SYS_STATUS errors_comm), missions_started, missions_completed, flights (closed flight
   folders), log_bytes (all flight folders), p99_us and max_us (state-in -> actuator-out of the
   last closed flight, from its .tlog: the ODOMETRY received -> the HIL_ACTUATOR_CONTROLS
-  answering it), missed_ticks (states during a mission without an answer, all closed flights).
+  answering it), missed_ticks (states during a mission without an answer, all closed flights),
+  machine_busy_pct and steal_pct (the whole machine, /proc/stat: what else ran, and the time the
+  hypervisor took from this VM's CPUs, which no priority inside the VM wins back).
 
 At the end: soak.png (matplotlib), summary.json, and the exit status: 1 when the service's RSS
 grew by --max-rss-growth-kb or more after the warm-up, a mission was missed (a start not
@@ -48,6 +50,19 @@ def cpu_ticks(pid):
         return int(fields[11]) + int(fields[12])
     except (OSError, IndexError):
         return 0
+
+
+def machine_ticks():
+    """(busy, steal, total) jiffies of all CPUs since boot (/proc/stat)."""
+    try:
+        with open("/proc/stat") as f:
+            v = [int(x) for x in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return 0, 0, 0
+    idle = v[3] + (v[4] if len(v) > 4 else 0)
+    steal = v[7] if len(v) > 7 else 0
+    total = sum(v[:8])
+    return total - idle - steal, steal, total
 
 
 def tlog_records(path):
@@ -156,6 +171,7 @@ def main():
     end = t0 + a.minutes * 60.0
     hz = os.sysconf("SC_CLK_TCK")
     prev = {p: (cpu_ticks(p), t0) for p in (a.svc_pid, a.sitl_pid)}
+    prev_machine = machine_ticks()
     started = completed = refused = 0
     starts_sent = 0
     texts = []
@@ -167,7 +183,8 @@ def main():
     acked = {}
     csv = open(os.path.join(a.out, "soak.csv"), "w")
     cols = ["t_s", "svc_rss_kb", "svc_anon_kb", "sitl_rss_kb", "svc_cpu_pct", "sitl_cpu_pct", "rejected_frames",
-            "missions_started", "missions_completed", "flights", "log_bytes", "p99_us", "max_us", "missed_ticks"]
+            "missions_started", "missions_completed", "flights", "log_bytes", "p99_us", "max_us", "missed_ticks",
+            "machine_busy_pct", "steal_pct"]
     csv.write(",".join(cols) + "\n")
     while True:
         now = time.monotonic()
@@ -208,6 +225,11 @@ def main():
                 prev[pid] = (c, now)
                 row[f"{key}_rss_kb"] = rss_kb(pid)
             row["svc_anon_kb"] = rss_kb(a.svc_pid, "RssAnon:")
+            mach = machine_ticks()
+            d = [x - y for x, y in zip(mach, prev_machine)]
+            prev_machine = mach
+            row["machine_busy_pct"] = round(100.0 * d[0] / max(1, d[2]), 1)
+            row["steal_pct"] = round(100.0 * d[1] / max(1, d[2]), 2)
             flights = closed_flights(a.flights)
             for name in flights:
                 if name not in flight_stats:
@@ -270,7 +292,10 @@ def main():
         "p99_us_worst": worst_p99, "p99_us_per_flight": p99s,
         "p50_us_median": pct([s["p50_us"] for s in flight_stats.values() if s["samples"]], 0.5),
         "latency_samples": sum(s["samples"] for s in flight_stats.values()),
-        "missed_ticks": missed_ticks, "fails": fails,
+        "missed_ticks": missed_ticks,
+        "machine_busy_pct_mean": round(sum(r["machine_busy_pct"] for r in rows) / max(1, len(rows)), 1),
+        "steal_pct_max": max((r["steal_pct"] for r in rows), default=0.0),
+        "fails": fails,
     }
     with open(os.path.join(a.out, "summary.json"), "w") as f:
         json.dump(summary, f, indent=1)

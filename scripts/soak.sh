@@ -6,11 +6,13 @@
 # mission, a p99 over the limit, a missed tick or uneven flight sizes.
 #
 #   scripts/soak.sh --minutes N [--out DIR] [--mission FILE] [--p99-max-us US] [--period S]
-#                   [--rt PRIO]
+#                   [--rt PRIO] [--cpus LIST]
 #
 # --rt PRIO runs the SITL and the service under SCHED_FIFO priority PRIO (`chrt -f`), as a
 # companion computer that also runs other work (training, logging) would deploy them; the
-# ground station stays at normal priority. OUT/run.txt records the command line.
+# ground station stays at normal priority. --cpus LIST pins the SITL and the service to those
+# CPUs (`taskset -c`), as a companion computer keeps a core for its flight processes (other work
+# then goes on the other CPUs). OUT/run.txt records the command line.
 #
 # Binaries: $CCDRL_BIN_DIR, else ${CARGO_TARGET_DIR:-target}/release (built here if missing).
 # Python: $CCDRL_VENV/bin/python, else .venv-test/bin/python (scripts/install-test-deps.sh).
@@ -23,6 +25,7 @@ out="out/soak"
 mission="config/missions/paper_asym.toml"
 extra=()
 rt=()
+pin=()
 args="$*"
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -31,7 +34,8 @@ while [ $# -gt 0 ]; do
     --mission) mission="$2"; shift 2 ;;
     --p99-max-us|--period|--sample|--warmup|--max-rss-growth-kb) extra+=("$1" "$2"); shift 2 ;;
     --rt) rt=(chrt -f "$2"); shift 2 ;;
-    -h|--help) sed -n '2,17p' "$0"; exit 0 ;;
+    --cpus) pin=(taskset -c "$2"); shift 2 ;;
+    -h|--help) sed -n '2,19p' "$0"; exit 0 ;;
     *) echo "soak.sh: unknown argument $1" >&2; exit 2 ;;
   esac
 done
@@ -75,9 +79,9 @@ mode = "client"
 dir = "flights"
 TOML
 
-"${rt[@]}" "$bin/ccdrl-sitl" --realtime --mission "$mission_abs" --bind "127.0.0.1:$sitl_port" > "$out/sitl.out" 2> "$out/sitl.err" &
+"${pin[@]}" "${rt[@]}" "$bin/ccdrl-sitl" --realtime --mission "$mission_abs" --bind "127.0.0.1:$sitl_port" > "$out/sitl.out" 2> "$out/sitl.err" &
 sitl_pid=$!
-"${rt[@]}" "$bin/ccdrl" serve --config "$out/service.toml" > "$out/serve.out" 2> "$out/serve.err" &
+"${pin[@]}" "${rt[@]}" "$bin/ccdrl" serve --config "$out/service.toml" > "$out/serve.out" 2> "$out/serve.err" &
 svc_pid=$!
 cleanup() {
   kill -TERM "$svc_pid" 2>/dev/null || true

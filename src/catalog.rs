@@ -20,7 +20,8 @@ use ccdrl_sitl::controller::Controller;
 use ccdrl_sitl::pid::{GeometricPid, PidGains};
 use ccdrl_sitl::recovery::{Recovery, RecoveryGains};
 use ccdrl_sitl::VehicleParams;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::time::SystemTime;
 
 /// Where the shipped policies are, relative to the repository root.
 pub const DEFAULT_POLICIES: &str = "config/policies";
@@ -68,6 +69,45 @@ pub fn build(spec: &str, params: &VehicleParams, opts: &ControllerOpts) -> Resul
         return Ok(Box::new(Compensated::new(c, *params)));
     }
     Ok(c)
+}
+
+/// What a built controller depends on: its name, options, vehicle and the files it loaded (size
+/// and modification time). Equal keys build equal controllers, so a service that flies mission
+/// after mission builds its controller once and reloads it only when a policy file changes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BuildKey {
+    spec: String,
+    params: VehicleParams,
+    opts: ControllerOpts,
+    files: Vec<(PathBuf, Option<(u64, SystemTime)>)>,
+}
+
+impl BuildKey {
+    /// The key of `build(spec, params, opts)` as the files are now (a missing file is part of
+    /// the key, so its return is noticed too).
+    pub fn of(spec: &str, params: &VehicleParams, opts: &ControllerOpts) -> Self {
+        let files = policy_dir(spec, opts)
+            .map(|dir| {
+                (1..=16)
+                    .map(|k| {
+                        let f = crate::policy::blend::mode_file(&dir, k);
+                        let stamp = std::fs::metadata(&f).ok().and_then(|m| Some((m.len(), m.modified().ok()?)));
+                        (f, stamp)
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        BuildKey { spec: spec.to_string(), params: *params, opts: opts.clone(), files }
+    }
+}
+
+/// The policy directory `spec` loads from, if it loads any.
+fn policy_dir(spec: &str, opts: &ControllerOpts) -> Option<PathBuf> {
+    match spec.split_once('@') {
+        Some((_, dir)) => Some(Path::new(dir).to_path_buf()),
+        None if spec == "pid" || spec == "recovery" => None,
+        None => Some(opts.policies.clone()),
+    }
 }
 
 /// The controller named `spec`, without the compensation.

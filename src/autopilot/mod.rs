@@ -23,6 +23,7 @@ use ccdrl_sitl::recovery::{Recovery, RecoveryGains};
 use mavlink::dialects::common::{MavSeverity, MavState};
 use nalgebra::Vector3;
 
+use crate::catalog::BuildKey;
 use crate::flight::Pilot;
 use crate::service::tunables::Tunables;
 use arms::ArmAnnouncer;
@@ -36,9 +37,11 @@ pub use types::{ControlReport, ControlSetup, ControlStatus, FlightMode, Out};
 
 enum Active {
     None,
-    /// `said`: the controller's status last said ([`Pilot::status`]).
+    /// `said`: the controller's status last said ([`Pilot::status`]); `key`: what the
+    /// controller was built from (`None`: handed in by [`Autopilot::with_controller`]).
     Mission {
         pilot: Box<Pilot>,
+        key: Option<BuildKey>,
         t0: f64,
         steps: usize,
         said: Option<String>,
@@ -80,6 +83,10 @@ pub struct Autopilot {
     custom: Option<Box<dyn ccdrl_sitl::Controller>>,
     /// New channels and their arm plan, flown from the next mission start ([`fence`]).
     replanned: Option<Box<(Mission, ArmPlan)>>,
+    /// The last mission's controller and what it was built from, flown again (after a reset)
+    /// while nothing it depends on changed: a mission start loads no files and allocates no
+    /// policies (the 16 modes are about 0.8 MB).
+    shelf: Option<(BuildKey, Box<dyn ccdrl_sitl::Controller>)>,
 }
 
 /// STATUSTEXTs kept in [`ControlReport::events`].
@@ -101,6 +108,7 @@ impl Autopilot {
             out: Vec::new(),
             custom: None,
             replanned: None,
+            shelf: None,
         }
     }
 
@@ -218,7 +226,7 @@ impl Autopilot {
                     format!("time went back {from:.1}->{to:.1}s: mission stopped"),
                 );
                 self.mode = FlightMode::Idle;
-                self.active = Active::None;
+                self.set_active(Active::None);
                 self.sent_for = None;
             }
             Verdict::Recovered(what) => {
@@ -266,7 +274,7 @@ impl Autopilot {
             let text = "vehicle: flight over, motors off".to_string();
             self.say(MavSeverity::MAV_SEVERITY_INFO, text);
             self.mode = FlightMode::Idle;
-            self.active = Active::None;
+            self.set_active(Active::None);
         }
         self.take()
     }
@@ -315,7 +323,7 @@ impl Autopilot {
                 }
                 let arms = self.arms.last().unwrap_or(m.arms);
                 let rec = Box::new(Recovery::new(self.setup.params, RecoveryGains::default()));
-                self.active = Active::Land { rec, from: m.state.p, t0: m.t, arms };
+                self.set_active(Active::Land { rec, from: m.state.p, t0: m.t, arms });
                 self.mode = FlightMode::Land;
                 self.say(MavSeverity::MAV_SEVERITY_WARNING, "landing: descending to touchdown".into());
                 Ok(())
@@ -343,22 +351,39 @@ impl Autopilot {
         if let Some(b) = tun.blend_method() {
             opts.blend = b;
         }
-        let controller = match self.custom.take() {
-            Some(c) => c,
-            None => crate::catalog::build(&kind, &self.setup.params, &opts).map_err(|e| format!("{e:#}"))?,
+        let (controller, key) = match self.custom.take() {
+            Some(c) => (c, None),
+            None => {
+                let key = BuildKey::of(&kind, &self.setup.params, &opts);
+                let c = match self.shelf.take() {
+                    Some((k, c)) if k == key => c,
+                    _ => {
+                        self.report.controller_builds += 1;
+                        crate::catalog::build(&kind, &self.setup.params, &opts).map_err(|e| format!("{e:#}"))?
+                    }
+                };
+                (c, Some(key))
+            }
         };
         let name = controller.name();
         let mut pilot =
             Pilot::new(self.setup.params, self.setup.mission.reference, self.setup.plan.clone(), controller);
         pilot.reset();
         let steps = self.setup.mission.steps(&self.setup.params);
-        self.active = Active::Mission { pilot: Box::new(pilot), t0: m.t, steps, said: None };
+        self.set_active(Active::Mission { pilot: Box::new(pilot), key, t0: m.t, steps, said: None });
         self.mode = FlightMode::Mission;
         self.arms = ArmAnnouncer::default();
         self.report.log.clear();
         let text = format!("mission {} started: {name}, {:.1}s", self.setup.mission.name, self.setup.mission.duration);
         self.say(MavSeverity::MAV_SEVERITY_INFO, text);
         Ok(())
+    }
+
+    /// Replaces the active mode's state; a mission's controller built by name goes on the shelf.
+    fn set_active(&mut self, next: Active) {
+        if let Active::Mission { pilot, key: Some(key), .. } = std::mem::replace(&mut self.active, next) {
+            self.shelf = Some((key, pilot.controller));
+        }
     }
 
     fn enter_hold(&mut self, m: &Measurement) {
@@ -369,7 +394,7 @@ impl Autopilot {
             Active::Mission { t0, .. } | Active::Hold { t0, .. } | Active::Land { t0, .. } => t0,
             Active::None => m.t,
         };
-        self.active = Active::Hold { rec, at: m.state.p, arms, t0 };
+        self.set_active(Active::Hold { rec, at: m.state.p, arms, t0 });
         self.mode = FlightMode::Hold;
     }
 }

@@ -194,6 +194,6 @@ impl Autopilot {
         self.sent_for = Some((t_us, out.clone()));
         self.out.push(out);
         self.mode = FlightMode::Idle;
-        self.active = Active::None;
+        self.set_active(Active::None);
     }
 }

@@ -83,6 +83,9 @@ pub struct ControlReport {
     pub invalid_states: u64,
     /// Controller outputs withheld (non-finite or out of range); each handed over to recovery.
     pub withheld: u64,
+    /// Controllers built by name at a mission start (a mission flies the last one again while
+    /// its files and options are unchanged).
+    pub controller_builds: u64,
 }
 
 /// What other tasks may read of the autopilot.
