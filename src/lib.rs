@@ -3,10 +3,15 @@
 //!
 //! - [`autopilot`]: the companion's pure state machine (modes, aborts, recovery), under the service
 //! - [`flight`]: the per-tick `Pilot` (shared with the service) and the in-process flight
-//! - [`controllers`]: controllers by name (`pid`, ...)
-//! - [`missions`]: loading missions and planning their arm motion
-//! - [`service`]: the MAVLink companion service; [`tlog`]: its traffic log; [`plot`]: SVG charts
-//! - [`scheduler`]: the arm-length scheduler for narrow-channel missions
+//! - [`catalog`]: controllers by name (`pid`, `single:K`, `ccdrl`, ...)
+//! - [`policy`]: policy files, the observation builders and cc-DRL's blend (Algorithm 3);
+//!   [`weights`]: the blend weights (Algorithm 2)
+//! - [`ppo`]: PPO with a Beta policy (Algorithm 1) and training plans
+//! - [`mission_setup`]: loading missions and planning their arm motion; [`scheduler`]: the
+//!   arm-length scheduler for narrow-channel missions
+//! - [`scenarios`]: scenario sweeps (the robustness table); [`stats`]: their statistics
+//! - [`service`]: the MAVLink companion service; [`flightlog`]: its per-flight logs; [`tlog`]: its
+//!   traffic log; [`plot`]: SVG charts
 //! - [`cli`]: the `ccdrl` subcommands
 pub mod autopilot;
 pub mod catalog;
@@ -25,3 +30,8 @@ pub mod tlog;
 pub mod weights;
 pub use ccdrl_mav as mav;
 pub use ccdrl_sitl as sitl;
+
+/// serde's default for a boolean key that is on unless configured off.
+pub(crate) fn yes() -> bool {
+    true
+}

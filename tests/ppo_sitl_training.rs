@@ -48,6 +48,7 @@ fn a_short_training_run_on_the_sitl_env_turns_a_crashing_policy_into_one_that_fl
         resume: false,
         source_revision: "test".into(),
         keep_better: false,
+        rescore: None,
     };
     let r = train_mode(&job, &|_| {}).unwrap();
     eprintln!("untrained {before:.2}, trained {:.2} after {} steps in {:.1} s", r.nominal, r.steps, r.seconds);

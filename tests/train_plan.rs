@@ -82,3 +82,46 @@ fn shards_split_the_units_and_a_bad_shard_or_plan_is_refused() {
     assert!(!o.status.success() && e.contains("bad.toml") && e.contains("no earlier policy"), "{e}");
     std::fs::remove_dir_all(&d).ok();
 }
+
+#[test]
+fn a_blend_selected_stage_keeps_a_policy_whose_reported_mission_reward_is_what_ccdrl_flies() {
+    let d = std::env::temp_dir().join(format!("ccdrl-train-plan-blend-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    std::fs::copy(root.join("config/ppo.toml"), d.join("ppo.toml")).unwrap();
+    let mission = root.join("config/missions/paper_asym.toml");
+    std::fs::write(
+        d.join("plan.toml"),
+        format!(
+            "name = \"blend\"\nppo = \"ppo.toml\"\nseed = 3\n\
+             [[stage]]\nname = \"a\"\nmodes = \"all\"\ninit = \"scratch\"\nsteps = 4096\n\
+             [[stage]]\nname = \"b\"\nmodes = [1]\ninit = \"self\"\nsteps = 8192\n\
+             select_missions = [\"{}\"]\n",
+            mission.display()
+        ),
+    )
+    .unwrap();
+    let plan = d.join("plan.toml");
+    let (a, b) = (d.join("a"), d.join("b"));
+    for out in [&a, &b] {
+        let o = ccdrl(&["train", "--plan", plan.to_str().unwrap(), "--out", out.to_str().unwrap(), "--jobs", "2"]);
+        let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+        assert!(o.status.success() && text.contains("b mode  1 (from 1)"), "{text}");
+        assert!(text.contains("cc-DRL on the selection missions"), "{text}");
+    }
+    assert_eq!(sha(&a.join("mode01.safetensors")), sha(&b.join("mode01.safetensors")));
+    let done: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(a.join("stages/b/mode01.done.json")).unwrap()).unwrap();
+    let claimed = done["blend_reward"].as_f64().expect("the marker records the blend reward");
+    // The assembled set, flown as a user flies it: the reward the plan selected by.
+    let o = ccdrl(
+        &["fly", mission.to_str().unwrap(), "--policies", a.to_str().unwrap(), "--json", "--out"]
+            .into_iter()
+            .chain([d.join("fly").to_str().unwrap()])
+            .collect::<Vec<_>>(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let flown: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(flown["reward"].as_f64().unwrap(), claimed, "{flown}");
+    std::fs::remove_dir_all(&d).ok();
+}

@@ -169,6 +169,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             resume: a.resume,
             source_revision: rev,
             keep_better: a.keep_better,
+            rescore: None,
         };
         let b = bar(&mp, job.steps);
         let r = train_mode(&job, &|p| report(&b, &p)).with_context(|| format!("training mode {k}"))?;
@@ -334,6 +335,7 @@ fn train_all(
                         resume: a.resume,
                         source_revision: rev.to_string(),
                         keep_better: a.keep_better,
+                        rescore: None,
                     };
                     b.reset();
                     let r = pool.install(|| train_mode(&job, &|p| report(&b, &p)));

@@ -8,9 +8,11 @@
 //! that shard's done marker in the shared `--out` (a Slurm or Kubernetes array on one file
 //! system). When every unit is done, the set is assembled in `<out>`: `modeKK.safetensors`,
 //! `curves/`, `summary.md` and `plan.json`.
+use crate::policy::blend::CcDrl;
 use crate::policy::file::PolicyFile;
+use crate::policy::single::Policy;
 use crate::ppo::plan::{done_marker, unit_dir, Plan, Unit, UnitInit};
-use crate::ppo::run::{curve_path, policy_path, train_mode, Init, ModeJob, ModeResult};
+use crate::ppo::run::{curve_path, policy_path, train_mode, Init, ModeJob, ModeResult, Rescore};
 use anyhow::{bail, Context};
 use ccdrl_sitl::VehicleParams;
 use std::path::{Path, PathBuf};
@@ -62,6 +64,9 @@ pub struct UnitResult {
     pub steps: u64,
     /// Wall time, s.
     pub seconds: f64,
+    /// With `select_missions`: the kept policy's mean cc-DRL reward over them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub blend_reward: Option<f64>,
 }
 
 impl UnitResult {
@@ -78,6 +83,7 @@ impl UnitResult {
             robust_mean: r.robust.mean_reward,
             steps: r.steps,
             seconds: r.seconds,
+            blend_reward: r.rescored,
         }
     }
 }
@@ -169,9 +175,14 @@ fn worker(r: &PlanRun<'_>, board: &Mutex<Board>, cv: &Condvar, log: &(dyn Fn(Str
                 if b.failed.is_some() || b.pending.is_empty() {
                     return;
                 }
-                let ready = b.pending.iter().position(|&i| match plan.units[i].init {
-                    UnitInit::Scratch => true,
-                    UnitInit::From { unit, .. } => read_done(&r.out, &plan.units[unit]).is_some(),
+                let done = |unit: usize| read_done(&r.out, &plan.units[unit]).is_some();
+                let ready = b.pending.iter().position(|&i| {
+                    let u = &plan.units[i];
+                    let source = match u.init {
+                        UnitInit::Scratch => true,
+                        UnitInit::From { unit, .. } => done(unit),
+                    };
+                    source && u.blend_set.is_none_or(|set| set.iter().all(|&j| done(j)))
                 });
                 if let Some(p) = ready {
                     b.running += 1;
@@ -195,12 +206,13 @@ fn worker(r: &PlanRun<'_>, board: &Mutex<Board>, cv: &Condvar, log: &(dyn Fn(Str
         b.running -= 1;
         match res {
             Ok(done) => log(format!(
-                "[{:>5.0} s] {} mode {:2} ({}): nominal {:.2}, robustness cells {}/{} crashed (min {:.2}), {} of 20 random starts crashed, {:.0} s",
+                "[{:>5.0} s] {} mode {:2} ({}): nominal {:.2}{}, robustness cells {}/{} crashed (min {:.2}), {} of 20 random starts crashed, {:.0} s",
                 t0.elapsed().as_secs_f64(),
                 u.stage_name,
                 u.mode,
                 done.from.map(|f| format!("from {f}")).unwrap_or_else(|| "scratch".into()),
                 done.nominal,
+                done.blend_reward.map(|b| format!(", cc-DRL on the selection missions {b:.2}")).unwrap_or_default(),
                 done.robust_crashes,
                 done.robust_cells,
                 done.robust_min,
@@ -250,6 +262,7 @@ fn train_unit(r: &PlanRun<'_>, u: &Unit) -> anyhow::Result<UnitResult> {
         resume: true,
         source_revision: r.source_revision.clone(),
         keep_better: false,
+        rescore: rescore_of(r, u)?,
     };
     let res = train_mode(&job, &|_| {})?;
     let done = UnitResult::of(u, &res);
@@ -258,6 +271,40 @@ fn train_unit(r: &PlanRun<'_>, u: &Unit) -> anyhow::Result<UnitResult> {
     std::fs::write(&tmp, serde_json::to_string_pretty(&done)?).with_context(|| format!("writing {}", tmp.display()))?;
     std::fs::rename(&tmp, &marker).with_context(|| format!("writing {}", marker.display()))?;
     Ok(done)
+}
+
+/// A `select_missions` unit's score of a candidate: the mean reward of cc-DRL (the default
+/// blend, no compensation: the plan's world is nominal) over the missions, with the candidate in
+/// its mode's slot and the set of [`Unit::blend_set`] in the others. Each mission is flown on
+/// its own scheduled arm plan, in process.
+fn rescore_of(r: &PlanRun<'_>, u: &Unit) -> anyhow::Result<Option<Rescore>> {
+    let Some(set) = u.blend_set else { return Ok(None) };
+    let params = r.params;
+    let mut modes = Vec::with_capacity(16);
+    for (k, &ui) in set.iter().enumerate() {
+        let f = policy_path(&unit_dir(&r.out, &r.plan.units[ui]), k + 1);
+        modes.push(PolicyFile::load(&f).with_context(|| format!("the set beside mode {}", u.mode))?);
+    }
+    let mut flights = Vec::new();
+    for m in &u.select_missions {
+        let mission = crate::mission_setup::load_mission(m, &params)?;
+        let plan = crate::mission_setup::plan_arms(&mission, &params)?;
+        flights.push((mission, plan));
+    }
+    let k = u.mode;
+    let score = move |cand: &PolicyFile| {
+        let policies: Vec<Policy> =
+            (1..=16).map(|j| Policy::from_file(if j == k { cand } else { &modes[j - 1] })).collect();
+        let c = CcDrl::new(policies, &params, crate::catalog::DEFAULT_BLEND);
+        let total: f64 = flights
+            .iter()
+            .map(|(m, plan)| {
+                crate::flight::fly(m, &params, plan, Box::new(c.clone()), &Default::default()).report.reward
+            })
+            .sum();
+        total / flights.len().max(1) as f64
+    };
+    Ok(Some(Rescore(std::sync::Arc::new(score))))
 }
 
 /// Copies each mode's final policy and curve into `<out>` and writes `summary.md` and `plan.json`.

@@ -8,7 +8,8 @@
 //! - [`curve`]: the reward-curve CSV and PNG (Fig. 5).
 //! - [`eval`]: nominal reward, seeded random starts and flight metrics of a controller.
 //! - [`plan`]: training plans (stages, warm-start graph, seeds, shards) for `ccdrl train --plan`.
-//! - [`run`]: training one mode end to end (evaluation, best pick, checkpoints, curve).
+//! - [`run`]: training one mode end to end (evaluation, best pick, checkpoints, curve);
+//!   [`job`]: what it is given and gives back.
 //! - [`sitl_env`]: the simulator's batch environment behind that interface.
 //! - [`trainer`]: rollout collection and the K-epoch minibatch update.
 //! - [`update`]: what an update reports, the lr schedule, seed derivation.
@@ -18,6 +19,7 @@ pub mod config;
 pub mod curve;
 pub mod eval;
 pub mod gae;
+pub mod job;
 pub mod loss;
 pub mod plan;
 pub mod run;

@@ -62,15 +62,17 @@ pub struct StageSpec {
     #[serde(default)]
     pub from: BTreeMap<String, usize>,
     /// `false`: this stage trains in the nominal world even if the PPO config randomises it.
-    #[serde(default = "yes")]
+    #[serde(default = "crate::yes")]
     pub randomise: bool,
     /// Overrides the PPO config's `randomise.curriculum` for this stage (default: the config's
     /// from scratch, 0 = full ranges at once for warm starts and refinements).
     pub curriculum: Option<f64>,
-}
-
-fn yes() -> bool {
-    true
+    /// Missions (files relative to the plan file) that rank this stage's candidates by the
+    /// blended controller's reward instead of the mode's own figure-8: cc-DRL flies each with
+    /// the candidate in its mode's slot and the set as the earlier stages left it in the others
+    /// ([`Unit::blend_set`]). Crashes still rank first. Empty: the mode's own nominal reward.
+    #[serde(default)]
+    pub select_missions: Vec<PathBuf>,
 }
 
 /// A plan file.
@@ -112,6 +114,11 @@ pub struct Unit {
     pub randomise: bool,
     /// Its curriculum share, if overridden.
     pub curriculum: Option<f64>,
+    /// With the stage's `select_missions`: for every mode, the unit whose policy flies beside
+    /// the candidate (the latest before this stage; this unit's own mode is the candidate).
+    pub blend_set: Option<[usize; 16]>,
+    /// The stage's `select_missions` ([`Plan::load`] resolves them against the plan's folder).
+    pub select_missions: Vec<PathBuf>,
 }
 
 /// A unit's start, resolved to the unit it depends on.
@@ -154,8 +161,12 @@ impl Plan {
     /// A message naming the file and the problem.
     pub fn load(path: &Path) -> Result<Self, String> {
         let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read plan {}: {e}", path.display()))?;
-        let spec: PlanSpec = toml::from_str(&text).map_err(|e| format!("invalid plan {}: {e}", path.display()))?;
-        let ppo_path = path.parent().unwrap_or(Path::new(".")).join(&spec.ppo);
+        let mut spec: PlanSpec = toml::from_str(&text).map_err(|e| format!("invalid plan {}: {e}", path.display()))?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        for st in &mut spec.stages {
+            st.select_missions = st.select_missions.iter().map(|m| base.join(m)).collect();
+        }
+        let ppo_path = base.join(&spec.ppo);
         let ppo = PpoConfig::load(&ppo_path).map_err(|e| format!("plan {}: {e}", path.display()))?;
         Self::new(spec, ppo).map_err(|e| format!("invalid plan {}: {e}", path.display()))
     }
@@ -210,6 +221,14 @@ impl Plan {
                 return Err(at("`from` is only for init = \"neighbour\"".into()));
             }
             let lr = st.lr.unwrap_or(if st.init == StageInit::Scratch { ppo.lr_actor } else { ppo.warm_start.lr });
+            let blend_set =
+                match (st.select_missions.is_empty(), latest.iter().copied().collect::<Option<Vec<usize>>>()) {
+                    (true, _) => None,
+                    (false, Some(v)) => Some(std::array::from_fn(|k| v[k])),
+                    (false, None) => {
+                        return Err(at("select_missions needs every mode trained by an earlier stage".into()))
+                    }
+                };
             let unit = |mode: usize, init: UnitInit| Unit {
                 stage: si,
                 stage_name: st.name.clone(),
@@ -220,6 +239,8 @@ impl Plan {
                 seed: spec.seed + 100 * si as u64 + mode as u64,
                 randomise: st.randomise,
                 curriculum: st.curriculum,
+                blend_set,
+                select_missions: st.select_missions.clone(),
             };
             match st.init {
                 StageInit::Scratch => {
@@ -300,77 +321,5 @@ pub fn done_marker(out: &Path, u: &Unit) -> PathBuf {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn spec(stages: &str) -> PlanSpec {
-        toml::from_str(&format!("name = \"t\"\nppo = \"ppo.toml\"\nseed = 1\n{stages}")).unwrap()
-    }
-
-    #[test]
-    fn the_shipped_plan_covers_all_16_modes_with_fixed_neighbour_sources() {
-        let p = Plan::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/config/train_plan.toml"))).unwrap();
-        let mut trained = [false; 16];
-        for (i, u) in p.units.iter().enumerate() {
-            match u.init {
-                UnitInit::Scratch => {}
-                UnitInit::From { unit, mode } => {
-                    assert!(unit < i, "a unit depends only on an earlier one");
-                    assert_eq!(p.units[unit].mode, mode);
-                    assert!(mode == u.mode || hamming(mode, u.mode) == 1, "{u:?}");
-                }
-            }
-            trained[u.mode - 1] = true;
-        }
-        assert!(trained.iter().all(|t| *t) && p.complete());
-    }
-
-    #[test]
-    fn neighbour_sources_follow_the_plan_order_not_the_finish_order() {
-        let s = spec(
-            "[[stage]]\nname = \"a\"\nmodes = [1, 16]\ninit = \"scratch\"\nsteps = 10\n\
-             [[stage]]\nname = \"b\"\nmodes = \"rest\"\ninit = \"neighbour\"\nsteps = 10\nfrom = { \"8\" = 16 }\n",
-        );
-        let p = Plan::new(s, PpoConfig::default()).unwrap();
-        let src = |k: usize| {
-            let u = p.units.iter().find(|u| u.mode == k && u.stage == 1).unwrap();
-            match u.init {
-                UnitInit::From { mode, .. } => mode,
-                UnitInit::Scratch => 0,
-            }
-        };
-        // Mode 2 (0001) has neighbours 1 (0000) and 4, 6, 10: the lowest trained one is 1.
-        assert_eq!(src(2), 1);
-        assert_eq!(src(8), 16, "explicit `from`");
-        // Mode 4 (0011) waits for round 2: its lowest trained neighbour then is 2.
-        assert_eq!(src(4), 2);
-        assert_eq!(p.units.len(), 16);
-        assert_eq!(p.units.iter().filter(|u| u.stage == 1).count(), 14);
-    }
-
-    #[test]
-    fn a_partial_plan_is_incomplete_and_a_plan_that_refines_nothing_is_refused() {
-        let s = spec("[[stage]]\nname = \"a\"\nmodes = [1]\ninit = \"scratch\"\nsteps = 10\n");
-        let p = Plan::new(s, PpoConfig::default()).unwrap();
-        assert!(!p.complete() && p.final_unit[0] == Some(0) && p.final_unit[1].is_none());
-        let s = spec("[[stage]]\nname = \"a\"\nmodes = [3]\ninit = \"self\"\nsteps = 10\n");
-        let e = Plan::new(s, PpoConfig::default()).unwrap_err();
-        assert!(e.contains("stage `a`") && e.contains("no earlier policy"), "{e}");
-        let s = spec(
-            "[[stage]]\nname = \"a\"\nmodes = \"all\"\ninit = \"scratch\"\nsteps = 10\n\
-             [[stage]]\nname = \"b\"\nmodes = [2]\ninit = \"neighbour\"\nsteps = 10\nfrom = { \"2\" = 16 }\n",
-        );
-        let e = Plan::new(s, PpoConfig::default()).unwrap_err();
-        assert!(e.contains("not a neighbour"), "{e}");
-    }
-
-    #[test]
-    fn shards_partition_the_units() {
-        let s = spec("[[stage]]\nname = \"a\"\nmodes = \"all\"\ninit = \"scratch\"\nsteps = 10\n");
-        let p = Plan::new(s, PpoConfig::default()).unwrap();
-        let mut all: Vec<usize> = (0..3).flat_map(|i| p.shard(i, 3)).collect();
-        all.sort_unstable();
-        assert_eq!(all, (0..16).collect::<Vec<_>>());
-        assert_eq!(p.units[5].seed, 1 + 6);
-    }
-}
+#[path = "plan_tests.rs"]
+mod tests;

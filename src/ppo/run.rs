@@ -16,9 +16,9 @@ use super::eval::{nominal_reward, random_starts, robust_score, RandomStarts, Rob
 use super::sitl_env::SitlVecEnv;
 use super::trainer::{LrSchedule, Real, Trainer, UpdateStats};
 use crate::policy::actor_net::{ActorCritic, PolicyNet};
-use crate::policy::file::{OptState, PolicyError, PolicyFile, PolicyMeta};
+use crate::policy::file::{OptState, PolicyFile, PolicyMeta};
 use ccdrl_sitl::env::EnvConfig;
-use ccdrl_sitl::{hover_speeds, VehicleParams};
+use ccdrl_sitl::hover_speeds;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -29,109 +29,22 @@ pub const EVAL_STARTS: usize = 20;
 /// Seeds of each random robustness cell (noise, gusts) in the selection.
 pub const ROBUST_SEEDS: u64 = 3;
 
-/// Where a mode's training begins.
-#[derive(Clone, Debug)]
-pub enum Init {
-    /// Fresh orthogonal networks (hover head per config).
-    Scratch,
-    /// Copy of a trained neighbour's networks and observation statistics, fresh Adam.
-    WarmStart {
-        /// Neighbour mode.
-        from: usize,
-        /// Its policy file contents.
-        file: Box<PolicyFile>,
-    },
-}
-
-/// One mode's training job.
-#[derive(Clone, Debug)]
-pub struct ModeJob {
-    /// Mode 1..=16.
-    pub mode: usize,
-    /// Hyperparameters.
-    pub cfg: PpoConfig,
-    /// Vehicle.
-    pub params: VehicleParams,
-    /// Env steps to train.
-    pub steps: u64,
-    /// Seed.
-    pub seed: u64,
-    /// Output directory (policy files; curves and checkpoints in subfolders).
-    pub out_dir: PathBuf,
-    /// Initialisation.
-    pub init: Init,
-    /// Continue from `<out>/checkpoints/modeKK.ckpt.safetensors` if present.
-    pub resume: bool,
-    /// `git describe` of the source.
-    pub source_revision: String,
-    /// Keep an existing policy file of this mode in `out_dir` if it scores better than every
-    /// candidate of this run (the file is then left untouched).
-    pub keep_better: bool,
-}
-
-/// Progress report during training.
-#[derive(Clone, Copy, Debug)]
-pub struct Progress {
-    /// Mode.
-    pub mode: usize,
-    /// Steps done in this run.
-    pub steps: u64,
-    /// Steps to do.
-    pub total: u64,
-    /// Throughput of this run so far.
-    pub steps_per_s: f64,
-    /// Mean training-episode return.
-    pub mean_return: Option<f64>,
-    /// Last deterministic nominal reward.
-    pub eval: Option<f64>,
-}
-
-/// The outcome of a mode's training.
-#[derive(Clone, Debug)]
-pub struct ModeResult {
-    /// Mode.
-    pub mode: usize,
-    /// The written policy file.
-    pub file: PathBuf,
-    /// Deterministic nominal reward of the shipped policy.
-    pub nominal: f64,
-    /// Its seeded random starts.
-    pub random: RandomStarts,
-    /// Its robustness cells.
-    pub robust: RobustScore,
-    /// Env steps trained in this run.
-    pub steps: u64,
-    /// Wall time, s.
-    pub seconds: f64,
-    /// Warm-start source.
-    pub warm_start_from: Option<usize>,
-}
-
-/// File names of a mode's outputs.
-pub fn policy_path(out: &Path, mode: usize) -> PathBuf {
-    out.join(format!("mode{mode:02}.safetensors"))
-}
-fn ckpt_path(out: &Path, mode: usize) -> PathBuf {
-    out.join("checkpoints").join(format!("mode{mode:02}.ckpt.safetensors"))
-}
-/// Reward-curve CSV of a mode.
-pub fn curve_path(out: &Path, mode: usize) -> PathBuf {
-    out.join("curves").join(format!("mode{mode:02}.csv"))
-}
-
-/// Errors of a training run.
-#[derive(Debug, thiserror::Error)]
-pub enum RunError {
-    /// Policy or checkpoint file problem.
-    #[error(transparent)]
-    Policy(#[from] PolicyError),
-    /// Output directory or curve problem.
-    #[error("{0}")]
-    Output(String),
-}
+use super::job::ckpt_path;
+pub use super::job::{curve_path, policy_path, Init, ModeJob, ModeResult, Progress, Rescore, RunError};
 
 fn deterministic(ac: &ActorCritic<Real>, cfg: &PpoConfig) -> PolicyNet {
     PolicyNet::new(&ac.actor, ac.obs_norm(cfg.obs_norm, cfg.obs_clip))
+}
+
+/// The networks as a policy file stores them (without observation normalisation, unit
+/// statistics).
+fn as_shipped(ac: &ActorCritic<Real>, cfg: &PpoConfig) -> ActorCritic<Real> {
+    let mut out = ac.clone();
+    if !cfg.obs_norm {
+        out.obs_rms = Default::default();
+        out.obs_rms.var = [1.0 - 1e-8; crate::policy::batched_mlp::IN];
+    }
+    out
 }
 
 /// Trains one mode; `progress` is called after every update.
@@ -231,6 +144,14 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
     // would hand the final pick only policies that crash.
     const ROBUST_EVERY: usize = 5;
     let mut robust_best: Vec<((usize, f64), ActorCritic<Real>)> = Vec::with_capacity(TOP_K + 1);
+    // With a rescore, the TOP_K best snapshots by it, scored every ROBUST_EVERY-th evaluation.
+    let rescore = |ac: &ActorCritic<Real>, nominal: f64| {
+        job.rescore.as_ref().map(|f| {
+            let file = PolicyFile { meta: meta(0, nominal), ac: as_shipped(ac, cfg), opt: None };
+            (f.0)(&file)
+        })
+    };
+    let mut rescored_best: Vec<(f64, ActorCritic<Real>)> = Vec::with_capacity(TOP_K + 1);
     let mut evals = 0usize;
     let mut last_eval = None;
     let mut updates = 0usize;
@@ -255,6 +176,15 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
                     robust_best.push((key, tr.ac.clone()));
                     robust_best.sort_by(|x, y| x.0 .0.cmp(&y.0 .0).then(y.0 .1.total_cmp(&x.0 .1)));
                     robust_best.truncate(TOP_K);
+                }
+            }
+            if evals.is_multiple_of(ROBUST_EVERY) {
+                if let Some(x) = rescore(&tr.ac, r) {
+                    if rescored_best.len() < TOP_K || rescored_best.iter().any(|(b, _)| x > *b) {
+                        rescored_best.push((x, tr.ac.clone()));
+                        rescored_best.sort_by(|a, b| b.0.total_cmp(&a.0));
+                        rescored_best.truncate(TOP_K);
+                    }
                 }
             }
             curve.push(CurvePoint {
@@ -288,6 +218,7 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
     let mut cands = vec![(tr.ac.clone(), false)];
     cands.extend(best.into_iter().map(|(_, b)| (b, false)));
     cands.extend(robust_best.into_iter().map(|(_, b)| (b, false)));
+    cands.extend(rescored_best.into_iter().map(|(_, b)| (b, false)));
     if let Init::WarmStart { from, file } = &job.init {
         if *from == job.mode {
             cands.push((file.ac.clone(), false));
@@ -298,8 +229,9 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
     if let Some(f) = &existing {
         cands.push((f.ac.clone(), true));
     }
-    // (rank key: lower is better, nominal, random starts, robustness, (candidate, is the existing file))
-    type Pick = (usize, f64, RandomStarts, RobustScore, (ActorCritic<Real>, bool));
+    // (rank key: lower is better, nominal, random starts, robustness, (candidate, is the existing
+    // file), rescore)
+    type Pick = (usize, f64, RandomStarts, RobustScore, (ActorCritic<Real>, bool), Option<f64>);
     let mut pick: Option<Pick> = None;
     for ac in cands {
         let net = deterministic(&ac.0, cfg);
@@ -310,15 +242,16 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
             Selection::Nominal => usize::from(rs.crashes > 0),
             Selection::Robust => rs.crashes + rob.crashes,
         };
+        let x = rescore(&ac.0, nom);
         let better = match &pick {
             None => true,
-            Some((pk, pn, ..)) => key < *pk || (key == *pk && nom > *pn),
+            Some((pk, pn, .., px)) => key < *pk || (key == *pk && x.zip(*px).map_or(nom > *pn, |(a, b)| a > b)),
         };
         if better {
-            pick = Some((key, nom, rs, rob, ac));
+            pick = Some((key, nom, rs, rob, ac, x));
         }
     }
-    let (_, nominal, random, robust, (ac, kept)) =
+    let (_, nominal, random, robust, (ac, kept), rescored) =
         pick.ok_or_else(|| RunError::Output("no candidate policy".into()))?;
     let curve_err = |e| RunError::Output(format!("curve of mode {}: {e}", job.mode));
     write_csv(&run_curve, &curve).map_err(curve_err)?;
@@ -331,17 +264,13 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
         steps: tr.steps_done - start_steps,
         seconds: t0.elapsed().as_secs_f64(),
         warm_start_from,
+        rescored,
     };
     if kept {
         // The existing file stays, with its own curve; this run's curve is kept beside it.
         return Ok(result(file, existing.and_then(|f| f.meta.warm_start_from)));
     }
-    let mut ac_out = ac;
-    if !cfg.obs_norm {
-        ac_out.obs_rms = Default::default();
-        ac_out.obs_rms.var = [1.0 - 1e-8; crate::policy::batched_mlp::IN];
-    }
-    PolicyFile { meta: meta(tr.steps_done, nominal), ac: ac_out, opt: None }.save(&file)?;
+    PolicyFile { meta: meta(tr.steps_done, nominal), ac: as_shipped(&ac, cfg), opt: None }.save(&file)?;
     if run_curve != curve_path(out, job.mode) {
         write_csv(&curve_path(out, job.mode), &curve).map_err(curve_err)?;
     }

@@ -279,12 +279,8 @@ pub struct ServiceConfig {
     /// does): every page resident from the start, so no page fault stalls a tick and the RSS
     /// does not step up when a code path first runs. Without the privilege (CAP_IPC_LOCK or
     /// RLIMIT_MEMLOCK) the service says so and runs on.
-    #[serde(default = "yes")]
+    #[serde(default = "crate::yes")]
     pub lock_memory: bool,
-}
-
-fn yes() -> bool {
-    true
 }
 
 fn default_vehicle() -> PathBuf {
@@ -363,74 +359,5 @@ impl ServiceConfig {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn parse(s: &str) -> Result<ServiceConfig, ServiceError> {
-        ServiceConfig::parse(s, Path::new("service.toml"))
-    }
-
-    #[test]
-    fn a_minimal_config_gets_the_documented_defaults() {
-        let c = parse("mission = \"m.toml\"").unwrap();
-        assert_eq!(c.sim.address.port(), 14560);
-        assert_eq!(c.gcs.address.port(), 14550);
-        assert!(c.sim.lockstep && c.signing.is_none() && c.controller.kind == "pid");
-    }
-
-    #[test]
-    fn an_unknown_key_is_an_error_naming_it() {
-        let e = parse("mission = \"m.toml\"\n[failsafe]\nstate_timeot = 1.0").unwrap_err().to_string();
-        assert!(e.contains("state_timeot"), "{e}");
-    }
-
-    #[test]
-    fn an_out_of_range_value_is_an_error_naming_the_key() {
-        let e = parse("mission = \"m.toml\"\n[failsafe]\nstate_timeout = -1.0").unwrap_err().to_string();
-        assert!(e.contains("failsafe.state_timeout"), "{e}");
-    }
-
-    #[test]
-    fn relative_paths_are_relative_to_the_config_file() {
-        let dir = std::env::temp_dir().join(format!("ccdrl-cfg-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let f = dir.join("s.toml");
-        std::fs::write(&f, "mission = \"m.toml\"\n[log]\ntlog = \"logs/a.tlog\"\ncsv = \"/abs/a.csv\"").unwrap();
-        let c = ServiceConfig::load(&f).unwrap();
-        assert_eq!(c.mission, dir.join("m.toml"));
-        assert_eq!(c.log.tlog, Some(dir.join("logs/a.tlog")));
-        assert_eq!(c.log.csv, Some(PathBuf::from("/abs/a.csv")));
-        let _ = std::fs::remove_dir_all(dir);
-    }
-
-    #[test]
-    fn the_shipped_config_flies_cc_drl_through_the_papers_channels() {
-        let file = Path::new("config/service.toml");
-        let c = ServiceConfig::load(file).unwrap();
-        assert!(c.mission.ends_with("missions/paper_asym.toml"), "{:?}", c.mission);
-        assert_eq!((c.controller.kind.as_str(), c.autostart), ("ccdrl", false));
-        let plan = super::super::ServicePlan::from_config(&c, file).unwrap();
-        assert_eq!(plan.flight.mission.channels.len(), 2);
-        assert!(matches!(plan.flight.plan, ccdrl_sitl::mission::ArmPlan::Timeline { .. }), "planned");
-    }
-
-    #[test]
-    fn flight_logs_are_on_by_default_with_caps_and_idle_off() {
-        let c = parse("mission = \"m.toml\"").unwrap();
-        assert_eq!(c.log.dir, Some(PathBuf::from("out/flights")));
-        assert!(c.log.tlog.is_none() && c.log.csv.is_none());
-        let p = c.log.policy();
-        assert!(!p.idle && p.tail_us == 3_000_000);
-        assert_eq!((p.max_file_bytes, p.max_total_bytes), (64 << 20, 1 << 30));
-        let e = parse("mission = \"m.toml\"\n[log]\nmax_total_mb = 0").unwrap_err().to_string();
-        assert!(e.contains("log.max_total_mb"), "{e}");
-        let e = parse("mission = \"m.toml\"\n[log]\ntail = -1").unwrap_err().to_string();
-        assert!(e.contains("log.tail"), "{e}");
-    }
-
-    #[test]
-    fn a_bad_address_is_an_error_naming_the_key() {
-        let e = parse("mission = \"m.toml\"\n[sim]\naddress = \"localhost\"").unwrap_err().to_string();
-        assert!(e.contains("address"), "{e}");
-    }
-}
+#[path = "config_tests.rs"]
+mod tests;

@@ -1,0 +1,101 @@
+//! Tests of training plans ([`super`]).
+use super::*;
+
+fn spec(stages: &str) -> PlanSpec {
+    toml::from_str(&format!("name = \"t\"\nppo = \"ppo.toml\"\nseed = 1\n{stages}")).unwrap()
+}
+
+#[test]
+fn the_shipped_plan_covers_all_16_modes_with_fixed_neighbour_sources() {
+    let p = Plan::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/config/train_plan.toml"))).unwrap();
+    let mut trained = [false; 16];
+    for (i, u) in p.units.iter().enumerate() {
+        match u.init {
+            UnitInit::Scratch => {}
+            UnitInit::From { unit, mode } => {
+                assert!(unit < i, "a unit depends only on an earlier one");
+                assert_eq!(p.units[unit].mode, mode);
+                assert!(mode == u.mode || hamming(mode, u.mode) == 1, "{u:?}");
+            }
+        }
+        trained[u.mode - 1] = true;
+    }
+    assert!(trained.iter().all(|t| *t) && p.complete());
+}
+
+#[test]
+fn neighbour_sources_follow_the_plan_order_not_the_finish_order() {
+    let s = spec(
+        "[[stage]]\nname = \"a\"\nmodes = [1, 16]\ninit = \"scratch\"\nsteps = 10\n\
+         [[stage]]\nname = \"b\"\nmodes = \"rest\"\ninit = \"neighbour\"\nsteps = 10\nfrom = { \"8\" = 16 }\n",
+    );
+    let p = Plan::new(s, PpoConfig::default()).unwrap();
+    let src = |k: usize| {
+        let u = p.units.iter().find(|u| u.mode == k && u.stage == 1).unwrap();
+        match u.init {
+            UnitInit::From { mode, .. } => mode,
+            UnitInit::Scratch => 0,
+        }
+    };
+    // Mode 2 (0001) has neighbours 1 (0000) and 4, 6, 10: the lowest trained one is 1.
+    assert_eq!(src(2), 1);
+    assert_eq!(src(8), 16, "explicit `from`");
+    // Mode 4 (0011) waits for round 2: its lowest trained neighbour then is 2.
+    assert_eq!(src(4), 2);
+    assert_eq!(p.units.len(), 16);
+    assert_eq!(p.units.iter().filter(|u| u.stage == 1).count(), 14);
+}
+
+#[test]
+fn a_partial_plan_is_incomplete_and_a_plan_that_refines_nothing_is_refused() {
+    let s = spec("[[stage]]\nname = \"a\"\nmodes = [1]\ninit = \"scratch\"\nsteps = 10\n");
+    let p = Plan::new(s, PpoConfig::default()).unwrap();
+    assert!(!p.complete() && p.final_unit[0] == Some(0) && p.final_unit[1].is_none());
+    let s = spec("[[stage]]\nname = \"a\"\nmodes = [3]\ninit = \"self\"\nsteps = 10\n");
+    let e = Plan::new(s, PpoConfig::default()).unwrap_err();
+    assert!(e.contains("stage `a`") && e.contains("no earlier policy"), "{e}");
+    let s = spec(
+        "[[stage]]\nname = \"a\"\nmodes = \"all\"\ninit = \"scratch\"\nsteps = 10\n\
+         [[stage]]\nname = \"b\"\nmodes = [2]\ninit = \"neighbour\"\nsteps = 10\nfrom = { \"2\" = 16 }\n",
+    );
+    let e = Plan::new(s, PpoConfig::default()).unwrap_err();
+    assert!(e.contains("not a neighbour"), "{e}");
+}
+
+#[test]
+fn shards_partition_the_units() {
+    let s = spec("[[stage]]\nname = \"a\"\nmodes = \"all\"\ninit = \"scratch\"\nsteps = 10\n");
+    let p = Plan::new(s, PpoConfig::default()).unwrap();
+    let mut all: Vec<usize> = (0..3).flat_map(|i| p.shard(i, 3)).collect();
+    all.sort_unstable();
+    assert_eq!(all, (0..16).collect::<Vec<_>>());
+    assert_eq!(p.units[5].seed, 1 + 6);
+}
+
+#[test]
+fn a_blend_selected_stage_flies_beside_the_set_the_earlier_stages_left() {
+    let s = spec(
+        "[[stage]]\nname = \"a\"\nmodes = \"all\"\ninit = \"scratch\"\nsteps = 10\n\
+         [[stage]]\nname = \"b\"\nmodes = [16]\ninit = \"self\"\nsteps = 10\n\
+         [[stage]]\nname = \"c\"\nmodes = [1, 16]\ninit = \"self\"\nsteps = 10\n\
+         select_missions = [\"m.toml\"]\n",
+    );
+    let p = Plan::new(s, PpoConfig::default()).unwrap();
+    let c: Vec<&Unit> = p.units.iter().filter(|u| u.stage == 2).collect();
+    assert_eq!(c.len(), 2);
+    for u in &c {
+        let set = u.blend_set.expect("a set beside the candidate");
+        // Mode 16 from stage b (unit 16), every other mode from stage a; the units of stage c
+        // itself are never in it (mode 1 and 16 train at once, each beside the other's old one).
+        assert_eq!(set[15], 16, "{u:?}");
+        assert!((0..15).all(|k| set[k] == k), "{set:?}");
+        assert_eq!(u.select_missions, vec![PathBuf::from("m.toml")]);
+    }
+    assert!(p.units.iter().filter(|u| u.stage < 2).all(|u| u.blend_set.is_none()));
+    let s = spec(
+        "[[stage]]\nname = \"a\"\nmodes = [1]\ninit = \"scratch\"\nsteps = 10\n\
+         select_missions = [\"m.toml\"]\n",
+    );
+    let e = Plan::new(s, PpoConfig::default()).unwrap_err();
+    assert!(e.contains("stage `a`") && e.contains("every mode trained by an earlier stage"), "{e}");
+}
