@@ -35,3 +35,27 @@ pub use ccdrl_sitl as sitl;
 pub(crate) fn yes() -> bool {
     true
 }
+
+/// Appends `x` to a report list that a long-running service keeps bounded: once `v` holds
+/// `cap` entries, the older half goes first.
+pub(crate) fn keep_latest<T>(v: &mut Vec<T>, x: T, cap: usize) {
+    if v.len() >= cap {
+        v.drain(..cap / 2);
+    }
+    v.push(x);
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_kept_list_stays_bounded_and_keeps_the_latest_entries_in_order() {
+        let mut v = Vec::new();
+        for i in 0..2_500 {
+            super::keep_latest(&mut v, i, 1000);
+            assert!(v.len() <= 1000);
+        }
+        assert_eq!(v.last(), Some(&2_499));
+        assert!(v.windows(2).all(|w| w[1] == w[0] + 1), "contiguous, oldest first");
+        assert!(v.len() >= 500);
+    }
+}

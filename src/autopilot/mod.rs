@@ -177,10 +177,7 @@ impl Autopilot {
     fn say(&mut self, sev: MavSeverity, text: String) {
         // A long-running service keeps only the latest events (the report is for tests and the
         // shutdown summary; every STATUSTEXT is in the flight's .tlog).
-        if self.report.events.len() >= EVENTS_KEPT {
-            self.report.events.drain(..EVENTS_KEPT / 2);
-        }
-        self.report.events.push(text.clone());
+        crate::keep_latest(&mut self.report.events, text.clone(), EVENTS_KEPT);
         self.out.push(Out::Say(sev, text));
     }
 

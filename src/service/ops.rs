@@ -106,7 +106,8 @@ impl SysMeter {
     }
 }
 
-/// What the ops task did.
+/// What the ops task did (for tests and the shutdown summary; every ack and change is in the
+/// .tlog). A long-running service keeps only the latest [`REPORT_KEPT`] of each.
 #[derive(Debug, Clone, Default)]
 pub struct OpsReport {
     /// COMMAND_ACKs sent: (command id, result).
@@ -114,6 +115,9 @@ pub struct OpsReport {
     /// Parameter changes applied: (id, value).
     pub param_changes: Vec<(String, f32)>,
 }
+
+/// Entries of each [`OpsReport`] list kept.
+pub const REPORT_KEPT: usize = 1000;
 
 impl Ops {
     /// Runs until shutdown.
@@ -172,7 +176,7 @@ impl Ops {
         };
         let link = if to_vehicle { &self.vehicle } else { &self.gcs };
         link.send_payload(id, crc, &command_ack_payload(cmd, r)).await;
-        rep.acks.push((cmd, res));
+        crate::keep_latest(&mut rep.acks, (cmd, res), REPORT_KEPT);
     }
 
     pub(super) async fn on_frame(
@@ -241,7 +245,7 @@ impl Ops {
                     ParamReply::Changed(i) => {
                         let d = self.params.defs()[i];
                         let v = self.params.get(d.id);
-                        rep.param_changes.push((d.id.to_string(), v));
+                        crate::keep_latest(&mut rep.param_changes, (d.id.to_string(), v), REPORT_KEPT);
                         let _ = self.tunables.send(Tunables::from_table(&self.params));
                         if d.id == SYS_RATE {
                             *sys = tokio::time::interval(Duration::from_secs_f32(1.0 / v));
