@@ -11,7 +11,7 @@
 //! [`cases`], [`plant`], [`sensor`]), and the ignored test `trace_case` prints one flight step by
 //! step (`RQ_CASE=index`).
 use ccdrl_sitl::controller::Controller;
-use ccdrl_sitl::metrics::{tilt, FlightEnd, FlightReport};
+use ccdrl_sitl::metrics::{FlightEnd, FlightReport};
 use ccdrl_sitl::pid::{GeometricPid, PidGains};
 use ccdrl_sitl::recovery::{Recovery, RecoveryGains};
 use ccdrl_sitl::reward::RewardParams;
@@ -287,35 +287,4 @@ fn recovery_holds_a_point_and_lands_softly() {
     eprintln!("land: {:?} at {:.1} s, touchdown {:?} m/s", r.end, r.duration, r.touchdown_speed);
     assert_eq!(r.end, FlightEnd::Landed, "{r:?}");
     assert!(r.touchdown_speed.is_some_and(|v| v <= 0.5), "{r:?}");
-}
-
-/// Prints one case step by step (`RQ_CASE=index`, default 0).
-#[test]
-#[ignore]
-fn trace_case() {
-    let i: usize = std::env::var("RQ_CASE").ok().and_then(|s| s.parse().ok()).unwrap_or(0);
-    let init = cases()[i];
-    eprintln!("case {i}: {init:?}");
-    let mut rec = Recovery::new(VehicleParams::paper(), recovery_gains());
-    let r = fly_with(&mut rec, plant(), &init, 50, |st, rec| {
-        let s = &st.vehicle.state;
-        eprintln!(
-            "t {:.1} {:?} tilt {:6.1} w [{:6.2} {:6.2} {:6.2}] p [{:5.2} {:5.2} {:5.2}] \
-             v [{:5.2} {:5.2} {:5.2}] n {:?}",
-            st.t(),
-            rec.phase(),
-            tilt(&s.q).to_degrees(),
-            s.w.x,
-            s.w.y,
-            s.w.z,
-            s.p.x,
-            s.p.y,
-            s.p.z,
-            s.v.x,
-            s.v.y,
-            s.v.z,
-            st.vehicle.rotors.map(|n| n.round())
-        );
-    });
-    eprintln!("{r:?}");
 }

@@ -318,36 +318,3 @@ fn the_lag_estimate_finds_the_plant_time_constant() {
         assert_eq!(rec.motor_tau_estimate(), 0.0, "reset clears the estimate");
     }
 }
-
-/// Prints one hand-over step by step (`RQ_CASE=index`, `RQ_TAU=seconds`, default 0.08).
-#[test]
-#[ignore]
-fn trace_handover() {
-    let i: usize = std::env::var("RQ_CASE").ok().and_then(|s| s.parse().ok()).unwrap_or(0);
-    let tau: f64 = std::env::var("RQ_TAU").ok().and_then(|s| s.parse().ok()).unwrap_or(0.08);
-    let h = handovers()[i];
-    eprintln!("case {i}: {h:?}");
-    let mut rec = Recovery::new(VehicleParams::paper(), gains());
-    let r = fly(&mut rec, tau, HANDOVER_POINT, &h.init, Some(h.rotors), HANDOVER_STEPS, |st, rec| {
-        let s = &st.vehicle.state;
-        eprintln!(
-            "t {:.1} {:?} tau^ {:.3} tilt {:6.1} w [{:6.2} {:6.2} {:6.2}] p [{:5.2} {:5.2} {:5.2}] \
-             v [{:5.2} {:5.2} {:5.2}] n {:?}",
-            st.t(),
-            rec.phase(),
-            rec.motor_tau_estimate(),
-            tilt(&s.q).to_degrees(),
-            s.w.x,
-            s.w.y,
-            s.w.z,
-            s.p.x,
-            s.p.y,
-            s.p.z,
-            s.v.x,
-            s.v.y,
-            s.v.z,
-            st.vehicle.rotors.map(|n| n.round())
-        );
-    });
-    eprintln!("{r:?}");
-}
