@@ -8,11 +8,9 @@
 //! that shard's done marker in the shared `--out` (a Slurm or Kubernetes array on one file
 //! system). When every unit is done, the set is assembled in `<out>`: `modeKK.safetensors`,
 //! `curves/`, `summary.md` and `plan.json`.
-use crate::policy::blend::CcDrl;
 use crate::policy::file::PolicyFile;
-use crate::policy::single::Policy;
 use crate::ppo::plan::{done_marker, unit_dir, Plan, Unit, UnitInit};
-use crate::ppo::run::{curve_path, policy_path, train_mode, Init, ModeJob, ModeResult, Rescore};
+use crate::ppo::run::{curve_path, policy_path, train_mode, Init, ModeJob, ModeResult};
 use anyhow::{bail, Context};
 use ccdrl_sitl::VehicleParams;
 use std::path::{Path, PathBuf};
@@ -262,7 +260,7 @@ fn train_unit(r: &PlanRun<'_>, u: &Unit) -> anyhow::Result<UnitResult> {
         resume: true,
         source_revision: r.source_revision.clone(),
         keep_better: false,
-        rescore: rescore_of(r, u)?,
+        rescore: crate::ppo::blend_select::rescore_of(&r.out, r.plan, u, &r.params)?,
     };
     let res = train_mode(&job, &|_| {})?;
     let done = UnitResult::of(u, &res);
@@ -271,40 +269,6 @@ fn train_unit(r: &PlanRun<'_>, u: &Unit) -> anyhow::Result<UnitResult> {
     std::fs::write(&tmp, serde_json::to_string_pretty(&done)?).with_context(|| format!("writing {}", tmp.display()))?;
     std::fs::rename(&tmp, &marker).with_context(|| format!("writing {}", marker.display()))?;
     Ok(done)
-}
-
-/// A `select_missions` unit's score of a candidate: the mean reward of cc-DRL (the default
-/// blend, no compensation: the plan's world is nominal) over the missions, with the candidate in
-/// its mode's slot and the set of [`Unit::blend_set`] in the others. Each mission is flown on
-/// its own scheduled arm plan, in process.
-fn rescore_of(r: &PlanRun<'_>, u: &Unit) -> anyhow::Result<Option<Rescore>> {
-    let Some(set) = u.blend_set else { return Ok(None) };
-    let params = r.params;
-    let mut modes = Vec::with_capacity(16);
-    for (k, &ui) in set.iter().enumerate() {
-        let f = policy_path(&unit_dir(&r.out, &r.plan.units[ui]), k + 1);
-        modes.push(PolicyFile::load(&f).with_context(|| format!("the set beside mode {}", u.mode))?);
-    }
-    let mut flights = Vec::new();
-    for m in &u.select_missions {
-        let mission = crate::mission_setup::load_mission(m, &params)?;
-        let plan = crate::mission_setup::plan_arms(&mission, &params)?;
-        flights.push((mission, plan));
-    }
-    let k = u.mode;
-    let score = move |cand: &PolicyFile| {
-        let policies: Vec<Policy> =
-            (1..=16).map(|j| Policy::from_file(if j == k { cand } else { &modes[j - 1] })).collect();
-        let c = CcDrl::new(policies, &params, crate::catalog::DEFAULT_BLEND);
-        let total: f64 = flights
-            .iter()
-            .map(|(m, plan)| {
-                crate::flight::fly(m, &params, plan, Box::new(c.clone()), &Default::default()).report.reward
-            })
-            .sum();
-        total / flights.len().max(1) as f64
-    };
-    Ok(Some(Rescore(std::sync::Arc::new(score))))
 }
 
 /// Copies each mode's final policy and curve into `<out>` and writes `summary.md` and `plan.json`.

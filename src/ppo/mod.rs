@@ -5,6 +5,7 @@
 //! - [`gae`]: generalised advantage estimation with crash vs time-limit handling.
 //! - [`loss`]: the clipped-surrogate actor loss with entropy and the critic MSE, with gradients.
 //! - [`adam`]: the optimiser.
+//! - [`blend_select`]: ranking a stage's candidates by cc-DRL's reward on missions.
 //! - [`curve`]: the reward-curve CSV and PNG (Fig. 5).
 //! - [`eval`]: nominal reward, seeded random starts and flight metrics of a controller.
 //! - [`plan`]: training plans (stages, warm-start graph, seeds, shards) for `ccdrl train --plan`.
@@ -15,6 +16,7 @@
 //! - [`update`]: what an update reports, the lr schedule, seed derivation.
 //! - [`toy`]: a small synthetic environment for tests of the learner alone.
 pub mod adam;
+pub mod blend_select;
 pub mod config;
 pub mod curve;
 pub mod eval;

@@ -1,0 +1,45 @@
+//! Ranking a plan stage's candidates by the blended controller (`select_missions`,
+//! [`super::plan::StageSpec::select_missions`]): cc-DRL flies the stage's missions in process with
+//! the candidate in its mode's slot.
+use super::plan::{unit_dir, Plan, Unit};
+use super::run::{policy_path, Rescore};
+use crate::policy::blend::CcDrl;
+use crate::policy::file::PolicyFile;
+use crate::policy::single::Policy;
+use anyhow::Context;
+use ccdrl_sitl::VehicleParams;
+use std::path::Path;
+
+/// A `select_missions` unit's score of a candidate: the mean reward of cc-DRL (the default
+/// blend, no compensation: the plan's world is nominal) over the missions, with the candidate in
+/// its mode's slot and the set of [`Unit::blend_set`] in the others. Each mission is flown on
+/// its own scheduled arm plan, in process.
+pub fn rescore_of(out: &Path, plan: &Plan, u: &Unit, params: &VehicleParams) -> anyhow::Result<Option<Rescore>> {
+    let Some(set) = u.blend_set else { return Ok(None) };
+    let params = *params;
+    let mut modes = Vec::with_capacity(16);
+    for (k, &ui) in set.iter().enumerate() {
+        let f = policy_path(&unit_dir(out, &plan.units[ui]), k + 1);
+        modes.push(PolicyFile::load(&f).with_context(|| format!("the set beside mode {}", u.mode))?);
+    }
+    let mut flights = Vec::new();
+    for m in &u.select_missions {
+        let mission = crate::mission_setup::load_mission(m, &params)?;
+        let arms = crate::mission_setup::plan_arms(&mission, &params)?;
+        flights.push((mission, arms));
+    }
+    let k = u.mode;
+    let score = move |cand: &PolicyFile| {
+        let policies: Vec<Policy> =
+            (1..=16).map(|j| Policy::from_file(if j == k { cand } else { &modes[j - 1] })).collect();
+        let c = CcDrl::new(policies, &params, crate::catalog::DEFAULT_BLEND);
+        let total: f64 = flights
+            .iter()
+            .map(|(m, plan)| {
+                crate::flight::fly(m, &params, plan, Box::new(c.clone()), &Default::default()).report.reward
+            })
+            .sum();
+        total / flights.len().max(1) as f64
+    };
+    Ok(Some(Rescore(std::sync::Arc::new(score))))
+}
