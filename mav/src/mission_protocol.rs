@@ -251,19 +251,7 @@ impl Download {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn item(seq: u16) -> Item {
-        Item {
-            seq,
-            frame: 0,
-            command: 5002,
-            param: [4.0, 0.0, 0.0, 0.0],
-            x: 473977420 + seq as i32,
-            y: 85455940,
-            mission_type: 1,
-            ..Default::default()
-        }
-    }
+    use crate::mission_wire::test_item as item;
 
     #[test]
     fn an_upload_then_a_download_give_the_same_items() {

@@ -163,22 +163,26 @@ impl Proto {
 /// Ids of the mission-protocol messages.
 pub const IDS: [u32; 8] = [39, 40, 43, 44, 45, 47, 51, 73];
 
+/// A fence vertex (MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION of a 4-vertex polygon) for the
+/// protocol's tests, its latitude shifted by `seq`.
+#[cfg(test)]
+pub(crate) fn test_item(seq: u16) -> Item {
+    Item {
+        seq,
+        frame: 0,
+        command: 5002,
+        param: [4.0, 0.0, 0.0, 0.0],
+        x: 473977420 + seq as i32,
+        y: 85455940,
+        mission_type: 1,
+        ..Default::default()
+    }
+}
+
 #[cfg(test)]
 mod tests {
+    use super::test_item as item;
     use super::*;
-
-    fn item(seq: u16) -> Item {
-        Item {
-            seq,
-            frame: 0,
-            command: 5002,
-            param: [4.0, 0.0, 0.0, 0.0],
-            x: 473977420 + seq as i32,
-            y: 85455940,
-            mission_type: 1,
-            ..Default::default()
-        }
-    }
 
     fn roundtrip(p: Proto, target: (u8, u8)) {
         let (id, _, payload) = p.encode(target);
