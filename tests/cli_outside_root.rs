@@ -59,6 +59,22 @@ fn eval_runs_from_another_directory_with_absolute_policy_and_vehicle_paths() {
     let nominal = v["nominal_reward"].as_f64().unwrap();
     assert!(nominal > 180.0, "nominal reward {nominal}");
     assert_eq!(v["random_starts"]["episodes"], 2);
+    // The cells twice: bare on the training environment, and as the companion flies the policy
+    // (the in-process flight, inside the compensation). Where the compensation has nothing to
+    // do, the two are the same episode; it turns the lag and latency crashes into flights.
+    let (bare, served) =
+        (v["robustness_cells"].as_array().unwrap(), v["robustness_cells_compensated"].as_array().unwrap());
+    assert_eq!(bare.len(), served.len());
+    for (b, s) in bare.iter().zip(served) {
+        let cell = b["cell"].as_str().unwrap();
+        assert_eq!(b["cell"], s["cell"]);
+        if cell.starts_with("motor_tau") || cell.starts_with("latency") {
+            assert!(b["crashed"].as_bool().unwrap() && !s["crashed"].as_bool().unwrap(), "{b} {s}");
+            assert!(s["reward"].as_f64().unwrap() > 180.0, "{s}");
+        } else {
+            assert_eq!(b["reward"].as_f64().unwrap(), s["reward"].as_f64().unwrap(), "{cell}: {b} {s}");
+        }
+    }
     // A named profile of the same file.
     let out = ccdrl(
         &cwd,

@@ -1,8 +1,10 @@
 //! `ccdrl eval --policy FILE [--vehicle FILE] [--profile NAME]`: deterministic nominal reward,
 //! seeded random starts (crashes, mean/min reward) and the flight metrics of the nominal flight,
-//! with the PID baseline, on the vehicle profile the policy was trained for.
+//! with the PID baseline, on the vehicle profile the policy was trained for; and the robustness
+//! cells twice: the bare policy on the training environment (what a plan's selection scores),
+//! and as the companion flies it, inside the latency and motor-lag compensation.
 use crate::policy::single::Policy;
-use crate::ppo::eval::{fly, nominal_reward, random_starts, robust_cells};
+use crate::ppo::eval::{fly, nominal_reward, random_starts, robust_cells, robustness_cells};
 use crate::ppo::run::{EVAL_SEED, ROBUST_SEEDS};
 use crate::sitl::env::EnvConfig;
 use anyhow::Context;
@@ -47,6 +49,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     cfg.arms = pol.meta.arms;
     cfg.variant = pol.variant();
     let cells = robust_cells(&cfg, ROBUST_SEEDS, |o| pol.mean_action(o));
+    let served = served_cells(&pol, &params);
     let nominal = nominal_reward(&cfg, |o| pol.mean_action(o));
     let random = random_starts(&cfg, a.episodes, a.seed, |o| pol.mean_action(o));
     let flight = fly(&cfg, &mut pol);
@@ -65,6 +68,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             "pid_nominal_reward": pid,
             "obs_variant": pol.variant().name(),
             "robustness_cells": cells.iter().map(|(n, r, c)| serde_json::json!({"cell": n, "reward": r, "crashed": c})).collect::<Vec<_>>(),
+            "robustness_cells_compensated": served.iter().map(|(n, r, c)| serde_json::json!({"cell": n, "reward": r, "crashed": c})).collect::<Vec<_>>(),
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
@@ -90,8 +94,45 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         flight.crashed
     );
     println!("  robustness cells (figure-8 of this mode, nominal start; each perturbation alone):");
-    for (name, r, crashed) in &cells {
-        println!("    {name:<18} reward {r:8.3}{}", if *crashed { "  CRASH" } else { "" });
+    println!("    {:<18} {:>17} {:>26}", "", "bare policy", "with the compensation");
+    let mark = |c: bool| if c { " CRASH" } else { "      " };
+    for ((name, r, crashed), (_, rs, cs)) in cells.iter().zip(&served) {
+        println!("    {name:<18} reward {r:8.3}{}   reward {rs:8.3}{}", mark(*crashed), mark(*cs));
     }
+    let n = |v: &[(String, f64, bool)]| v.iter().filter(|c| c.2).count();
+    println!(
+        "    crashed: {} of {} bare (a plan's selection scores these), {} of {} as `ccdrl serve` flies it",
+        n(&cells),
+        cells.len(),
+        n(&served),
+        served.len()
+    );
     Ok(())
+}
+
+/// The robustness cells flown as the companion flies the policy: the in-process flight of this
+/// mode's figure-8 (arms fixed, 20 s) with the policy inside the latency and motor-lag
+/// compensation (`ccdrl_sitl::compensate`); (cell, reward, crashed or aborted) per cell.
+fn served_cells(pol: &Policy, params: &crate::sitl::VehicleParams) -> Vec<(String, f64, bool)> {
+    use crate::sitl::mission::{ArmPlan, Mission};
+    let arms = ArmPlan::Fixed { lengths: pol.meta.arms };
+    let mission = Mission {
+        name: format!("figure8 mode {}", pol.meta.mode),
+        description: String::new(),
+        duration: 20.0,
+        home: Default::default(),
+        reference: Default::default(),
+        channels: Vec::new(),
+        arms: arms.clone(),
+    };
+    robustness_cells(ROBUST_SEEDS)
+        .into_iter()
+        .map(|(name, scenario)| {
+            let c = crate::sitl::compensate::Compensated::new(pol.clone(), *params);
+            let opts = crate::flight::FlyOptions { scenario, ..Default::default() };
+            let r = crate::flight::fly(&mission, params, &arms, Box::new(c), &opts);
+            let aborted = r.companion.events.iter().any(|e| e.starts_with("abort") || e.contains("withheld"));
+            (name, r.report.reward, r.report.crashed || aborted)
+        })
+        .collect()
 }
