@@ -60,11 +60,12 @@ fn lock_memory() -> std::io::Result<()> {
     Err(std::io::Error::other("not supported on this platform"))
 }
 
-/// One malloc arena for the whole service (glibc). Every mission builds its controller (the 16
-/// policies, about 0.8 MB) on whichever tokio worker starts it; with an arena per thread, the
-/// second worker's arena grew by a copy of it when a later mission started there, a one-time
-/// step of about 1 MB in the soak's RSS (docs/reliability.md). The service allocates little
-/// per tick, so one shared arena costs nothing measurable. Must run before any thread starts.
+/// One malloc arena for the whole service (glibc). A mission start builds a controller (the 16
+/// policies, about 0.8 MB) on whichever tokio worker handles it, when its configuration or
+/// files changed; with an arena per thread, a second worker's arena grew by a copy of it, a
+/// one-time step of about 1 MB in the soak's RSS (docs/reliability.md). The service allocates
+/// little per tick, so one shared arena costs nothing measurable. Must run before any thread
+/// starts.
 fn one_malloc_arena() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     // SAFETY: mallopt only sets an allocator parameter; called before any other thread exists.
