@@ -131,7 +131,7 @@ fn served_cells(pol: &Policy, params: &crate::sitl::VehicleParams) -> Vec<(Strin
             let c = crate::sitl::compensate::Compensated::new(pol.clone(), *params);
             let opts = crate::flight::FlyOptions { scenario, ..Default::default() };
             let r = crate::flight::fly(&mission, params, &arms, Box::new(c), &opts);
-            let aborted = r.companion.events.iter().any(|e| e.starts_with("abort") || e.contains("withheld"));
+            let aborted = !crate::scenarios::lines::faults(&r.companion.events).is_empty();
             (name, r.report.reward, r.report.crashed || aborted)
         })
         .collect()

@@ -17,10 +17,11 @@ use std::path::Path;
 pub fn rescore_of(out: &Path, plan: &Plan, u: &Unit, params: &VehicleParams) -> anyhow::Result<Option<Rescore>> {
     let Some(set) = u.blend_set else { return Ok(None) };
     let params = *params;
-    let mut modes = Vec::with_capacity(16);
+    // The 15 policies beside the candidate, loaded once (its own slot is replaced per score).
+    let mut modes: Vec<Policy> = Vec::with_capacity(16);
     for (k, &ui) in set.iter().enumerate() {
         let f = policy_path(&unit_dir(out, &plan.units[ui]), k + 1);
-        modes.push(PolicyFile::load(&f).with_context(|| format!("the set beside mode {}", u.mode))?);
+        modes.push(Policy::load(&f).with_context(|| format!("the set beside mode {}", u.mode))?);
     }
     let mut flights = Vec::new();
     for m in &u.select_missions {
@@ -30,8 +31,8 @@ pub fn rescore_of(out: &Path, plan: &Plan, u: &Unit, params: &VehicleParams) -> 
     }
     let k = u.mode;
     let score = move |cand: &PolicyFile| {
-        let policies: Vec<Policy> =
-            (1..=16).map(|j| Policy::from_file(if j == k { cand } else { &modes[j - 1] })).collect();
+        let mut policies = modes.clone();
+        policies[k - 1] = Policy::from_file(cand);
         let c = CcDrl::new(policies, &params, crate::catalog::DEFAULT_BLEND);
         let total: f64 = flights
             .iter()

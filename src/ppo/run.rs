@@ -36,6 +36,24 @@ fn deterministic(ac: &ActorCritic<Real>, cfg: &PpoConfig) -> PolicyNet {
     PolicyNet::new(&ac.actor, ac.obs_norm(cfg.obs_norm, cfg.obs_clip))
 }
 
+/// Snapshots kept per ranking for the final pick.
+const TOP_K: usize = 3;
+
+/// Offers a snapshot to a list of the [`TOP_K`] best, kept best first by `order` (`Less`: the
+/// first key is better); the networks are copied only when they enter.
+fn offer<K>(
+    top: &mut Vec<(K, ActorCritic<Real>)>,
+    key: K,
+    ac: &ActorCritic<Real>,
+    order: impl Fn(&K, &K) -> std::cmp::Ordering,
+) {
+    if top.len() < TOP_K || top.iter().any(|(b, _)| order(&key, b).is_lt()) {
+        top.push((key, ac.clone()));
+        top.sort_by(|x, y| order(&x.0, &y.0));
+        top.truncate(TOP_K);
+    }
+}
+
 /// The networks as a policy file stores them (without observation normalisation, unit
 /// statistics).
 fn as_shipped(ac: &ActorCritic<Real>, cfg: &PpoConfig) -> ActorCritic<Real> {
@@ -136,7 +154,6 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
     let wall0 = curve.last().map(|p| p.wall_s).unwrap_or(0.0);
     let start_steps = tr.steps_done;
     // The TOP_K best snapshots by deterministic nominal reward.
-    const TOP_K: usize = 3;
     let mut best: Vec<(f64, ActorCritic<Real>)> = Vec::with_capacity(TOP_K + 1);
     // With robust selection, also the TOP_K best by (crashes in the robustness cells, nominal
     // reward), scored every ROBUST_EVERY-th evaluation (~25 ms each): the snapshots that survive
@@ -163,28 +180,15 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
             let net = deterministic(&tr.ac, cfg);
             let r = nominal_reward(&env_cfg, |o| net.mean_action(o));
             last_eval = Some(r);
-            if best.len() < TOP_K || best.iter().any(|(b, _)| r > *b) {
-                best.push((r, tr.ac.clone()));
-                best.sort_by(|x, y| y.0.total_cmp(&x.0));
-                best.truncate(TOP_K);
-            }
+            offer(&mut best, r, &tr.ac, |a, b| b.total_cmp(a));
             evals += 1;
             if cfg.selection == Selection::Robust && evals.is_multiple_of(ROBUST_EVERY) {
                 let key = (robust_score(&env_cfg, ROBUST_SEEDS, |o| net.mean_action(o)).crashes, r);
-                let worse = |a: &(usize, f64), b: &(usize, f64)| a.0 > b.0 || (a.0 == b.0 && a.1 < b.1);
-                if robust_best.len() < TOP_K || robust_best.iter().any(|(b, _)| worse(b, &key)) {
-                    robust_best.push((key, tr.ac.clone()));
-                    robust_best.sort_by(|x, y| x.0 .0.cmp(&y.0 .0).then(y.0 .1.total_cmp(&x.0 .1)));
-                    robust_best.truncate(TOP_K);
-                }
+                offer(&mut robust_best, key, &tr.ac, |a, b| a.0.cmp(&b.0).then(b.1.total_cmp(&a.1)));
             }
             if evals.is_multiple_of(ROBUST_EVERY) {
                 if let Some(x) = rescore(&tr.ac, r) {
-                    if rescored_best.len() < TOP_K || rescored_best.iter().any(|(b, _)| x > *b) {
-                        rescored_best.push((x, tr.ac.clone()));
-                        rescored_best.sort_by(|a, b| b.0.total_cmp(&a.0));
-                        rescored_best.truncate(TOP_K);
-                    }
+                    offer(&mut rescored_best, x, &tr.ac, |a, b| b.total_cmp(a));
                 }
             }
             curve.push(CurvePoint {
