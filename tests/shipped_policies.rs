@@ -1,7 +1,11 @@
-//! The 16 shipped mode policies (issue 3, "Quality"): each loads, holds its own mode of Table IV,
-//! scores at least 179 deterministic nominal reward on its mode and more than the
-//! geometry-aware PID there, and does not crash from 20 seeded random starts. The files also
-//! load with Python's `safetensors` package with the documented tensor names.
+//! The 16 shipped mode policies (issues 3 and 9): each loads, holds its own mode of Table IV,
+//! scores at least 182.0 deterministic nominal reward on its mode (issue 9's bar; issue 3 asked
+//! for 179) and more than the geometry-aware PID there, and does not crash from 20 seeded random
+//! starts. Blended, they fly paper_asym at 182.5 or more and beat single:1 on every mission. The
+//! files also load with Python's `safetensors` package with the documented tensor names.
+use ccdrl::catalog::{self, ControllerOpts};
+use ccdrl::flight::{fly as fly_mission, FlyOptions};
+use ccdrl::mission_setup::{load_mission, plan_arms};
 use ccdrl::policy::blend::mode_file;
 use ccdrl::policy::single::Policy;
 use ccdrl::ppo::eval::{fly, nominal_reward, random_starts};
@@ -33,11 +37,39 @@ fn every_shipped_policy_meets_the_quality_bar_on_its_mode() {
             "mode {k}: {nominal} vs recorded {}",
             pol.meta.eval_reward
         );
-        if nominal < 179.0 || rs.crashes > 0 || nominal <= pid {
+        if nominal < 182.0 || rs.crashes > 0 || nominal <= pid {
             failures.push(format!(
                 "mode {k}: nominal {nominal:.3} (PID {pid:.3}), {} crashes in {EVAL_STARTS}",
                 rs.crashes
             ));
+        }
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+/// Issue 9's nominal goal for the default set: cc-DRL on paper_asym at 182.5 or more, and above
+/// single:1 (the paper's one-policy baseline) on each of the four missions.
+#[test]
+fn the_shipped_set_blended_flies_paper_asym_at_182_5_and_beats_single_1_everywhere() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let p = VehicleParams::paper();
+    let opts = ControllerOpts { policies: dir(), ..ControllerOpts::default() };
+    let mut failures = Vec::new();
+    for m in ["paper_asym", "paper_sym", "interior_asym", "morph_sweep"] {
+        let mission = load_mission(&root.join(format!("config/missions/{m}.toml")), &p).unwrap();
+        let plan = plan_arms(&mission, &p).unwrap();
+        let reward = |name: &str| {
+            let c = catalog::build(name, &p, &opts).unwrap_or_else(|e| panic!("{name}: {e}"));
+            let r = fly_mission(&mission, &p, &plan, c, &FlyOptions::default()).report;
+            assert!(
+                !r.crashed && r.collisions == 0 && r.channel_passes == mission.channels.len() * 2,
+                "{m} {name}: {r:?}"
+            );
+            r.reward
+        };
+        let (ccdrl, single) = (reward("ccdrl"), reward("single:1"));
+        if ccdrl <= single || (m == "paper_asym" && ccdrl < 182.5) {
+            failures.push(format!("{m}: cc-DRL {ccdrl:.3}, single:1 {single:.3}"));
         }
     }
     assert!(failures.is_empty(), "{failures:#?}");
