@@ -19,6 +19,8 @@ use ccdrl_sitl::compensate::Compensated;
 use ccdrl_sitl::controller::Controller;
 use ccdrl_sitl::pid::{GeometricPid, PidGains};
 use ccdrl_sitl::recovery::{Recovery, RecoveryGains};
+use ccdrl_sitl::scenario::SensorSpec;
+use ccdrl_sitl::state_filter::{ProcessNoise, StateFilter};
 use ccdrl_sitl::VehicleParams;
 use std::path::{Path, PathBuf};
 use std::time::SystemTime;
@@ -41,11 +43,27 @@ pub struct ControllerOpts {
     /// controllers (`ccdrl_sitl::compensate`; the inner controller itself on the nominal plant).
     /// `recovery` has its own lag handling.
     pub compensation: bool,
+    /// The sensor noise the compensation's observer is told (`ccdrl_sitl::state_filter`; its
+    /// `latency` is not used, the compensation estimates that). All sigmas 0, the default: an
+    /// exact sensor, no observer.
+    pub sensor_noise: SensorSpec,
+}
+
+impl ControllerOpts {
+    /// These options with the observer told of `sensor`'s noise.
+    pub fn told(&self, sensor: &SensorSpec) -> Self {
+        ControllerOpts { sensor_noise: SensorSpec { latency: 0, ..*sensor }, ..self.clone() }
+    }
 }
 
 impl Default for ControllerOpts {
     fn default() -> Self {
-        Self { policies: PathBuf::from(DEFAULT_POLICIES), blend: DEFAULT_BLEND, compensation: true }
+        Self {
+            policies: PathBuf::from(DEFAULT_POLICIES),
+            blend: DEFAULT_BLEND,
+            compensation: true,
+            sensor_noise: SensorSpec::default(),
+        }
     }
 }
 
@@ -66,7 +84,8 @@ const KNOWN: &str = "pid, recovery, single:K (K = 1..16), ccdrl, maxnorm, simple
 pub fn build(spec: &str, params: &VehicleParams, opts: &ControllerOpts) -> Result<Box<dyn Controller>> {
     let c = build_law(spec, params, opts)?;
     if opts.compensation && spec != "recovery" {
-        return Ok(Box::new(Compensated::new(c, *params)));
+        let filter = StateFilter::new(&opts.sensor_noise, &ProcessNoise::default(), params.control_dt);
+        return Ok(Box::new(Compensated::new(c, *params).with_filter(filter)));
     }
     Ok(c)
 }

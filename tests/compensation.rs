@@ -6,16 +6,26 @@
 use ccdrl::catalog::{self, ControllerOpts};
 use ccdrl::flight::{fly, FlyOptions};
 use ccdrl::mission_setup::{load_mission, plan_arms};
-use ccdrl::sitl::scenario::Scenario;
+use ccdrl::sitl::scenario::{Scenario, SensorSpec};
 use ccdrl::sitl::VehicleParams;
 use std::path::Path;
 
 fn flight(sc: &Scenario, compensation: bool) -> (ccdrl::sitl::metrics::FlightReport, Vec<String>) {
+    flight_told(sc, compensation, &SensorSpec::default())
+}
+
+/// cc-DRL on paper_asym in `sc`, its observer told the sensor noise `told`.
+fn flight_told(
+    sc: &Scenario,
+    compensation: bool,
+    told: &SensorSpec,
+) -> (ccdrl::sitl::metrics::FlightReport, Vec<String>) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let p = VehicleParams::paper();
     let mission = load_mission(&root.join("config/missions/paper_asym.toml"), &p).unwrap();
     let plan = plan_arms(&mission, &p).unwrap();
-    let opts = ControllerOpts { policies: root.join("config/policies"), compensation, ..ControllerOpts::default() };
+    let opts =
+        ControllerOpts { policies: root.join("config/policies"), compensation, ..ControllerOpts::default() }.told(told);
     let c = catalog::build("ccdrl", &p, &opts).unwrap();
     let r = fly(&mission, &p, &plan, c, &FlyOptions { scenario: *sc, ..FlyOptions::default() });
     (r.report, r.companion.events)
@@ -61,4 +71,28 @@ fn ccdrl_flies_the_channel_through_motor_lag_and_latency_as_in_the_nominal_world
             "{name}: without the compensation the flight should fail: {raw:?}"
         );
     }
+}
+
+/// Told the sensor's noise (as an EKF is told its sensors'), the compensation's observer
+/// (`ccdrl_sitl::state_filter`) lifts cc-DRL on paper_asym under the robustness sweep's low noise
+/// (0.005 m, 0.025 m/s, 0.005 rad, 0.01 rad/s) to 180 or more on every seed, from below 180
+/// untold, without a wall contact; told of no noise it changes nothing.
+#[test]
+fn told_the_sensor_noise_the_observer_lifts_ccdrl_under_the_low_noise_above_180() {
+    let low = SensorSpec { sigma_p: 0.005, sigma_v: 0.025, sigma_att: 0.005, sigma_w: 0.01, latency: 0 };
+    let mut failures = Vec::new();
+    for seed in 1..=5 {
+        let sc = Scenario { sensor: low, seed, ..Scenario::default() };
+        let (told, _) = flight_told(&sc, true, &low);
+        let (untold, _) = flight(&sc, true);
+        if told.reward < 180.0 || untold.reward >= 180.0 || told.collisions > 0 || told.channel_passes != 4 {
+            failures.push(format!(
+                "seed {seed}: told {:.2} ({} coll.), untold {:.2}",
+                told.reward, told.collisions, untold.reward
+            ));
+        }
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+    let (told, _) = flight_told(&Scenario::default(), true, &SensorSpec::default());
+    assert_eq!(told.reward, flight(&Scenario::default(), true).0.reward);
 }

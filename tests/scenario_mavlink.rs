@@ -4,6 +4,7 @@
 mod common;
 use std::time::Duration;
 
+use ccdrl::catalog::ControllerOpts;
 use ccdrl::flight::FlyOptions;
 use ccdrl::mav::link::PeerMode;
 use ccdrl::mav::msgs::{MavCmd, MavResult};
@@ -23,10 +24,21 @@ async fn fly_mavlink(
     sc: &Scenario,
     controller: &str,
 ) -> ccdrl::mav::vehicle::SitlReport {
+    fly_mavlink_with(p, m, sc, controller, &ControllerOpts::default()).await
+}
+
+async fn fly_mavlink_with(
+    p: &VehicleParams,
+    m: &Mission,
+    sc: &Scenario,
+    controller: &str,
+    opts: &ControllerOpts,
+) -> ccdrl::mav::vehicle::SitlReport {
     let sitl = SitlTask::start(SitlConfig::new(m, p, sc)).await;
     let mut gcs = Gcs::bind().await;
     let mut plan = ServicePlan::new(*p, m.clone(), sitl.addr, PeerMode::Fixed(gcs.addr()));
     plan.flight.controller = controller.into();
+    plan.flight.controller_opts = opts.clone();
     let svc = ServiceTask::start(plan).await;
     gcs.peer = Some(svc.gcs_addr);
     until_vehicle_time(&mut gcs, 0.0, 5 * S).await.expect("vehicle telemetry forwarded");
@@ -68,6 +80,15 @@ async fn a_lockstep_flight_under_noise_latency_and_gusts_is_the_in_process_fligh
         let clean = fly_in_process(&p, &m, controller, &FlyOptions { quantise: true, ..Default::default() });
         assert_ne!(clean.report.reward, q.report.reward, "{controller}: the scenario changed the flight");
     }
+    // The companion told the sensor noise (`[controller] sensor_noise`): its observer runs on the
+    // quantised state from the wire as in process, bit for bit, and changes the flight.
+    let told = ControllerOpts::default().told(&sc.sensor);
+    let sim = fly_mavlink_with(&p, &m, &sc, "ccdrl", &told).await;
+    let c = ccdrl::catalog::build("ccdrl", &p, &told).unwrap();
+    let q = ccdrl::flight::fly(&m, &p, &m.arms, c, &FlyOptions { quantise: true, scenario: sc, ..Default::default() });
+    assert_eq!(sim.report, q.report, "told: same metrics");
+    let untold = fly_in_process(&p, &m, "ccdrl", &FlyOptions { quantise: true, scenario: sc, ..Default::default() });
+    assert_ne!(untold.report.reward, q.report.reward, "the observer changed the flight");
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -29,16 +29,22 @@
 //! ([`HoldResponse::command`]; thrust and torques are linear in the n_i^2), clamped to what a
 //! rotor can reach. What is left of the lag is each rotor's own decay e, a stable pole.
 //!
-//! With no latency and no lag estimated (the nominal world) the wrapper is the inner controller,
-//! tick for tick.
+//! **Sensor noise.** Told the sensor's noise ([`Compensated::with_filter`]), the wrapper first
+//! replaces the measured state by an observer's estimate ([`crate::state_filter`]): the believed
+//! vehicle's one-step prediction from the last estimate, with the command that moved it, corrected
+//! toward the measurement.
+//!
+//! With no latency and no lag estimated (the nominal world) and no noise told, the wrapper is the
+//! inner controller, tick for tick.
 use crate::controller::{Controller, Measurement};
 use crate::mass::{hub_inertia, mass_props};
 use crate::params::VehicleParams;
 use crate::recovery_rotors::{lead, HoldResponse, LagEstimator};
 use crate::scenario::MIN_MOTOR_TAU;
+use crate::state_filter::StateFilter;
 use crate::trajectory::RefPoint;
 use crate::vehicle::{Command, Vehicle};
-use nalgebra::Matrix3;
+use nalgebra::{Matrix3, Vector3};
 
 /// Largest latency considered, control steps (MODEL.md: d = 0, 1, 2).
 pub const MAX_LATENCY: usize = 2;
@@ -57,6 +63,11 @@ pub struct Compensated<C> {
     sent: Vec<[f64; 4]>,
     /// The estimates last reported by [`Controller::status`] (latency, tau).
     reported: (usize, f64),
+    /// The observer for a noisy sensor ([`Compensated::with_filter`]), and its last estimate.
+    filter: Option<StateFilter>,
+    prev: Option<Measurement>,
+    /// The observer's estimate of the unmodelled acceleration, world frame, m/s^2.
+    accel: Vector3<f64>,
 }
 
 /// The reference `tau` seconds ahead, to second order.
@@ -75,7 +86,36 @@ impl<C: Controller> Compensated<C> {
             sent: Vec::with_capacity(MAX_LATENCY + 1),
             reported: (0, 0.0),
             params,
+            filter: None,
+            prev: None,
+            accel: Vector3::zeros(),
         }
+    }
+
+    /// With the observer `f` ([`crate::state_filter`]) on the measurement: each tick's
+    /// measurement is corrected toward the believed vehicle's prediction from the last estimate
+    /// and the command that moved it. An identity filter (an exact sensor) is left out.
+    pub fn with_filter(mut self, f: StateFilter) -> Self {
+        self.filter = (!f.is_identity()).then_some(f);
+        self
+    }
+
+    /// The measurement `m` as the observer estimates it (`m` itself without one). With latency
+    /// `d`, the command that moved the vehicle since the last measurement is c_{k-1-d}.
+    fn estimate(&mut self, m: &Measurement, d: usize, tau: f64) -> Measurement {
+        let Some(f) = self.filter else { return *m };
+        let est = match (&self.prev, self.sent.get(d)) {
+            (Some(prev), Some(c)) => {
+                let params = VehicleParams { motor_tau: if tau >= MIN_MOTOR_TAU { tau } else { 0.0 }, ..self.params };
+                let mut v = Vehicle::new(params, prev.state, prev.arms);
+                v.rotors = prev.rotors;
+                v.step(&Command { rotors: *c, arm_setpoints: m.arms });
+                Measurement { state: f.correct(&m.state, &v.state, &mut self.accel), ..*m }
+            }
+            _ => *m,
+        };
+        self.prev = Some(est);
+        est
     }
 
     /// The latency estimated so far, control steps.
@@ -118,19 +158,21 @@ impl<C: Controller> Controller for Compensated<C> {
         self.fits.iter_mut().for_each(LagEstimator::reset);
         self.sent.clear();
         self.reported = (0, 0.0);
+        self.prev = None;
+        self.accel = Vector3::zeros();
     }
 
     fn update(&mut self, m: &Measurement, r: &RefPoint) -> [f64; 4] {
         self.fits.iter_mut().for_each(|f| f.observe(m));
         let d = self.latency_estimate();
-        let fit = &self.fits[d];
-        let tau = fit.tau();
-        let now = if d > 0 && self.sent.len() >= d { self.predict(m, d, tau) } else { *m };
+        let (tau, decay) = (self.fits[d].tau(), self.fits[d].decay());
+        let est = self.estimate(m, d, tau);
+        let now = if d > 0 && self.sent.len() >= d { self.predict(&est, d, tau) } else { est };
         let cmd = if tau > 0.0 {
             let p = &self.params;
             let props = mass_props(p, &self.j_hub, &now.arms);
             let n_a = self.inner.update(&lead(p, &props, &now, tau), &advance(r, tau));
-            let h = HoldResponse::new(fit.decay());
+            let h = HoldResponse::new(decay);
             std::array::from_fn(|i| h.command(now.rotors[i], n_a[i] * n_a[i], p.n_max))
         } else {
             self.inner.update(&now, r)
@@ -165,7 +207,6 @@ mod tests {
     use super::*;
     use crate::pid::{GeometricPid, PidGains};
     use crate::state::State;
-    use nalgebra::Vector3;
 
     fn meas(t: f64, rotors: [f64; 4]) -> Measurement {
         Measurement { t, state: State::at_rest(Vector3::zeros()), arms: [0.2; 4], rotors }

@@ -43,6 +43,7 @@ pub mod reward;
 pub mod scenario;
 pub mod sensor;
 pub mod state;
+pub mod state_filter;
 pub mod stepper;
 pub mod trajectory;
 pub mod vehicle;

@@ -41,7 +41,7 @@ enum Active {
     /// controller was built from (`None`: handed in by [`Autopilot::with_controller`]).
     Mission {
         pilot: Box<Pilot>,
-        key: Option<BuildKey>,
+        key: Option<Box<BuildKey>>,
         t0: f64,
         steps: usize,
         said: Option<String>,
@@ -86,7 +86,7 @@ pub struct Autopilot {
     /// The last mission's controller and what it was built from, flown again (after a reset)
     /// while nothing it depends on changed: a mission start loads no files and allocates no
     /// policies (the 16 modes are about 0.8 MB).
-    shelf: Option<(BuildKey, Box<dyn ccdrl_sitl::Controller>)>,
+    shelf: Option<(Box<BuildKey>, Box<dyn ccdrl_sitl::Controller>)>,
 }
 
 /// STATUSTEXTs kept in [`ControlReport::events`].
@@ -353,13 +353,13 @@ impl Autopilot {
             None => {
                 let key = BuildKey::of(&kind, &self.setup.params, &opts);
                 let c = match self.shelf.take() {
-                    Some((k, c)) if k == key => c,
+                    Some((k, c)) if *k == key => c,
                     _ => {
                         self.report.controller_builds += 1;
                         crate::catalog::build(&kind, &self.setup.params, &opts).map_err(|e| format!("{e:#}"))?
                     }
                 };
-                (c, Some(key))
+                (c, Some(Box::new(key)))
             }
         };
         let name = controller.name();

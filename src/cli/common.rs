@@ -63,6 +63,7 @@ impl ControllerArgs {
             policies: self.policies.clone(),
             blend: self.blend.unwrap_or(crate::catalog::DEFAULT_BLEND),
             compensation: !self.no_compensation,
+            ..Default::default()
         }
     }
 

@@ -180,17 +180,18 @@ pub fn run(a: Args) -> Result<()> {
     let mission = crate::mission_setup::load_mission(&a.mission, &params)?;
     let plan = crate::mission_setup::plan_arms(&mission, &params)?;
     let name = a.ctl.build(&params)?.name();
+    let scenario = match &a.scenario {
+        Some(p) => Scenario::load(p)?,
+        None => Scenario::default(),
+    };
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let flight = MavFlight {
         params,
         mission: mission.clone(),
         plan,
         controller: a.ctl.controller.clone(),
-        controller_opts: a.ctl.opts(),
-        scenario: match &a.scenario {
-            Some(p) => Scenario::load(p)?,
-            None => Scenario::default(),
-        },
+        controller_opts: a.ctl.opts().told(&scenario.sensor),
+        scenario,
         realtime: a.realtime,
         logs: Some((a.out.join("service.tlog"), a.out.join("service.csv"))),
         verbose: true,

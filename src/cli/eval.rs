@@ -94,14 +94,14 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         flight.crashed
     );
     println!("  robustness cells (figure-8 of this mode, nominal start; each perturbation alone):");
-    println!("    {:<18} {:>17} {:>26}", "", "bare policy", "with the compensation");
+    println!("    {:<18} {:>17} {:>26}", "", "bare policy", "compensated, told the noise");
     let mark = |c: bool| if c { " CRASH" } else { "      " };
     for ((name, r, crashed), (_, rs, cs)) in cells.iter().zip(&served) {
         println!("    {name:<18} reward {r:8.3}{}   reward {rs:8.3}{}", mark(*crashed), mark(*cs));
     }
     let n = |v: &[(String, f64, bool)]| v.iter().filter(|c| c.2).count();
     println!(
-        "    crashed: {} of {} bare (a plan's selection scores these), {} of {} as `ccdrl serve` flies it",
+        "    crashed: {} of {} bare (a plan's selection scores these), {} of {} as the companion flies it",
         n(&cells),
         cells.len(),
         n(&served),
@@ -115,6 +115,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
 /// compensation (`ccdrl_sitl::compensate`); (cell, reward, crashed or aborted) per cell.
 fn served_cells(pol: &Policy, params: &crate::sitl::VehicleParams) -> Vec<(String, f64, bool)> {
     use crate::sitl::mission::{ArmPlan, Mission};
+    use crate::sitl::state_filter::{ProcessNoise, StateFilter};
     let arms = ArmPlan::Fixed { lengths: pol.meta.arms };
     let mission = Mission {
         name: format!("figure8 mode {}", pol.meta.mode),
@@ -128,7 +129,9 @@ fn served_cells(pol: &Policy, params: &crate::sitl::VehicleParams) -> Vec<(Strin
     robustness_cells(ROBUST_SEEDS)
         .into_iter()
         .map(|(name, scenario)| {
-            let c = crate::sitl::compensate::Compensated::new(pol.clone(), *params);
+            // As the companion flies it: told the cell's sensor noise (catalog::build does the same).
+            let filter = StateFilter::new(&scenario.sensor, &ProcessNoise::default(), params.control_dt);
+            let c = crate::sitl::compensate::Compensated::new(pol.clone(), *params).with_filter(filter);
             let opts = crate::flight::FlyOptions { scenario, ..Default::default() };
             let r = crate::flight::fly(&mission, params, &arms, Box::new(c), &opts);
             let aborted = !crate::scenarios::lines::faults(&r.companion.events).is_empty();

@@ -102,7 +102,8 @@ pub fn fly_one(
     name: &str,
     opts: &FlyOptions,
 ) -> Result<Flown> {
-    let c = crate::catalog::build(name, params, &ctl.opts())?;
+    // The companion is told the sensor's noise, as an EKF is told its sensors' (not the plant's errors).
+    let c = crate::catalog::build(name, params, &ctl.opts().told(&opts.scenario.sensor))?;
     let name = c.name();
     let result = fly(mission, params, plan, c, opts);
     Ok(Flown { name, result })

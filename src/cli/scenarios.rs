@@ -87,6 +87,7 @@ fn run_sweep(a: RunArgs) -> Result<()> {
         policies: a.policies.clone(),
         blend: a.blend.unwrap_or(crate::catalog::DEFAULT_BLEND),
         compensation: !a.no_compensation,
+        ..Default::default()
     };
     let sweep = Sweep::load(&a.file, &params, &opts)?;
     let shard = shard::resolve(a.shard, |k| std::env::var(k).ok())?;

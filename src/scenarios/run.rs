@@ -39,7 +39,8 @@ impl Sweep {
     pub fn fly_line(&self, f: &Flight, info: &SweepInfo) -> Result<String> {
         let m = &self.missions[f.mission];
         let name = &self.controllers[f.controller];
-        let c = crate::catalog::build(name, &self.params, &self.controller_opts)?;
+        // The companion is told the cell's sensor noise (as an EKF is told its sensors'), not its plant errors.
+        let c = crate::catalog::build(name, &self.params, &self.controller_opts.told(&f.scenario.sensor))?;
         let opts = FlyOptions { quantise: false, scenario: f.scenario, tunables: self.tunables };
         let r = fly(&m.mission, &self.params, &m.plan, c, &opts);
         let line = LineOut {

@@ -218,6 +218,9 @@ pub struct ControllerConfig {
     /// Latency and motor-lag compensation, estimated online, around the controller
     /// (`ccdrl_sitl::compensate`; the controller itself on the nominal plant).
     pub compensation: bool,
+    /// The sensor noise (sigma_p, sigma_v, sigma_att, sigma_w) the compensation's observer is
+    /// told (`ccdrl_sitl::state_filter`); all 0, the default: an exact sensor, no observer.
+    pub sensor_noise: ccdrl_sitl::scenario::SensorSpec,
 }
 
 impl Default for ControllerConfig {
@@ -227,6 +230,7 @@ impl Default for ControllerConfig {
             policies: "policies".into(),
             blend: crate::catalog::DEFAULT_BLEND,
             compensation: true,
+            sensor_noise: Default::default(),
         }
     }
 }
@@ -238,6 +242,7 @@ impl ControllerConfig {
             policies: self.policies.clone(),
             blend: self.blend,
             compensation: self.compensation,
+            sensor_noise: self.sensor_noise,
         }
     }
 }
@@ -345,6 +350,17 @@ impl ServiceConfig {
         }
         pos("log.max_file_mb", self.log.max_file_mb, 1e6, "MB")?;
         pos("log.max_total_mb", self.log.max_total_mb, 1e7, "MB")?;
+        let n = &self.controller.sensor_noise;
+        for (key, v) in
+            [("sigma_p", n.sigma_p), ("sigma_v", n.sigma_v), ("sigma_att", n.sigma_att), ("sigma_w", n.sigma_w)]
+        {
+            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+                return Err(bad(&format!("controller.sensor_noise.{key}"), format!("must be in [0, 1], got {v}")));
+            }
+        }
+        if n.latency != 0 {
+            return Err(bad("controller.sensor_noise.latency", "is estimated online, not configured".into()));
+        }
         if self.controller.kind.trim().is_empty() {
             return Err(bad("controller.kind", "must name a controller (e.g. `pid`)".into()));
         }

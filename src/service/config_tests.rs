@@ -68,3 +68,15 @@ fn a_bad_address_is_an_error_naming_the_key() {
     let e = parse("mission = \"m.toml\"\n[sim]\naddress = \"localhost\"").unwrap_err().to_string();
     assert!(e.contains("address"), "{e}");
 }
+
+#[test]
+fn the_sensor_noise_reaches_the_observer_and_a_bad_one_is_refused() {
+    let c = parse("mission = \"m.toml\"\n[controller]\nsensor_noise = { sigma_p = 0.005, sigma_att = 0.005 }").unwrap();
+    let o = c.controller.opts();
+    assert_eq!((o.sensor_noise.sigma_p, o.sensor_noise.sigma_v, o.sensor_noise.sigma_att), (0.005, 0.0, 0.005));
+    assert_eq!(parse("mission = \"m.toml\"").unwrap().controller.opts().sensor_noise, Default::default());
+    let e = parse("mission = \"m.toml\"\n[controller]\nsensor_noise = { sigma_v = -1.0 }").unwrap_err().to_string();
+    assert!(e.contains("controller.sensor_noise.sigma_v"), "{e}");
+    let e = parse("mission = \"m.toml\"\n[controller]\nsensor_noise = { latency = 1 }").unwrap_err().to_string();
+    assert!(e.contains("controller.sensor_noise.latency"), "{e}");
+}
