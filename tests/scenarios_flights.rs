@@ -84,9 +84,9 @@ sensor = { sigma_p = 0.01, sigma_v = 0.05, sigma_att = 0.01, sigma_w = 0.02 }
     assert_ne!(a.report.reward, b.report.reward, "two seeds of a noisy cell gave the same flight");
     assert_ne!(a.report.reward, nominal.report.reward);
 
-    // The scenario in the line alone reproduces the flight.
+    // The scenario in the line alone reproduces the flight (the companion is told its sensor noise).
     let m = &sweep.missions[0];
-    let c = ccdrl::catalog::build("pid", &sweep.params, &ControllerOpts::default()).unwrap();
+    let c = ccdrl::catalog::build("pid", &sweep.params, &ControllerOpts::default().told(&a.scenario.sensor)).unwrap();
     let opts = FlyOptions { scenario: a.scenario, ..FlyOptions::default() };
     let r = fly(&m.mission, &sweep.params, &m.plan, c, &opts).report;
     assert_eq!(r.reward.to_bits(), a.report.reward.unwrap().to_bits());
