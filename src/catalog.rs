@@ -20,7 +20,6 @@ use ccdrl_sitl::controller::Controller;
 use ccdrl_sitl::pid::{GeometricPid, PidGains};
 use ccdrl_sitl::recovery::{Recovery, RecoveryGains};
 use ccdrl_sitl::scenario::SensorSpec;
-use ccdrl_sitl::state_filter::{ProcessNoise, StateFilter};
 use ccdrl_sitl::VehicleParams;
 use std::path::{Path, PathBuf};
 use std::time::SystemTime;
@@ -84,8 +83,7 @@ const KNOWN: &str = "pid, recovery, single:K (K = 1..16), ccdrl, maxnorm, simple
 pub fn build(spec: &str, params: &VehicleParams, opts: &ControllerOpts) -> Result<Box<dyn Controller>> {
     let c = build_law(spec, params, opts)?;
     if opts.compensation && spec != "recovery" {
-        let filter = StateFilter::new(&opts.sensor_noise, &ProcessNoise::default(), params.control_dt);
-        return Ok(Box::new(Compensated::new(c, *params).with_filter(filter)));
+        return Ok(Box::new(Compensated::new(c, *params).with_sensor_noise(&opts.sensor_noise)));
     }
     Ok(c)
 }

@@ -29,7 +29,7 @@
 //! ([`HoldResponse::command`]; thrust and torques are linear in the n_i^2), clamped to what a
 //! rotor can reach. What is left of the lag is each rotor's own decay e, a stable pole.
 //!
-//! **Sensor noise.** Told the sensor's noise ([`Compensated::with_filter`]), the wrapper first
+//! **Sensor noise.** Told the sensor's noise ([`Compensated::with_sensor_noise`]), the wrapper first
 //! replaces the measured state by an observer's estimate ([`crate::state_filter`]): the believed
 //! vehicle's one-step prediction from the last estimate, with the command that moved it, corrected
 //! toward the measurement.
@@ -40,8 +40,9 @@ use crate::controller::{Controller, Measurement};
 use crate::mass::{hub_inertia, mass_props};
 use crate::params::VehicleParams;
 use crate::recovery_rotors::{lead, HoldResponse, LagEstimator};
+use crate::scenario::SensorSpec;
 use crate::scenario::MIN_MOTOR_TAU;
-use crate::state_filter::StateFilter;
+use crate::state_filter::{ProcessNoise, StateFilter};
 use crate::trajectory::RefPoint;
 use crate::vehicle::{Command, Vehicle};
 use nalgebra::{Matrix3, Vector3};
@@ -63,7 +64,7 @@ pub struct Compensated<C> {
     sent: Vec<[f64; 4]>,
     /// The estimates last reported by [`Controller::status`] (latency, tau).
     reported: (usize, f64),
-    /// The observer for a noisy sensor ([`Compensated::with_filter`]), and its last estimate.
+    /// The observer for a noisy sensor ([`Compensated::with_sensor_noise`]), and its last estimate.
     filter: Option<StateFilter>,
     prev: Option<Measurement>,
     /// The observer's estimate of the unmodelled acceleration, world frame, m/s^2.
@@ -92,12 +93,32 @@ impl<C: Controller> Compensated<C> {
         }
     }
 
-    /// With the observer `f` ([`crate::state_filter`]) on the measurement: each tick's
-    /// measurement is corrected toward the believed vehicle's prediction from the last estimate
-    /// and the command that moved it. An identity filter (an exact sensor) is left out.
-    pub fn with_filter(mut self, f: StateFilter) -> Self {
+    /// Told the sensor's `noise` (its `latency` is not used: it is estimated): the observer
+    /// ([`crate::state_filter`], the default process noise) on the measurement, each tick's
+    /// measurement corrected toward the believed vehicle's prediction from the last estimate and
+    /// the command that moved it. An exact sensor gives no observer.
+    pub fn with_sensor_noise(mut self, noise: &SensorSpec) -> Self {
+        let f = StateFilter::new(noise, &ProcessNoise::default(), self.params.control_dt);
         self.filter = (!f.is_identity()).then_some(f);
         self
+    }
+
+    /// The believed vehicle (its profile with motor lag `tau`) from `from`, stepped by `cmds`
+    /// (oldest first) toward the arm setpoints `arms`.
+    fn on_model<'a>(
+        &self,
+        from: &Measurement,
+        cmds: impl Iterator<Item = &'a [f64; 4]>,
+        arms: [f64; 4],
+        tau: f64,
+    ) -> Vehicle {
+        let params = VehicleParams { motor_tau: if tau >= MIN_MOTOR_TAU { tau } else { 0.0 }, ..self.params };
+        let mut v = Vehicle::new(params, from.state, from.arms);
+        v.rotors = from.rotors;
+        for c in cmds {
+            v.step(&Command { rotors: *c, arm_setpoints: arms });
+        }
+        v
     }
 
     /// The measurement `m` as the observer estimates it (`m` itself without one). With latency
@@ -106,11 +127,8 @@ impl<C: Controller> Compensated<C> {
         let Some(f) = self.filter else { return *m };
         let est = match (&self.prev, self.sent.get(d)) {
             (Some(prev), Some(c)) => {
-                let params = VehicleParams { motor_tau: if tau >= MIN_MOTOR_TAU { tau } else { 0.0 }, ..self.params };
-                let mut v = Vehicle::new(params, prev.state, prev.arms);
-                v.rotors = prev.rotors;
-                v.step(&Command { rotors: *c, arm_setpoints: m.arms });
-                Measurement { state: f.correct(&m.state, &v.state, &mut self.accel), ..*m }
+                let predicted = self.on_model(prev, std::iter::once(c), m.arms, tau).state;
+                Measurement { state: f.correct(&m.state, &predicted, &mut self.accel), ..*m }
             }
             _ => *m,
         };
@@ -137,13 +155,7 @@ impl<C: Controller> Compensated<C> {
     /// The measurement `m` (taken `d` steps ago) advanced by the `d` commands sent since, on the
     /// believed vehicle with motor lag `tau`.
     fn predict(&self, m: &Measurement, d: usize, tau: f64) -> Measurement {
-        let params = VehicleParams { motor_tau: if tau >= MIN_MOTOR_TAU { tau } else { 0.0 }, ..self.params };
-        let mut v = Vehicle::new(params, m.state, m.arms);
-        v.arms = m.arms;
-        v.rotors = m.rotors;
-        for c in self.sent[..d].iter().rev() {
-            v.step(&Command { rotors: *c, arm_setpoints: m.arms });
-        }
+        let v = self.on_model(m, self.sent[..d].iter().rev(), m.arms, tau);
         Measurement { t: m.t, state: v.state, arms: v.arms, rotors: v.rotors }
     }
 }

@@ -115,7 +115,6 @@ pub fn run(a: Args) -> anyhow::Result<()> {
 /// compensation (`ccdrl_sitl::compensate`); (cell, reward, crashed or aborted) per cell.
 fn served_cells(pol: &Policy, params: &crate::sitl::VehicleParams) -> Vec<(String, f64, bool)> {
     use crate::sitl::mission::{ArmPlan, Mission};
-    use crate::sitl::state_filter::{ProcessNoise, StateFilter};
     let arms = ArmPlan::Fixed { lengths: pol.meta.arms };
     let mission = Mission {
         name: format!("figure8 mode {}", pol.meta.mode),
@@ -130,8 +129,7 @@ fn served_cells(pol: &Policy, params: &crate::sitl::VehicleParams) -> Vec<(Strin
         .into_iter()
         .map(|(name, scenario)| {
             // As the companion flies it: told the cell's sensor noise (catalog::build does the same).
-            let filter = StateFilter::new(&scenario.sensor, &ProcessNoise::default(), params.control_dt);
-            let c = crate::sitl::compensate::Compensated::new(pol.clone(), *params).with_filter(filter);
+            let c = crate::sitl::compensate::Compensated::new(pol.clone(), *params).with_sensor_noise(&scenario.sensor);
             let opts = crate::flight::FlyOptions { scenario, ..Default::default() };
             let r = crate::flight::fly(&mission, params, &arms, Box::new(c), &opts);
             let aborted = !crate::scenarios::lines::faults(&r.companion.events).is_empty();
