@@ -93,6 +93,10 @@ fn told_the_sensor_noise_the_observer_lifts_ccdrl_under_the_low_noise_above_180(
         }
     }
     assert!(failures.is_empty(), "{failures:#?}");
+    // Told of no noise the observer is not built: the compensated flight is the bare policy's
+    // flight, an independent path (no `Compensated` at all), metric for metric. (Before, this
+    // compared `flight_told(.., default)` with `flight(..)`, which is that same call.)
     let (told, _) = flight_told(&Scenario::default(), true, &SensorSpec::default());
-    assert_eq!(told.reward, flight(&Scenario::default(), true).0.reward);
+    let (bare, _) = flight_told(&Scenario::default(), false, &SensorSpec::default());
+    assert_eq!(format!("{told:?}"), format!("{bare:?}"));
 }

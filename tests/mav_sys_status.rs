@@ -90,7 +90,9 @@ async fn sys_status_measures_the_drop_rate_and_the_load() {
     let (load, _, _) = next_sys_status(&mut gcs).await;
     spin.await.unwrap();
     eprintln!("busy: load {load} permille");
-    assert!((400..=1000).contains(&load), "load {load} permille with one of two workers spinning");
+    // One of two workers spinning is about 500 permille (measured here: see the eprintln); 1000,
+    // which the old bar allowed, would mean the idle worker counted as busy.
+    assert!((400..=750).contains(&load), "load {load} permille with one of two workers spinning");
     let (load_after, _, _) = {
         next_sys_status(&mut gcs).await;
         next_sys_status(&mut gcs).await

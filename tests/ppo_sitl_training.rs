@@ -1,6 +1,7 @@
 //! A short PPO run on the real training environment (mode 1, MODEL.md, the shipped
 //! `config/ppo.toml` with a 700k-step schedule) turns the untrained policy, which crashes within
-//! a few steps, into one that flies the whole nominal figure-8 (200 steps) without a crash, and
+//! a few steps, into one that survives the whole nominal episode (200 steps, 20 s) without a crash
+//! or a landing (it does not yet track the figure-8: see the RMSE note below), and
 //! writes a loadable policy file (the best evaluation of the run), its curve and a checkpoint.
 //! About half a minute on 2 cores.
 //!
@@ -61,7 +62,19 @@ fn a_short_training_run_on_the_sitl_env_turns_a_crashing_policy_into_one_that_fl
     let flight = fly(&env_cfg, &mut pol);
     eprintln!("trained flight: {flight:?}");
     assert!(!flight.crashed && flight.steps == 200, "the trained policy does not fly the whole episode: {flight:?}");
-    assert!(r.nominal > 0.0 && flight.rmse < 2.5, "trained {:.2}, rmse {:.2} m", r.nominal, flight.rmse);
+    // What 700k steps buy is survival, not tracking: the trained flight's RMSE (1.59 m, seed 3)
+    // is above that of a vehicle holding the start point for the whole episode (1.27 m, computed
+    // here from the reference). So no tracking claim is made; `tests/shipped_policies.rs` holds
+    // the shipped policies' tracking. The positive reward is the survival term outweighing the
+    // tracking cost.
+    let hold_rmse = {
+        let p0 = env_cfg.reference.sample(0.0).p;
+        let n = env_cfg.max_steps;
+        let sq: f64 = (1..=n).map(|k| (env_cfg.reference.sample(k as f64 * 0.1).p - p0).norm_squared()).sum();
+        (sq / n as f64).sqrt()
+    };
+    eprintln!("trained rmse {:.3} m; holding the start point {:.3} m", flight.rmse, hold_rmse);
+    assert!(r.nominal > 0.0, "trained {:.2}", r.nominal);
     // It is the best evaluation of the run's curve (the run keeps the best policy).
     let curve = ccdrl::ppo::curve::read_csv(&curve_path(&out, 1));
     let best = curve.iter().map(|c| c.eval_nominal).fold(f64::NEG_INFINITY, f64::max);

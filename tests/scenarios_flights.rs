@@ -133,6 +133,16 @@ max_rate = 5.0
     let text = std::fs::read_to_string(out.join("flights.jsonl")).unwrap();
     let first: serde_json::Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
     assert_eq!(first["sweep"]["kind"], "monte_carlo");
-    assert!(first["report"]["time_to_level"].is_f64() || first["report"]["time_to_level"].is_null());
+    // Every line carries time_to_level: a number where the flight levelled, null where it never
+    // did; the recovery controller levels in every one of its cases here (README), so its lines
+    // all carry a number (a missing key fails here, where `is_null` alone passed it).
+    for line in text.lines() {
+        let v: serde_json::Value = serde_json::from_str(line).unwrap();
+        let ttl = v["report"].get("time_to_level").unwrap_or_else(|| panic!("no time_to_level: {line}"));
+        assert!(ttl.is_f64() || ttl.is_null(), "{line}");
+        if v["controller"] == "recovery" {
+            assert!(ttl.is_f64(), "recovery did not level: {line}");
+        }
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }

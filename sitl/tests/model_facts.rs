@@ -26,9 +26,22 @@ fn hold_still_rotor_speeds_match_model_md() {
 fn inertia_and_com_match_model_md() {
     let p = VehicleParams::paper();
     let jh = hub_inertia(&p);
-    let at_min = mass_props(&p, &jh, &[0.15; 4]);
-    for (i, want) in [0.0375, 0.0375, 0.0749].iter().enumerate() {
-        assert!((at_min.inertia[(i, i)] - want).abs() < 1e-12);
+    // At l_min the total is diag(inertia_min) by construction of J_hub (MODEL.md), so that is not
+    // checked. Between the corners the law is the parallel-axis theorem for four tips on 45 deg
+    // arms: J_xx = J_yy = I_x + 2 m_tip (l^2 - l_min^2), J_zz = I_z + 4 m_tip (l^2 - l_min^2),
+    // closed form here, independent of `mass_props`' matrices (seen to fail with the tip term of
+    // `mass_props` scaled by 1.01).
+    for l in [0.17, 0.20, 0.23, 0.25] {
+        let j = mass_props(&p, &jh, &[l; 4]).inertia;
+        let d = l * l - p.l_min * p.l_min;
+        let want = [
+            p.inertia_min[0] + 2.0 * p.m_tip * d,
+            p.inertia_min[1] + 2.0 * p.m_tip * d,
+            p.inertia_min[2] + 4.0 * p.m_tip * d,
+        ];
+        for (i, w) in want.iter().enumerate() {
+            assert!((j[(i, i)] - w).abs() < 1e-12, "l {l}: J{i}{i} = {}, law {w}", j[(i, i)]);
+        }
     }
     let at_max = mass_props(&p, &jh, &[0.25; 4]);
     for (i, want) in [0.0495, 0.0495, 0.0989].iter().enumerate() {

@@ -202,7 +202,8 @@ fn figures(name: &str, ctrl: &mut dyn Controller) -> Figures {
 fn recovery_levels_from_any_attitude() {
     let mut rec = Recovery::new(VehicleParams::paper(), recovery_gains());
     let f = figures("recovery", &mut rec);
-    assert!(f.recovered * 100 >= 99 * CASES, "only {} of {CASES} recovered", f.recovered);
+    // README "Recovery from any attitude" claims 1,000 of 1,000; the bar is the claim.
+    assert_eq!(f.recovered, CASES, "only {} of {CASES} recovered", f.recovered);
 }
 
 /// The small-angle PID on the same cases, for comparison: it must do worse (that is the point of

@@ -238,21 +238,27 @@ fn handover_figures(tau: f64) -> usize {
     held
 }
 
+/// The README ("Recovery from any attitude") claims 200, 199 and 196 of 200 hand-overs held under
+/// 30, 60 and 80 ms of motor lag: those counts are the bars. With `RQ_TAUS` set, other lags are
+/// flown and each must hold at least 95 % (the assertion is never skipped).
 #[test]
 fn recovery_holds_the_handover_under_motor_lag() {
-    let taus: Vec<f64> = match std::env::var("RQ_TAUS") {
-        Ok(s) => s.split(',').map(|x| x.trim().parse().expect("RQ_TAUS: seconds, comma-separated")).collect(),
-        Err(_) => vec![0.03, 0.06, 0.08],
+    let runs: Vec<(f64, usize)> = match std::env::var("RQ_TAUS") {
+        Ok(s) => s
+            .split(',')
+            .map(|x| x.trim().parse().expect("RQ_TAUS: seconds, comma-separated"))
+            .map(|tau| (tau, HANDOVER_CASES * 95 / 100))
+            .collect(),
+        Err(_) => vec![(0.03, 200), (0.06, 199), (0.08, 196)],
     };
-    let custom = std::env::var("RQ_TAUS").is_ok();
     let mut failed = Vec::new();
-    for tau in taus {
+    for (tau, bar) in runs {
         let held = handover_figures(tau);
-        if held * 100 < 95 * HANDOVER_CASES {
-            failed.push((tau, held));
+        if held < bar {
+            failed.push(format!("motor_tau {tau}: held {held} of {HANDOVER_CASES}, the bar is {bar}"));
         }
     }
-    assert!(custom || failed.is_empty(), "held fewer than 95 % of {HANDOVER_CASES}: {failed:?}");
+    assert!(failed.is_empty(), "{failed:#?}");
 }
 
 /// The acceptance cases of `recovery_any_attitude.rs` (Shoemake, seed 7, rates +-5 rad/s).
@@ -292,7 +298,8 @@ fn recovery_levels_from_any_attitude_with_20ms_motor_lag() {
         reports.iter().filter(|r| r.touchdown_speed.is_some()).count(),
         reports.iter().filter(|r| r.end.is_crash()).count(),
     );
-    assert!(recovered * 100 >= 95 * ACCEPTANCE_CASES, "only {recovered} of {ACCEPTANCE_CASES} recovered");
+    // README: 989 of 1,000 under 20 ms of lag; the claim is the bar.
+    assert!(recovered >= 989, "only {recovered} of {ACCEPTANCE_CASES} recovered (README claims 989)");
 }
 
 /// The controller's lag estimate (from what it commanded and the rotor speeds it then measured)
