@@ -5,3 +5,5 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ -x scripts/install-test-deps.sh ]; then scripts/install-test-deps.sh; fi
 cargo test --workspace --release --locked "$@"
+# The README's and docs/results.md's generated tables still match what the code produces.
+scripts/readme.sh --check
