@@ -66,12 +66,21 @@ fn serve_locks_its_memory_when_it_may_and_says_so_and_runs_on_when_it_may_not() 
     let bin = env!("CARGO_BIN_EXE_ccdrl");
     let root = is_root();
 
-    if root {
-        let mut c = Command::new(bin);
-        c.args(["serve", "--config"]).arg(&cfg);
-        let lines = stderr_until(c, "vehicle link");
-        assert!(lines.iter().any(|l| l == "ccdrl serve: memory locked (mlockall)"), "{lines:?}");
-    }
+    // The locked branch needs root or an unlimited RLIMIT_MEMLOCK; without either this test
+    // cannot do what it promises, and it fails saying so (it used to skip the branch silently).
+    let limit = Command::new("sh")
+        .args(["-c", "ulimit -l"])
+        .output()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string());
+    let may_lock = root || limit.as_deref().is_ok_and(|l| l == "unlimited");
+    assert!(
+        may_lock,
+        "cannot test `memory locked`: not root and RLIMIT_MEMLOCK is {limit:?}; run as root or under `ulimit -l unlimited`"
+    );
+    let mut c = Command::new(bin);
+    c.args(["serve", "--config"]).arg(&cfg);
+    let lines = stderr_until(c, "vehicle link");
+    assert!(lines.iter().any(|l| l == "ccdrl serve: memory locked (mlockall)"), "{lines:?}");
 
     // A user under a 64 kB RLIMIT_MEMLOCK: refused, said, and the service goes on to bind.
     let script = "ulimit -l 64 && exec \"$0\" serve --config \"$1\"";
