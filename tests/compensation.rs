@@ -48,22 +48,21 @@ fn ccdrl_flies_the_channel_through_motor_lag_and_latency_as_in_the_nominal_world
     let (nominal, _) = flight(&Scenario::default(), true);
     let (bare, _) = flight(&Scenario::default(), false);
     assert_eq!(nominal.reward, bare.reward, "on the nominal plant the compensation is the controller itself");
+    // The claims (docs/results.md, the compensation table: paper_asym): the lag cells lose
+    // nothing against the nominal flight (182.54 against 182.51), one step of latency 0.78.
     let said = ["delay 0 steps, motor lag 60 ms", "delay 0 steps, motor lag 80 ms", "delay 1 step, motor lag 0 ms"];
-    for ((name, sc), said) in
+    let max_loss = [0.0, 0.0, 0.8];
+    for (((name, sc), said), max_loss) in
         [("motor_tau 60 ms", lag(0.06)), ("motor_tau 80 ms", lag(0.08)), ("latency 1 step", latency(1))]
             .into_iter()
             .zip(said)
+            .zip(max_loss)
     {
         let (r, events) = flight(&sc, true);
         // The operator is told what was found (a STATUSTEXT over MAVLink).
         assert!(events.iter().any(|e| e == &format!("compensating: {said}")), "{name}: {events:?}");
         assert!(!r.crashed && r.collisions == 0 && r.channel_passes == 4, "{name}: {r:?}");
-        assert!(
-            r.reward >= 180.0 && nominal.reward - r.reward < 1.5,
-            "{name}: {} against {}",
-            r.reward,
-            nominal.reward
-        );
+        assert!(nominal.reward - r.reward <= max_loss, "{name}: {} against {}", r.reward, nominal.reward);
         assert!(!events.iter().any(|e| e.contains("abort")), "{name}: {events:?}");
         let (raw, raw_events) = flight(&sc, false);
         assert!(
