@@ -108,7 +108,13 @@ def main():
     if len(before) == 0 or any(v.command != M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION for v in before):
         fail(f"the fence is not exclusion polygons: {before}")
     result = upload(conn, with_width(before, a.width))
-    time.sleep(0.3)  # the companion reads the accepted fence back from the vehicle
+    if result == M.MAV_MISSION_ACCEPTED:
+        # The companion reads the accepted fence back from the vehicle and says what it made of
+        # it; wait for that instead of sleeping (a fixed sleep raced the read-back).
+        said = recv(conn, lambda m: m.get_type() == "STATUSTEXT" and m.get_srcComponent() == 191
+                    and m.text.startswith("fence"), 10)
+        if said is None:
+            fail("the companion did not say what it made of the accepted fence")
     after = download(conn)
     conn.mav.command_long_send(1, 1, M.MAV_CMD_MISSION_START, 0, 0, 0, 0, 0, 0, 0, 0)
     ack = recv(conn, lambda m: m.get_type() == "COMMAND_ACK" and m.command == M.MAV_CMD_MISSION_START, 5)
