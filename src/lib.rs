@@ -16,6 +16,7 @@
 pub mod autopilot;
 pub mod catalog;
 pub mod cli;
+pub mod controller_cache;
 pub mod flight;
 pub mod flightlog;
 pub mod mission_setup;
@@ -23,7 +24,6 @@ pub mod plot;
 pub mod policy;
 pub mod ppo;
 pub mod scenarios;
-pub mod scheduler;
 pub mod service;
 pub mod stats;
 pub mod tlog;

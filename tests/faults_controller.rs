@@ -11,9 +11,9 @@ mod common;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
+use ccdrl::autopilot::Tunables;
 use ccdrl::autopilot::{controls_in_range, Autopilot, ControlSetup, FlightMode, Out};
 use ccdrl::flight::{fly, FlyOptions};
-use ccdrl::service::tunables::Tunables;
 use ccdrl::sitl::controller::{Controller, Measurement};
 use ccdrl::sitl::mission::Mission;
 use ccdrl::sitl::scenario::Scenario;
@@ -139,15 +139,7 @@ fn pure_autopilot(inner: &str, how: Failure) {
     let m = mission(&p);
     let what = format!("{inner} {how:?}");
     let (ctrl, calls) = failing(&p, inner, how);
-    let setup = ControlSetup {
-        params: p,
-        mission: m.clone(),
-        plan: m.arms.clone(),
-        controller: "unused".into(),
-        controller_opts: Default::default(),
-        lockstep: false,
-        autostart: false,
-    };
+    let setup = ControlSetup { params: p, mission: m.clone(), plan: m.arms.clone(), lockstep: false, autostart: false };
     let tun = Tunables::defaults();
     let mut ap = Autopilot::new(setup).with_controller(Box::new(ctrl));
     let mut st = Stepper::for_mission(&m, &p, &Scenario::default());
@@ -167,6 +159,7 @@ fn pure_autopilot(inner: &str, how: Failure) {
         for o in outs {
             match o {
                 Out::Say(_, text) => said.push(text),
+                Out::Note(_) => {}
                 Out::Actuate { cmd, controls, armed, .. } => {
                     assert!(controls_in_range(&controls), "{what} tick {k}: sends {controls:?}");
                     assert_command_ok(&cmd.rotors, &p, &format!("{what} tick {k}"));

@@ -30,7 +30,7 @@ struct Flown {
 async fn edit_and_fly(p: &VehicleParams, m: &Mission, width: f64) -> Flown {
     require("pymavlink");
     let mut cfg = common::sitl_config(p, m);
-    cfg.fence_check = Some(ccdrl::autopilot::fence::vehicle_check(m, p));
+    cfg.fence_check = Some(ccdrl::mission_setup::vehicle_fence_check(m, p));
     let sitl = common::SitlTask::start(cfg).await;
     let mut plan = ServicePlan::new(*p, m.clone(), sitl.addr, PeerMode::Learn);
     plan.flight.plan = ccdrl::mission_setup::plan_arms(m, p).unwrap();

@@ -76,7 +76,7 @@ async fn mavproxy_gets_the_parameters_lists_and_loads_a_fence_and_starts_the_mis
 
     let port = free_port();
     let mut cfg = common::sitl_config(&p, &m);
-    cfg.fence_check = Some(ccdrl::autopilot::fence::vehicle_check(&m, &p));
+    cfg.fence_check = Some(ccdrl::mission_setup::vehicle_fence_check(&m, &p));
     let sitl = common::SitlTask::start(cfg).await;
     let mut plan = ServicePlan::new(p, m.clone(), sitl.addr, PeerMode::Fixed(([127, 0, 0, 1], port).into()));
     plan.flight.plan = ccdrl::mission_setup::plan_arms(&m, &p).unwrap();

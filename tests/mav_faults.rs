@@ -188,7 +188,7 @@ async fn nav_land_descends_until_touchdown_wherever_the_vehicle_is(controller: &
     let mut gcs = Gcs::bind().await;
     let mut plan = ServicePlan::new(p, m.clone(), sitl.addr, PeerMode::Fixed(gcs.addr()));
     plan.flight.lockstep = false;
-    plan.flight.controller = controller.into();
+    plan.controller.kind = controller.into();
     let svc = ServiceTask::start(plan).await;
     gcs.peer = Some(svc.gcs_addr);
     start_mission(&mut gcs).await;

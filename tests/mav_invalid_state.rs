@@ -70,7 +70,7 @@ async fn nan_or_degenerate_state_stops_the_commands_with_a_statustext_and_valid_
     let sock = UdpSocket::bind("127.0.0.1:0").await.unwrap();
     let mut gcs = Gcs::bind().await;
     let mut plan = ServicePlan::new(p, m.clone(), sock.local_addr().unwrap(), PeerMode::Fixed(gcs.addr()));
-    plan.flight.controller = controller.into();
+    plan.controller.kind = controller.into();
     let svc = ServiceTask::start(plan).await;
     gcs.peer = Some(svc.gcs_addr);
     let mut veh = FakeVehicle { sock, to: svc.vehicle_addr, seq: 0 };

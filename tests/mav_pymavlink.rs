@@ -77,7 +77,7 @@ async fn a_pymavlink_ground_station_flies_the_mission_and_reads_the_tlog_back() 
     assert_eq!(summary["ok"], true);
     assert_eq!(summary["heartbeats"], serde_json::json!(["1/1", "1/191"]));
     assert_eq!(summary["mission_start"], "ACCEPTED");
-    assert_eq!(summary["param_count"].as_u64(), Some(ccdrl::service::tunables::SERVICE_PARAMS.len() as u64));
+    assert_eq!(summary["param_count"].as_u64(), Some(ccdrl::autopilot::limits::PARAMS.len() as u64));
     let texts = summary["statustexts"].as_array().unwrap();
     assert!(texts.iter().any(|t| t.as_str().unwrap().contains("mission complete")));
     // The client's view agrees with the service's and the SITL's.

@@ -37,8 +37,8 @@ async fn fly_mavlink_with(
     let sitl = SitlTask::start(SitlConfig::new(m, p, sc)).await;
     let mut gcs = Gcs::bind().await;
     let mut plan = ServicePlan::new(*p, m.clone(), sitl.addr, PeerMode::Fixed(gcs.addr()));
-    plan.flight.controller = controller.into();
-    plan.flight.controller_opts = opts.clone();
+    plan.controller.kind = controller.into();
+    plan.controller.opts = opts.clone();
     let svc = ServiceTask::start(plan).await;
     gcs.peer = Some(svc.gcs_addr);
     until_vehicle_time(&mut gcs, 0.0, 5 * S).await.expect("vehicle telemetry forwarded");
@@ -118,7 +118,7 @@ async fn over_mavlink_the_companion_finds_a_60_ms_motor_lag_says_so_and_flies_th
     let sitl = SitlTask::start(SitlConfig::new(&m, &p, &sc)).await;
     let mut gcs = Gcs::bind().await;
     let mut plan = ServicePlan::new(p, m.clone(), sitl.addr, PeerMode::Fixed(gcs.addr()));
-    plan.flight.controller = "ccdrl".into();
+    plan.controller.kind = "ccdrl".into();
     let svc = ServiceTask::start(plan).await;
     gcs.peer = Some(svc.gcs_addr);
     until_vehicle_time(&mut gcs, 0.0, 5 * S).await.expect("vehicle telemetry forwarded");

@@ -168,7 +168,8 @@ fn a_bad_sweep_file_fails_naming_the_file_and_the_key() {
         ("[[cell]]\nname = \"m\"\nlatency = 1\n", "key `cell[0].latency`", "unknown key"),
         ("seedz = 4\n", "line 4", "unknown field `seedz`"),
         ("[monte_carlo]\ncases = 3\nmax_rat = 3\n", "line 6", "unknown field `max_rat`"),
-        ("[failsafe]\nmax_tilt = 200.0\n", "key `failsafe.max_tilt`", "(0, 180]"),
+        ("[failsafe]\nmax_tilt_deg = 200.0\n", "key `failsafe.max_tilt_deg`", "[5, 180]"),
+        ("[failsafe]\nmax_tilt = 30.0\n", "key `failsafe.max_tilt`", "unknown key"),
     ];
     let file = dir.join("bad.toml");
     for (body, key, why) in cases {

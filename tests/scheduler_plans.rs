@@ -1,7 +1,7 @@
 //! The arm scheduler plans feasible missions that pass their own footprint check at every
 //! channel entry and exit, and rejects impossible missions before flight with an error naming
 //! the channel and the reason (slot too narrow even retracted, too little time to retract).
-use ccdrl::scheduler::{plan, ScheduleError};
+use ccdrl::autopilot::scheduler::{plan, ScheduleError};
 use ccdrl::sitl::mission::{ArmPlan, Mission, ScheduleSpec};
 use ccdrl::sitl::trajectory::Reference;
 use ccdrl::sitl::world::Channel;

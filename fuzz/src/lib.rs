@@ -84,15 +84,13 @@ pub fn state_assembler(data: &[u8]) {
         params: fx.params,
         mission: fx.mission.clone(),
         plan: fx.mission.arms.clone(),
-        controller: "pid".into(),
-        controller_opts: ccdrl::catalog::ControllerOpts::default(),
         lockstep: true,
         autostart: true,
     };
-    let mut ap = ccdrl::autopilot::Autopilot::new(setup);
-    let tun = ccdrl::service::tunables::Tunables::from_table(&ccdrl_mav::param_protocol::ParamTable::new(
-        ccdrl::service::tunables::SERVICE_PARAMS,
-    ));
+    let pid = ccdrl::catalog::build("pid", &fx.params, &ccdrl::catalog::ControllerOpts::default())
+        .expect("the PID always builds");
+    let mut ap = ccdrl::autopilot::Autopilot::new(setup).with_controller(pid);
+    let tun = ccdrl::autopilot::Tunables::defaults();
     let mut now = 0.0;
     let mut states = 0;
     codec::decode_datagram(data, None, |f| {
@@ -121,8 +119,8 @@ pub fn state_assembler(data: &[u8]) {
 /// PARAM_* and COMMAND_LONG frames through the companion's parameter table and command
 /// decision, as the ops task handles them.
 pub fn params_commands(data: &[u8]) {
-    use ccdrl::service::tunables;
-    let mut table = ccdrl_mav::param_protocol::ParamTable::new(tunables::SERVICE_PARAMS);
+    use ccdrl::autopilot::limits::Param;
+    let mut table = ccdrl_mav::param_protocol::ParamTable::<Param>::new();
     codec::decode_datagram(data, None, |f| {
         let Ok(msg) = &f.msg else { return };
         let _ = table.handle(msg, (1, 191));
@@ -136,11 +134,11 @@ pub fn params_commands(data: &[u8]) {
         }
     });
     // Whatever was set, every value stays in its range and the tunables can be built.
-    for d in table.defs() {
-        let v = table.get(d.id);
+    for p in Param::ALL {
+        let (v, d) = (table.get(p), ccdrl_sitl::param_def::ParamId::def(p));
         assert!(v.is_finite() && v >= d.min && v <= d.max, "{} = {v}", d.id);
     }
-    let _ = tunables::Tunables::from_table(&table);
+    let _ = ccdrl::autopilot::Tunables::from_values(|p| table.get(p));
     for i in 0..table.len() {
         let _ = table.value_msg(i);
     }

@@ -26,6 +26,18 @@ pub fn heartbeat(vehicle: bool, armed: bool, status: MavState, custom_mode: u32)
     })
 }
 
+/// The MAVLink severity of a pure core's [`ccdrl_sitl::node::Severity`] (the vehicle node's
+/// and the companion autopilot's STATUSTEXTs).
+pub fn mav_severity(s: ccdrl_sitl::node::Severity) -> MavSeverity {
+    use ccdrl_sitl::node::Severity;
+    match s {
+        Severity::Info => MavSeverity::MAV_SEVERITY_INFO,
+        Severity::Notice => MavSeverity::MAV_SEVERITY_NOTICE,
+        Severity::Warning => MavSeverity::MAV_SEVERITY_WARNING,
+        Severity::Critical => MavSeverity::MAV_SEVERITY_CRITICAL,
+    }
+}
+
 /// STATUSTEXT (text cut to the 50 characters the message holds).
 pub fn statustext(severity: MavSeverity, text: &str) -> MavMessage {
     let mut end = text.len().min(50);

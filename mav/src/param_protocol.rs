@@ -4,24 +4,8 @@
 //! parameters are C-cast (MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST).
 use mavlink::dialects::common::{MavMessage, MavParamType, PARAM_VALUE_DATA};
 
-/// One parameter, declared once with its unit, default and range (PX4's `*_params.yaml`).
-#[derive(Clone, Copy, Debug)]
-pub struct ParamDef {
-    /// MAVLink id (at most 16 characters).
-    pub id: &'static str,
-    /// Default value.
-    pub default: f32,
-    /// Smallest accepted value.
-    pub min: f32,
-    /// Largest accepted value.
-    pub max: f32,
-    /// Only whole numbers are accepted.
-    pub integer: bool,
-    /// Unit, for the docs.
-    pub unit: &'static str,
-    /// What it does.
-    pub doc: &'static str,
-}
+pub use ccdrl_sitl::param_def::{ParamDef, ParamId};
+use std::marker::PhantomData;
 
 /// Why a PARAM_SET was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -66,56 +50,70 @@ pub enum ParamReply {
     Changed(usize),
 }
 
-/// A parameter table: definitions plus current values.
+/// A parameter table: the declarations of the typed ids `P` plus their current values.
 #[derive(Clone, Debug)]
-pub struct ParamTable {
-    defs: &'static [ParamDef],
+pub struct ParamTable<P: ParamId> {
     values: Vec<f32>,
+    ids: PhantomData<P>,
 }
 
-impl ParamTable {
+impl<P: ParamId> Default for ParamTable<P> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<P: ParamId> ParamTable<P> {
     /// A table at its defaults.
-    pub fn new(defs: &'static [ParamDef]) -> Self {
-        ParamTable { defs, values: defs.iter().map(|d| d.default).collect() }
+    pub fn new() -> Self {
+        ParamTable { values: P::defs().iter().map(|d| d.default).collect(), ids: PhantomData }
     }
 
     /// The definitions.
     pub fn defs(&self) -> &'static [ParamDef] {
-        self.defs
+        P::defs()
     }
 
     /// Number of parameters.
     pub fn len(&self) -> usize {
-        self.defs.len()
+        self.values.len()
     }
 
     /// True for an empty table.
     pub fn is_empty(&self) -> bool {
-        self.defs.is_empty()
+        self.values.is_empty()
     }
 
-    /// Index of `id`.
+    /// Index of the parameter whose MAVLink id is `id`.
     pub fn index(&self, id: &str) -> Option<usize> {
-        self.defs.iter().position(|d| d.id == id)
+        P::defs().iter().position(|d| d.id == id)
     }
 
-    /// Current value of `id`.
+    /// Current value of `p`.
+    pub fn get(&self, p: P) -> f32 {
+        self.values[p.index()]
+    }
+
+    /// Sets `p` after checking the value is in range.
     ///
-    /// # Panics
-    /// If `id` is not in the table (ids are compile-time constants of the caller).
-    pub fn get(&self, id: &str) -> f32 {
-        self.values[self.index(id).unwrap_or_else(|| panic!("no parameter {id}"))]
+    /// # Errors
+    /// [`ParamError::OutOfRange`].
+    pub fn set(&mut self, p: P, value: f32) -> Result<usize, ParamError> {
+        self.set_at(p.index(), value)
     }
 
-    /// Sets `id` after checking it exists and is in range.
+    /// Sets the parameter whose MAVLink id is `id` (a PARAM_SET).
     ///
     /// # Errors
     /// [`ParamError::Unknown`] or [`ParamError::OutOfRange`].
-    pub fn set(&mut self, id: &str, value: f32) -> Result<usize, ParamError> {
+    pub fn set_named(&mut self, id: &str, value: f32) -> Result<usize, ParamError> {
         let i = self.index(id).ok_or_else(|| ParamError::Unknown(id.to_string()))?;
-        let d = &self.defs[i];
-        let bad = !value.is_finite() || value < d.min || value > d.max || (d.integer && value.fract() != 0.0);
-        if bad {
+        self.set_at(i, value)
+    }
+
+    fn set_at(&mut self, i: usize, value: f32) -> Result<usize, ParamError> {
+        let d = &P::defs()[i];
+        if !d.accepts(value as f64) {
             return Err(ParamError::OutOfRange {
                 id: d.id,
                 value,
@@ -132,10 +130,10 @@ impl ParamTable {
     pub fn value_msg(&self, i: usize) -> MavMessage {
         MavMessage::PARAM_VALUE(PARAM_VALUE_DATA {
             param_value: self.values[i],
-            param_count: self.defs.len() as u16,
+            param_count: self.values.len() as u16,
             param_index: i as u16,
-            param_id: self.defs[i].id.into(),
-            param_type: if self.defs[i].integer {
+            param_id: P::defs()[i].id.into(),
+            param_type: if P::defs()[i].integer {
                 MavParamType::MAV_PARAM_TYPE_INT32
             } else {
                 MavParamType::MAV_PARAM_TYPE_REAL32
@@ -158,7 +156,7 @@ impl ParamTable {
             }
             MavMessage::PARAM_SET(m) if for_us(m.target_system, m.target_component) => {
                 let id = id_str(&m.param_id[..]);
-                match self.set(id, m.param_value) {
+                match self.set_named(id, m.param_value) {
                     Ok(i) => ParamReply::Changed(i),
                     Err(error) => ParamReply::Refused { index: self.index(id), error },
                 }
@@ -179,9 +177,24 @@ mod tests {
     use super::*;
     use mavlink::dialects::common::{PARAM_REQUEST_READ_DATA, PARAM_SET_DATA};
 
+    #[derive(Clone, Copy, Debug)]
+    enum P {
+        FsTmo,
+        CtrlKind,
+    }
+
+    impl ParamId for P {
+        fn defs() -> &'static [ParamDef] {
+            DEFS
+        }
+        fn index(self) -> usize {
+            self as usize
+        }
+    }
+
     static DEFS: &[ParamDef] = &[
-        ParamDef { id: "FS_TMO", default: 0.3, min: 0.05, max: 5.0, integer: false, unit: "s", doc: "" },
-        ParamDef { id: "CTRL_KIND", default: 0.0, min: 0.0, max: 1.0, integer: true, unit: "", doc: "" },
+        ParamDef { id: "FS_TMO", default: 0.3, min: 0.05, max: 5.0, integer: false, unit: "s", doc: "", key: None },
+        ParamDef { id: "CTRL_KIND", default: 0.0, min: 0.0, max: 1.0, integer: true, unit: "", doc: "", key: None },
     ];
 
     fn set(id: &str, v: f32) -> MavMessage {
@@ -196,29 +209,29 @@ mod tests {
 
     #[test]
     fn an_in_range_set_changes_the_value() {
-        let mut t = ParamTable::new(DEFS);
+        let mut t = ParamTable::<P>::new();
         assert_eq!(t.handle(&set("FS_TMO", 1.0), (1, 191)), ParamReply::Changed(0));
-        assert_eq!(t.get("FS_TMO"), 1.0);
+        assert_eq!(t.get(P::FsTmo), 1.0);
     }
 
     #[test]
     fn out_of_range_nan_and_fractional_integer_sets_are_refused_and_leave_the_value() {
-        let mut t = ParamTable::new(DEFS);
+        let mut t = ParamTable::<P>::new();
         for (id, v) in [("FS_TMO", 9.0), ("FS_TMO", f32::NAN), ("CTRL_KIND", 0.5)] {
             assert!(matches!(t.handle(&set(id, v), (1, 191)), ParamReply::Refused { index: Some(_), .. }));
         }
-        assert_eq!((t.get("FS_TMO"), t.get("CTRL_KIND")), (0.3, 0.0));
+        assert_eq!((t.get(P::FsTmo), t.get(P::CtrlKind)), (0.3, 0.0));
     }
 
     #[test]
     fn messages_for_another_component_are_ignored() {
-        let mut t = ParamTable::new(DEFS);
+        let mut t = ParamTable::<P>::new();
         assert_eq!(t.handle(&set("FS_TMO", 1.0), (1, 1)), ParamReply::None);
     }
 
     #[test]
     fn a_read_by_name_or_index_finds_the_parameter() {
-        let mut t = ParamTable::new(DEFS);
+        let mut t = ParamTable::<P>::new();
         let by_name = MavMessage::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA {
             param_index: -1,
             target_system: 1,

@@ -18,7 +18,7 @@ use std::time::Duration;
 
 use ccdrl_sitl::metrics::FlightReport;
 use ccdrl_sitl::mission::Mission;
-use ccdrl_sitl::node::{NodeConfig, NodeOut, Phase, Sample, Severity, VehicleNode};
+use ccdrl_sitl::node::{NodeConfig, NodeOut, Phase, Sample, VehicleNode};
 use ccdrl_sitl::scenario::Scenario;
 use ccdrl_sitl::sensor::Sensor;
 use ccdrl_sitl::stepper::Stepper;
@@ -29,7 +29,7 @@ use tokio::time::Instant;
 
 use crate::link::{Link, PeerMode, RxFrame, StatsSnapshot, MAX_DATAGRAM};
 use crate::messages::{self, statustext, FLIGHT_OVER};
-use crate::param_protocol::{ParamDef, ParamReply, ParamTable};
+use crate::param_protocol::{ParamDef, ParamId, ParamReply, ParamTable};
 use crate::telemetry;
 pub use crate::vehicle_gcs::FenceCheck;
 use crate::vehicle_gcs::{Act, GcsSide};
@@ -39,7 +39,27 @@ pub const VEHICLE_ID: (u8, u8) = (1, 1);
 /// The companion's component id.
 pub const COMPANION_COMP: u8 = 191;
 
-/// The SITL's parameters (read over the parameter protocol).
+/// The SITL's parameters, indexing [`SITL_PARAMS`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SitlParam {
+    /// SIM_LOCKSTEP.
+    Lockstep,
+    /// SIM_FS_TMO.
+    FsTimeout,
+    /// SIM_FS_DESC.
+    FsDescent,
+}
+
+impl ParamId for SitlParam {
+    fn defs() -> &'static [ParamDef] {
+        SITL_PARAMS
+    }
+    fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// The SITL's parameters (read over the parameter protocol), in [`SitlParam`] order.
 pub static SITL_PARAMS: &[ParamDef] = &[
     ParamDef {
         id: "SIM_LOCKSTEP",
@@ -49,6 +69,7 @@ pub static SITL_PARAMS: &[ParamDef] = &[
         integer: true,
         unit: "",
         doc: "1 = lockstep, 0 = real time (set at start)",
+        key: None,
     },
     ParamDef {
         id: "SIM_FS_TMO",
@@ -58,6 +79,7 @@ pub static SITL_PARAMS: &[ParamDef] = &[
         integer: false,
         unit: "s",
         doc: "real-time failsafe after this long without commands",
+        key: None,
     },
     ParamDef {
         id: "SIM_FS_DESC",
@@ -67,6 +89,7 @@ pub static SITL_PARAMS: &[ParamDef] = &[
         integer: false,
         unit: "m/s",
         doc: "failsafe descent rate (at most the 0.5 m/s landing limit)",
+        key: None,
     },
 ];
 
@@ -138,7 +161,7 @@ struct Shell {
     link: Arc<Link>,
     node: VehicleNode,
     gcs: GcsSide,
-    params: ParamTable,
+    params: ParamTable<SitlParam>,
     epoch: Instant,
     last_pub: Instant,
 }
@@ -147,10 +170,10 @@ struct Shell {
 pub async fn run_sitl(cfg: SitlConfig, sock: UdpSocket, shutdown: impl Future<Output = ()>) -> SitlReport {
     let mode = cfg.companion.map_or(PeerMode::Learn, PeerMode::Fixed);
     let link = Link::new("sitl", sock, mode, VEHICLE_ID, None, None);
-    let mut params = ParamTable::new(SITL_PARAMS);
-    let _ = params.set("SIM_LOCKSTEP", if cfg.node.lockstep { 1.0 } else { 0.0 });
-    let _ = params.set("SIM_FS_TMO", cfg.node.failsafe_timeout as f32);
-    let _ = params.set("SIM_FS_DESC", cfg.node.failsafe_descent as f32);
+    let mut params = ParamTable::<SitlParam>::new();
+    let _ = params.set(SitlParam::Lockstep, if cfg.node.lockstep { 1.0 } else { 0.0 });
+    let _ = params.set(SitlParam::FsTimeout, cfg.node.failsafe_timeout as f32);
+    let _ = params.set(SitlParam::FsDescent, cfg.node.failsafe_descent as f32);
     let mut sensor = cfg.sensor.clone();
     if !cfg.node.lockstep {
         let dt = cfg.stepper.vehicle.params.control_dt;
@@ -166,15 +189,6 @@ pub async fn run_sitl(cfg: SitlConfig, sock: UdpSocket, shutdown: impl Future<Ou
     let stats = s.link.stats.snapshot();
     let (trajectory, events) = s.node.into_records();
     SitlReport { report, trajectory, final_state, stats, rejected_commands, failsafes, steps, events }
-}
-
-fn severity(s: Severity) -> MavSeverity {
-    match s {
-        Severity::Info => MavSeverity::MAV_SEVERITY_INFO,
-        Severity::Notice => MavSeverity::MAV_SEVERITY_NOTICE,
-        Severity::Warning => MavSeverity::MAV_SEVERITY_WARNING,
-        Severity::Critical => MavSeverity::MAV_SEVERITY_CRITICAL,
-    }
 }
 
 impl Shell {
@@ -235,7 +249,7 @@ impl Shell {
             match o {
                 NodeOut::Say(sev, text) => {
                     tracing::debug!(target: "sitl", "{text}");
-                    self.link.send(&statustext(severity(sev), &text)).await;
+                    self.link.send(&statustext(crate::messages::mav_severity(sev), &text)).await;
                 }
                 NodeOut::Publish => self.publish().await,
                 NodeOut::Heartbeat => self.heartbeat().await,
@@ -325,8 +339,8 @@ impl Shell {
                     }
                     ParamReply::One(i) | ParamReply::Changed(i) => {
                         let c = self.node.config_mut();
-                        c.failsafe_timeout = self.params.get("SIM_FS_TMO") as f64;
-                        c.failsafe_descent = self.params.get("SIM_FS_DESC") as f64;
+                        c.failsafe_timeout = self.params.get(SitlParam::FsTimeout) as f64;
+                        c.failsafe_descent = self.params.get(SitlParam::FsDescent) as f64;
                         self.link.send(&self.params.value_msg(i)).await;
                     }
                     ParamReply::Refused { index, error } => {

@@ -2,6 +2,7 @@
 //! vehicle. Pure and synchronous; nothing here touches sockets or the wall clock.
 //!
 //! - [`params`]: vehicle parameters and `config/vehicle.toml` profiles (MODEL.md, Table I)
+//! - [`param_def`]: a tunable parameter's one declaration and typed parameter ids
 //! - [`frames`]: ENU/FLU, ZYX Euler, NED/FRD conversions (MAVROS conventions)
 //! - [`state`], [`mass`], [`dynamics`], [`vehicle`]: rigid body, arm-dependent mass model, RK4
 //! - [`mixer`]: control allocation from the current geometry
@@ -34,6 +35,7 @@ pub mod mission;
 pub mod mixer;
 pub mod node;
 pub mod observation;
+pub mod param_def;
 pub mod params;
 pub mod pid;
 pub mod randomise;

@@ -1,6 +1,10 @@
-//! The companion's autopilot: a pure, synchronous state machine (no sockets, no clock) that the
-//! MAVLink service's control task ([`crate::service::control`]) and the in-process flight
-//! ([`crate::flight::fly`]) both drive, so both decide the same way on the same input.
+//! The core: the companion's autopilot, a pure, synchronous state machine (no sockets, no
+//! clock, no files, no logging; it imports only the simulator crate, nalgebra and serde, which
+//! `tests/core_fence.rs` checks), with its pilot ([`pilot`]), failsafe limits and parameters
+//! ([`limits`]), arm scheduler ([`scheduler`]) and replanning ([`replan`]). The MAVLink
+//! service's control task (`service::control`) and the in-process flight (`flight::fly`)
+//! both drive it, so both decide the same way on the same input; they build its controllers
+//! ([`Autopilot::set_controller`]) and map its [`Severity`] and [`Status`] to MAVLink.
 //!
 //! Inputs: a vehicle state (already decoded from the wire, or `None` when it did not decode) with
 //! its time stamp and arrival time, timer ticks, mode requests and vehicle reports. Outputs: a
@@ -12,36 +16,38 @@
 //! (a non-finite or out-of-range output, withheld and reported); Land descends at
 //! [`LAND_RATE`] until the vehicle reports the flight over (touchdown).
 mod arms;
-pub mod fence;
+pub mod limits;
+mod log_row;
 pub mod monitor;
+pub mod pilot;
+pub mod replan;
+pub mod scheduler;
 mod tick;
 mod types;
 
-use ccdrl_sitl::controller::Measurement;
+use ccdrl_sitl::controller::{Controller, Measurement};
 use ccdrl_sitl::mission::{ArmPlan, Mission};
+use ccdrl_sitl::node::Severity;
 use ccdrl_sitl::recovery::{Recovery, RecoveryGains};
-use mavlink::dialects::common::{MavSeverity, MavState};
 use nalgebra::Vector3;
 
-use crate::catalog::BuildKey;
-use crate::flight::Pilot;
-use crate::service::tunables::Tunables;
 use arms::ArmAnnouncer;
+pub use limits::Tunables;
+pub use log_row::LogRow;
 use monitor::{Monitor, Verdict};
+pub use pilot::{Pilot, Tick};
 pub use tick::controls_in_range;
 
 /// Descent rate of the land mode, m/s.
 pub const LAND_RATE: f64 = 0.3;
 
-pub use types::{ControlReport, ControlSetup, ControlStatus, FlightMode, Out};
+pub use types::{ControlReport, ControlSetup, ControlStatus, FlightMode, Out, Status};
 
 enum Active {
     None,
-    /// `said`: the controller's status last said ([`Pilot::status`]); `key`: what the
-    /// controller was built from (`None`: handed in by [`Autopilot::with_controller`]).
+    /// `said`: the controller's status last said ([`Pilot::status`]).
     Mission {
         pilot: Box<Pilot>,
-        key: Option<Box<BuildKey>>,
         t0: f64,
         steps: usize,
         said: Option<String>,
@@ -80,13 +86,12 @@ pub struct Autopilot {
     stale: bool,
     report: ControlReport,
     out: Vec<Out>,
-    custom: Option<Box<dyn ccdrl_sitl::Controller>>,
-    /// New channels and their arm plan, flown from the next mission start ([`fence`]).
+    /// The controller the next mission start flies: handed in by the shell
+    /// ([`Autopilot::set_controller`]), or the last mission's, flown again after a reset (so a
+    /// mission start with an unchanged configuration loads no files and allocates no policies).
+    next: Option<Box<dyn Controller>>,
+    /// New channels and their arm plan, flown from the next mission start ([`replan`]).
     replanned: Option<Box<(Mission, ArmPlan)>>,
-    /// The last mission's controller and what it was built from, flown again (after a reset)
-    /// while nothing it depends on changed: a mission start loads no files and allocates no
-    /// policies (the 16 modes are about 0.8 MB).
-    shelf: Option<(Box<BuildKey>, Box<dyn ccdrl_sitl::Controller>)>,
 }
 
 /// STATUSTEXTs kept in [`ControlReport::events`].
@@ -106,17 +111,32 @@ impl Autopilot {
             stale: false,
             report: ControlReport::default(),
             out: Vec::new(),
-            custom: None,
+            next: None,
             replanned: None,
-            shelf: None,
         }
     }
 
-    /// Flies `controller` at the next mission start instead of building `setup.controller` by
-    /// name (the in-process flight and tests of controller faults).
-    pub fn with_controller(mut self, controller: Box<dyn ccdrl_sitl::Controller>) -> Self {
-        self.custom = Some(controller);
+    /// An autopilot that flies `controller` from the first mission start.
+    pub fn with_controller(mut self, controller: Box<dyn Controller>) -> Self {
+        self.next = Some(controller);
         self
+    }
+
+    /// Flies `controller` from the next mission start (it replaces the one kept from the last
+    /// mission). The shell builds it off the control loop.
+    pub fn set_controller(&mut self, controller: Box<dyn Controller>) {
+        self.next = Some(controller);
+    }
+
+    /// True when it holds a controller for the next mission start.
+    pub fn has_controller(&self) -> bool {
+        self.next.is_some()
+    }
+
+    /// Whether a mission start would go ahead now (not already flying one, a state to start
+    /// from), so the shell prepares a controller only then.
+    pub fn can_start(&self) -> bool {
+        self.mode != FlightMode::Mission && self.latest.is_some()
     }
 
     /// What it flies.
@@ -144,19 +164,19 @@ impl Autopilot {
         }
     }
 
-    /// The companion HEARTBEAT's (armed, system_status, custom_mode).
-    pub fn heartbeat(&self) -> (bool, MavState, u32) {
+    /// The companion HEARTBEAT's (armed, system status, custom_mode).
+    pub fn heartbeat(&self) -> (bool, Status, u32) {
         let st = match (self.mode, self.fault()) {
-            (_, true) => MavState::MAV_STATE_CRITICAL,
-            (FlightMode::Idle, _) => MavState::MAV_STATE_STANDBY,
-            _ => MavState::MAV_STATE_ACTIVE,
+            (_, true) => Status::Critical,
+            (FlightMode::Idle, _) => Status::Standby,
+            _ => Status::Active,
         };
         (self.mode != FlightMode::Idle, st, self.mode as u32)
     }
 
     /// The current mission's per-tick log so far (cleared at each mission start); the last
     /// row's reward is filled in by the next state.
-    pub fn log(&self) -> &[crate::flight::LogRow] {
+    pub fn log(&self) -> &[LogRow] {
         &self.report.log
     }
 
@@ -168,13 +188,13 @@ impl Autopilot {
     /// Ends the autopilot: says so if it was flying, and returns the report.
     pub fn finish(mut self) -> (ControlReport, Vec<Out>) {
         if self.mode != FlightMode::Idle {
-            self.say(MavSeverity::MAV_SEVERITY_WARNING, "companion shutting down: commands stop".into());
+            self.say(Severity::Warning, "companion shutting down: commands stop".into());
         }
         let out = std::mem::take(&mut self.out);
         (self.report, out)
     }
 
-    fn say(&mut self, sev: MavSeverity, text: String) {
+    fn say(&mut self, sev: Severity, text: String) {
         // A long-running service keeps only the latest events (the report is for tests and the
         // shutdown summary; every STATUSTEXT is in the flight's .tlog).
         crate::keep_latest(&mut self.report.events, text.clone(), EVENTS_KEPT);
@@ -191,7 +211,7 @@ impl Autopilot {
         let age = self.latest.map(|l| now - l.at);
         if self.mode != FlightMode::Idle && !self.stale && age.is_some_and(|a| a > tmo) {
             self.stale = true;
-            self.say(MavSeverity::MAV_SEVERITY_CRITICAL, format!("state stale ({tmo:.2}s): not commanding"));
+            self.say(Severity::Critical, format!("state stale ({tmo:.2}s): not commanding"));
         }
         self.take()
     }
@@ -202,32 +222,23 @@ impl Autopilot {
             Verdict::Invalid { first } => {
                 self.report.invalid_states += 1;
                 if first {
-                    self.say(
-                        MavSeverity::MAV_SEVERITY_CRITICAL,
-                        "invalid state (NaN/bad attitude): not commanding".into(),
-                    );
+                    self.say(Severity::Critical, "invalid state (NaN/bad attitude): not commanding".into());
                 }
                 return self.take();
             }
             Verdict::Jumped { from, to } => {
-                self.say(
-                    MavSeverity::MAV_SEVERITY_CRITICAL,
-                    format!("time jumped {from:.1}->{to:.1}s: not commanding"),
-                );
+                self.say(Severity::Critical, format!("time jumped {from:.1}->{to:.1}s: not commanding"));
                 self.latest = None;
                 return self.take();
             }
             Verdict::Restarted { from, to } => {
-                self.say(
-                    MavSeverity::MAV_SEVERITY_CRITICAL,
-                    format!("time went back {from:.1}->{to:.1}s: mission stopped"),
-                );
+                self.say(Severity::Critical, format!("time went back {from:.1}->{to:.1}s: mission stopped"));
                 self.mode = FlightMode::Idle;
                 self.set_active(Active::None);
                 self.sent_for = None;
             }
             Verdict::Recovered(what) => {
-                self.say(MavSeverity::MAV_SEVERITY_NOTICE, format!("state valid again ({what}): commanding"));
+                self.say(Severity::Notice, format!("state valid again ({what}): commanding"));
             }
             Verdict::Ok => {}
         }
@@ -235,7 +246,7 @@ impl Autopilot {
         self.latest = Some(Latest { t_us, m, at: now });
         if self.stale {
             self.stale = false;
-            self.say(MavSeverity::MAV_SEVERITY_NOTICE, "vehicle state fresh again: commanding".into());
+            self.say(Severity::Notice, "vehicle state fresh again: commanding".into());
         }
         if self.setup.autostart
             && self.mode == FlightMode::Idle
@@ -267,9 +278,9 @@ impl Autopilot {
     pub fn on_vehicle_ended(&mut self, what: &str) -> Vec<Out> {
         if self.mode != FlightMode::Idle {
             // STATUSTEXT holds 50 characters; `what` goes to the log.
-            tracing::info!(target: "service", "vehicle reports flight over ({what})");
+            self.out.push(Out::Note(format!("vehicle reports flight over ({what})")));
             let text = "vehicle: flight over, motors off".to_string();
-            self.say(MavSeverity::MAV_SEVERITY_INFO, text);
+            self.say(Severity::Info, text);
             self.mode = FlightMode::Idle;
             self.set_active(Active::None);
         }
@@ -305,13 +316,13 @@ impl Autopilot {
                 return Ok(());
             }
             (_, None) => return Err("no vehicle state yet".to_string()),
-            (FlightMode::Mission, Some(m)) => self.start_mission(&m, tun),
+            (FlightMode::Mission, Some(m)) => self.start_mission(&m),
             (FlightMode::Hold, Some(m)) => {
                 if self.mode == FlightMode::Idle {
                     return Err("not flying".into());
                 }
                 self.enter_hold(&m);
-                self.say(MavSeverity::MAV_SEVERITY_WARNING, "abort: recovery hold at the current position".into());
+                self.say(Severity::Warning, "abort: recovery hold at the current position".into());
                 Ok(())
             }
             (FlightMode::Land, Some(m)) => {
@@ -322,7 +333,7 @@ impl Autopilot {
                 let rec = Box::new(Recovery::new(self.setup.params, RecoveryGains::default()));
                 self.set_active(Active::Land { rec, from: m.state.p, t0: m.t, arms });
                 self.mode = FlightMode::Land;
-                self.say(MavSeverity::MAV_SEVERITY_WARNING, "landing: descending to touchdown".into());
+                self.say(Severity::Warning, "landing: descending to touchdown".into());
                 Ok(())
             }
         };
@@ -338,60 +349,33 @@ impl Autopilot {
         res
     }
 
-    fn start_mission(&mut self, m: &Measurement, tun: &Tunables) -> Result<(), String> {
+    fn start_mission(&mut self, m: &Measurement) -> Result<(), String> {
         if self.mode == FlightMode::Mission {
             return Err("the mission is already running".into());
         }
-        self.apply_replanned();
-        let kind = if tun.force_pid { "pid".to_string() } else { self.setup.controller.clone() };
-        let mut opts = self.setup.controller_opts.clone();
-        if let Some(b) = tun.blend_method() {
-            opts.blend = b;
-        }
-        let (controller, key) = match self.custom.take() {
-            Some(c) => (c, None),
-            None => {
-                let key = BuildKey::of(&kind, &self.setup.params, &opts);
-                let c = match self.shelf.take() {
-                    Some((k, c)) if *k == key => c,
-                    _ => {
-                        self.report.controller_builds += 1;
-                        crate::catalog::build(&kind, &self.setup.params, &opts).map_err(|e| format!("{e:#}"))?
-                    }
-                };
-                (c, Some(Box::new(key)))
-            }
+        let Some(controller) = self.next.take() else {
+            return Err("no controller ready".into());
         };
+        self.apply_replanned();
         let name = controller.name();
         let mut pilot =
             Pilot::new(self.setup.params, self.setup.mission.reference, self.setup.plan.clone(), controller);
         pilot.reset();
         let steps = self.setup.mission.steps(&self.setup.params);
-        self.set_active(Active::Mission { pilot: Box::new(pilot), key, t0: m.t, steps, said: None });
+        self.set_active(Active::Mission { pilot: Box::new(pilot), t0: m.t, steps, said: None });
         self.mode = FlightMode::Mission;
         self.arms = ArmAnnouncer::default();
         self.report.log.clear();
         let text = format!("mission {} started: {name}, {:.1}s", self.setup.mission.name, self.setup.mission.duration);
-        self.say(MavSeverity::MAV_SEVERITY_INFO, text);
+        self.say(Severity::Info, text);
         Ok(())
     }
 
-    /// Replaces the active mode's state; a mission's controller built by name goes on the shelf.
+    /// Replaces the active mode's state; a mission's controller is kept for the next mission
+    /// start unless the shell handed in another one meanwhile.
     fn set_active(&mut self, next: Active) {
-        if let Active::Mission { pilot, key: Some(key), .. } = std::mem::replace(&mut self.active, next) {
-            self.shelf = Some((key, pilot.controller));
+        if let Active::Mission { pilot, .. } = std::mem::replace(&mut self.active, next) {
+            self.next.get_or_insert(pilot.controller);
         }
-    }
-
-    fn enter_hold(&mut self, m: &Measurement) {
-        let arms = self.arms.last().unwrap_or(m.arms);
-        let mut rec = Box::new(Recovery::new(self.setup.params, RecoveryGains::default()));
-        ccdrl_sitl::Controller::reset(rec.as_mut());
-        let t0 = match self.active {
-            Active::Mission { t0, .. } | Active::Hold { t0, .. } | Active::Land { t0, .. } => t0,
-            Active::None => m.t,
-        };
-        self.set_active(Active::Hold { rec, at: m.state.p, arms, t0 });
-        self.mode = FlightMode::Hold;
     }
 }

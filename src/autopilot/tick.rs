@@ -1,17 +1,15 @@
 //! One control interval of the autopilot: the mode's command, the aborts that lead to the
 //! recovery controller, and the range check on the wire form.
 use ccdrl_sitl::controller::{Controller, Measurement};
-use ccdrl_sitl::frames::euler_zyx;
 use ccdrl_sitl::metrics::tilt;
+use ccdrl_sitl::node::Severity;
+use ccdrl_sitl::recovery::{Recovery, RecoveryGains};
 use ccdrl_sitl::trajectory::RefPoint;
 use ccdrl_sitl::{wire, Command};
-use mavlink::dialects::common::MavSeverity;
 use nalgebra::Vector3;
 
-use super::{Active, Autopilot, FlightMode, Latest, Out, LAND_RATE};
-use crate::flight::pilot::check_output;
-use crate::flight::LogRow;
-use crate::service::tunables::Tunables;
+use super::pilot::check_output;
+use super::{Active, Autopilot, FlightMode, Latest, LogRow, Out, Tunables, LAND_RATE};
 
 /// Every control is finite, rotors in [0, 1] and arms in [-1, 1] (MAVLINK.md).
 pub fn controls_in_range(c: &[f32; 8]) -> bool {
@@ -56,13 +54,13 @@ impl Autopilot {
         if let Err(fault) = check_output(&cmd.rotors, p.n_max) {
             // The recovery controller itself failed: nothing better to hand over to.
             self.report.withheld += 1;
-            self.say(MavSeverity::MAV_SEVERITY_CRITICAL, format!("recovery {fault}: withheld"));
+            self.say(Severity::Critical, format!("recovery {fault}: withheld"));
             return;
         }
         let controls = wire::encode_command(&cmd, &p);
         if !controls_in_range(&controls) {
             self.report.withheld += 1;
-            self.say(MavSeverity::MAV_SEVERITY_CRITICAL, "controller output out of range: command withheld".into());
+            self.say(Severity::Critical, "controller output out of range: command withheld".into());
             return;
         }
         let out = Out::Actuate { t_us: l.t_us, cmd, controls, armed: true };
@@ -81,7 +79,7 @@ impl Autopilot {
         let k = (tm / p.control_dt).round() as usize;
         self.score_last_row(&m, tm, k >= steps);
         if k >= steps {
-            self.say(MavSeverity::MAV_SEVERITY_INFO, format!("mission complete at t={tm:.1}s ({steps} steps)"));
+            self.say(Severity::Info, format!("mission complete at t={tm:.1}s ({steps} steps)"));
             if self.setup.lockstep {
                 self.disarm(l.t_us);
             } else {
@@ -93,7 +91,7 @@ impl Autopilot {
         let reference = self.setup.mission.reference.sample(tm);
         let err = (m.state.p - reference.p).norm();
         if let Some(why) = divergence(&m, err, tun) {
-            self.say(MavSeverity::MAV_SEVERITY_CRITICAL, why);
+            self.say(Severity::Critical, why);
             self.enter_hold(&m);
             self.tick(l, tun);
             return None;
@@ -104,13 +102,13 @@ impl Autopilot {
         let status = pilot.status();
         let news = (status != *said).then(|| std::mem::replace(said, status.clone()));
         if let (Some(_), Some(text)) = (news, status) {
-            self.say(MavSeverity::MAV_SEVERITY_NOTICE, text);
+            self.say(Severity::Notice, text);
         }
         let tick = match tick {
             Ok(t) => t,
             Err(fault) => {
                 self.report.withheld += 1;
-                self.say(MavSeverity::MAV_SEVERITY_CRITICAL, format!("controller {fault}: withheld, recovery"));
+                self.say(Severity::Critical, format!("controller {fault}: withheld, recovery"));
                 self.enter_hold(&m);
                 self.tick(l, tun);
                 return None;
@@ -118,22 +116,9 @@ impl Autopilot {
         };
         let mut cmd = tick.cmd;
         self.arms.limit(&mut cmd.arm_setpoints, tun.arm_rate, p.control_dt);
-        let s = &m.state;
-        self.report.log.push(LogRow {
-            t: tm,
-            p: s.p.into(),
-            v: s.v.into(),
-            euler: euler_zyx(&s.q),
-            w: s.w.into(),
-            p_ref: tick.reference.p.into(),
-            v_ref: tick.reference.v.into(),
-            rotors: cmd.rotors,
-            arms: m.arms,
-            arm_sp: cmd.arm_setpoints,
-            reward: f64::NAN,
-        });
+        self.report.log.push(LogRow::new(tm, &m.state, &tick.reference, &cmd, m.arms, f64::NAN));
         if let Some(text) = self.arms.sent(&cmd.arm_setpoints, tm, &self.setup.mission) {
-            self.say(MavSeverity::MAV_SEVERITY_INFO, text);
+            self.say(Severity::Info, text);
         }
         Some(cmd)
     }
@@ -163,7 +148,7 @@ impl Autopilot {
         };
         if lockstep_over {
             // Lockstep: a run never continues past the mission; the vehicle stops there.
-            self.say(MavSeverity::MAV_SEVERITY_INFO, "mission time over: motors off".into());
+            self.say(Severity::Info, "mission time over: motors off".into());
             self.disarm(l.t_us);
             return None;
         }
@@ -195,5 +180,18 @@ impl Autopilot {
         self.out.push(out);
         self.mode = FlightMode::Idle;
         self.set_active(Active::None);
+    }
+
+    /// Hands over to the recovery controller holding the current position.
+    pub(super) fn enter_hold(&mut self, m: &Measurement) {
+        let arms = self.arms.last().unwrap_or(m.arms);
+        let mut rec = Box::new(Recovery::new(self.setup.params, RecoveryGains::default()));
+        Controller::reset(rec.as_mut());
+        let t0 = match self.active {
+            Active::Mission { t0, .. } | Active::Hold { t0, .. } | Active::Land { t0, .. } => t0,
+            Active::None => m.t,
+        };
+        self.set_active(Active::Hold { rec, at: m.state.p, arms, t0 });
+        self.mode = FlightMode::Hold;
     }
 }

@@ -1,10 +1,10 @@
 //! The autopilot's vocabulary: its modes, what it flies, what it tells its shell, and what it
 //! reports.
 use ccdrl_sitl::mission::{ArmPlan, Mission};
+use ccdrl_sitl::node::Severity;
 use ccdrl_sitl::VehicleParams;
-use mavlink::dialects::common::MavSeverity;
 
-use crate::flight::LogRow;
+use super::LogRow;
 
 /// Flight modes of the companion (HEARTBEAT custom_mode, DO_SET_MODE param2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -42,10 +42,6 @@ pub struct ControlSetup {
     pub mission: Mission,
     /// Its arm plan (a scheduled plan already planned).
     pub plan: ArmPlan,
-    /// The configured controller (`catalog::build` name).
-    pub controller: String,
-    /// Its policies and blend.
-    pub controller_opts: crate::catalog::ControllerOpts,
     /// Lockstep simulator.
     pub lockstep: bool,
     /// Start the mission on the first valid state.
@@ -56,7 +52,9 @@ pub struct ControlSetup {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Out {
     /// Send a STATUSTEXT (and log it).
-    Say(MavSeverity, String),
+    Say(Severity, String),
+    /// Log a line (too long or too minor for a STATUSTEXT).
+    Note(String),
     /// Send HIL_ACTUATOR_CONTROLS for the state stamped `t_us`.
     Actuate {
         /// The state's time stamp, µs.
@@ -83,9 +81,20 @@ pub struct ControlReport {
     pub invalid_states: u64,
     /// Controller outputs withheld (non-finite or out of range); each handed over to recovery.
     pub withheld: u64,
-    /// Controllers built by name at a mission start (a mission flies the last one again while
-    /// its files and options are unchanged).
+    /// Controllers the shell built by name for a mission start (a mission flies the last one
+    /// again while its files and options are unchanged); counted by the shell.
     pub controller_builds: u64,
+}
+
+/// The system status the companion's HEARTBEAT reports (the shell maps it to MAV_STATE).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Status {
+    /// Idle, no fault.
+    Standby,
+    /// Flying (mission, hold or land), no fault.
+    Active,
+    /// A failsafe holds the commands back.
+    Critical,
 }
 
 /// What other tasks may read of the autopilot.

@@ -102,8 +102,8 @@ async fn latency_run(s: &Setup) -> Result<Vec<f64>> {
     let mut plan =
         ServicePlan::new(s.params, s.mission.clone(), vsock.local_addr()?, PeerMode::Fixed(gcs_sink.local_addr()?));
     plan.flight.plan = s.plan.clone();
-    plan.flight.controller = s.controller.clone();
-    plan.flight.controller_opts = s.opts.clone();
+    plan.controller.kind = s.controller.clone();
+    plan.controller.opts = s.opts.clone();
     plan.flight.autostart = true;
     let (stop, rx) = tokio::sync::oneshot::channel::<()>();
     let svc = tokio::spawn(run_service(plan, v, g, async {

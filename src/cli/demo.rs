@@ -133,7 +133,7 @@ pub async fn fly_over_mavlink_with(f: &MavFlight, external: Option<SocketAddr>) 
     });
 
     let mut sc = SitlConfig::new(&f.mission, &f.params, &f.scenario);
-    sc.fence_check = Some(crate::autopilot::fence::vehicle_check(&f.mission, &f.params));
+    sc.fence_check = Some(crate::mission_setup::vehicle_fence_check(&f.mission, &f.params));
     sc.node.lockstep = !f.realtime;
     let (stop_sim, sim_rx) = tokio::sync::oneshot::channel::<()>();
     let sim = tokio::spawn(run_sitl(sc, sitl_sock, async {
@@ -142,8 +142,8 @@ pub async fn fly_over_mavlink_with(f: &MavFlight, external: Option<SocketAddr>) 
 
     let mut sp = ServicePlan::new(f.params, f.mission.clone(), sitl_addr, PeerMode::Fixed(gcs.local_addr()?));
     sp.flight.plan = f.plan.clone();
-    sp.flight.controller = f.controller.clone();
-    sp.flight.controller_opts = f.controller_opts.clone();
+    sp.controller.kind = f.controller.clone();
+    sp.controller.opts = f.controller_opts.clone();
     sp.flight.lockstep = !f.realtime;
     if let Some((tlog, csv)) = &f.logs {
         sp.tlog = Some(tlog.clone());

@@ -108,7 +108,7 @@ pub fn run(a: Args) -> Result<()> {
             plan.flight.mission.name,
             plan.flight.mission.duration,
             plan.flight.mission.channels.len(),
-            plan.flight.controller
+            plan.controller.kind
         );
         let r = run_service(plan, v, g, shutdown_signal()).await.context("running the service")?;
         anyhow::Ok(r)

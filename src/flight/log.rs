@@ -1,29 +1,8 @@
-//! The per-step flight log and its CSV form.
+//! The per-step flight log's CSV form (the row itself is the autopilot's [`LogRow`]).
 use std::io::Write;
 use std::path::Path;
 
-/// One control step of a flight: time, state, reference, actions, arm lengths, reward.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LogRow {
-    /// Start of the control interval, s.
-    pub t: f64,
-    /// Position (m), velocity (m/s) world ENU; Euler angles (rad); body rates FLU (rad/s).
-    pub p: [f64; 3],
-    pub v: [f64; 3],
-    pub euler: [f64; 3],
-    pub w: [f64; 3],
-    /// Reference position and velocity.
-    pub p_ref: [f64; 3],
-    pub v_ref: [f64; 3],
-    /// Commanded rotor speeds, rad/s.
-    pub rotors: [f64; 4],
-    /// Actual arm lengths at the start of the interval, m.
-    pub arms: [f64; 4],
-    /// Arm setpoints, m.
-    pub arm_sp: [f64; 4],
-    /// Reward of this step (eq. 20b).
-    pub reward: f64,
-}
+pub use crate::autopilot::LogRow;
 
 /// The CSV header matching [`LogRow`].
 pub const CSV_HEADER: &str = "t,x,y,z,vx,vy,vz,roll,pitch,yaw,p,q,r,x_ref,y_ref,z_ref,vx_ref,vy_ref,vz_ref,n1,n2,n3,n4,l1,l2,l3,l4,l1_sp,l2_sp,l3_sp,l4_sp,reward";

@@ -1,10 +1,8 @@
-//! Flying a mission: the per-tick [`Pilot`] shared by the in-process flight and the MAVLink
-//! service, and the in-process flight loop with its log.
+//! The in-process flight: the bundled vehicle and the companion's autopilot in one loop
+//! ([`run::fly`]), its CSV log and plots.
 pub mod log;
-pub mod pilot;
 pub mod plots;
 pub mod run;
 
 pub use log::{write_csv, LogRow};
-pub use pilot::{Pilot, Tick};
 pub use run::{fly, FlightResult, FlyOptions};

@@ -4,10 +4,8 @@
 //! flight without the sockets: the same start rule, the same stepper, the same sensor draws,
 //! the same autopilot decisions (aborts, recovery), so the two agree bit for bit.
 use super::log::LogRow;
-use crate::autopilot::{Autopilot, ControlReport, ControlSetup, Out};
-use crate::service::tunables::Tunables;
+use crate::autopilot::{Autopilot, ControlReport, ControlSetup, Out, Tunables};
 use ccdrl_sitl::controller::Controller;
-use ccdrl_sitl::frames::euler_zyx;
 use ccdrl_sitl::metrics::FlightReport;
 use ccdrl_sitl::mission::{ArmPlan, Mission};
 use ccdrl_sitl::scenario::Scenario;
@@ -15,8 +13,8 @@ use ccdrl_sitl::sensor::Sensor;
 use ccdrl_sitl::stepper::Stepper;
 use ccdrl_sitl::{wire, State, VehicleParams};
 
-/// Options of an in-process flight.
-#[derive(Debug, Clone, PartialEq)]
+/// Options of an in-process flight (default: exact, the default scenario and tunables).
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct FlyOptions {
     /// Pass state and commands through the f32 wire encoding, as a MAVLink flight does.
     pub quantise: bool,
@@ -24,12 +22,6 @@ pub struct FlyOptions {
     pub scenario: Scenario,
     /// The companion's failsafe thresholds and tunables (the service's parameters).
     pub tunables: Tunables,
-}
-
-impl Default for FlyOptions {
-    fn default() -> Self {
-        FlyOptions { quantise: false, scenario: Scenario::default(), tunables: Tunables::defaults() }
-    }
 }
 
 /// A flown mission: metrics, the per-step log and what the companion said.
@@ -58,15 +50,8 @@ pub fn fly(
     let plant = sc.plant_params(params);
     let mut st = Stepper::for_mission(mission, &plant, sc);
     let mut sensor = Sensor::new(sc.sensor, sc.seed);
-    let setup = ControlSetup {
-        params: *params,
-        mission: mission.clone(),
-        plan: plan.clone(),
-        controller: controller.name(),
-        controller_opts: crate::catalog::ControllerOpts::default(),
-        lockstep: true,
-        autostart: true,
-    };
+    let setup =
+        ControlSetup { params: *params, mission: mission.clone(), plan: plan.clone(), lockstep: true, autostart: true };
     let mut ap = Autopilot::new(setup).with_controller(controller);
     let mut log = Vec::with_capacity(mission.steps(params));
     let mut meas = sensor.measure(&st.vehicle, 0.0);
@@ -76,7 +61,7 @@ pub fn fly(
         let outs = ap.on_state(valid.then_some(m), wire::time_to_usec(m.t), m.t, &opts.tunables);
         let act = outs.into_iter().rev().find_map(|o| match o {
             Out::Actuate { cmd, controls, armed, .. } => Some((cmd, controls, armed)),
-            Out::Say(..) => None,
+            Out::Say(..) | Out::Note(_) => None,
         });
         // No command (withheld) or motors off: the lockstep vehicle would not step either.
         let Some((cmd, controls, true)) = act else { break };
@@ -85,19 +70,7 @@ pub fn fly(
         let (t, s0, arms0) = (st.t(), st.vehicle.state, st.vehicle.arms);
         let r = mission.reference.sample(t);
         let out = st.step(&cmd);
-        log.push(LogRow {
-            t,
-            p: s0.p.into(),
-            v: s0.v.into(),
-            euler: euler_zyx(&s0.q),
-            w: s0.w.into(),
-            p_ref: r.p.into(),
-            v_ref: r.v.into(),
-            rotors: cmd.rotors,
-            arms: arms0,
-            arm_sp: cmd.arm_setpoints,
-            reward: out.reward,
-        });
+        log.push(LogRow::new(t, &s0, &r, &cmd, arms0, out.reward));
         meas = sensor.measure(&st.vehicle, st.t());
         if out.end.is_over() {
             // As over MAVLink: the vehicle publishes its last state, the companion sees it (at

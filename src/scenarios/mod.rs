@@ -16,7 +16,8 @@
 //!
 //! [failsafe]                     # optional: the companion's divergence aborts
 //! enabled = true                 # false: none, each controller flies alone
-//! max_tilt = 45.0                # deg; also max_rate (rad/s), crash_distance (m)
+//! max_tilt_deg = 45.0            # the service.toml [failsafe] keys (FS_* ranges): also
+//!                                # max_rate, crash_distance, state_timeout, max_time_jump
 //!
 //! [[cell]]                       # a named partial Scenario laid over [base]
 //! name = "mass +10%"

@@ -2,14 +2,16 @@
 //! seeds, or a Monte Carlo of seeded initial conditions. Every cell is a named partial
 //! [`Scenario`] (MODEL.md "The ground, uncertainty and disturbances") laid over the optional
 //! `[base]`; the format is documented in `src/scenarios/mod.rs`.
+use crate::autopilot::limits::{failsafe_section, LimitError};
+use crate::autopilot::Tunables;
 use crate::catalog::ControllerOpts;
-use crate::service::tunables::Tunables;
 use anyhow::{Context, Result};
 use ccdrl_sitl::error::{read_toml, ConfigError};
 use ccdrl_sitl::mission::{ArmPlan, Mission};
 use ccdrl_sitl::scenario::{GroundSpec, InitialSpec, PlantSpec, Scenario, SensorSpec, WindSpec};
 use ccdrl_sitl::VehicleParams;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// The file as written.
@@ -32,53 +34,44 @@ struct SweepFile {
     cell: Vec<toml::Table>,
 }
 
-/// The companion's divergence aborts during the sweep (the service's `FS_*` parameters).
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+/// The companion's divergence aborts during the sweep: the service's `[failsafe]` keys
+/// (`crate::autopilot::limits::PARAMS`, the FS_* parameters, checked against their ranges), and
+/// `enabled = false` for no divergence abort at all (every controller flies alone to the end).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default)]
 pub struct FailsafeSpec {
-    /// `false`: no divergence abort at all, every controller flies alone to the end.
+    /// `false`: no divergence abort at all.
     pub enabled: bool,
-    /// Tilt that aborts to recovery, deg (default: the service's).
-    pub max_tilt: Option<f64>,
-    /// Body rate that aborts to recovery, rad/s.
-    pub max_rate: Option<f64>,
-    /// Tracking error that aborts to recovery, m.
-    pub crash_distance: Option<f64>,
+    /// The FS_* values the sweep sets, by `[failsafe]` key (the rest keep their defaults).
+    #[serde(flatten)]
+    pub limits: BTreeMap<String, f64>,
 }
 
 impl Default for FailsafeSpec {
     fn default() -> Self {
-        Self { enabled: true, max_tilt: None, max_rate: None, crash_distance: None }
+        Self { enabled: true, limits: BTreeMap::new() }
     }
 }
 
 impl FailsafeSpec {
     /// The tunables the flights use.
-    pub fn tunables(&self) -> Tunables {
+    ///
+    /// # Errors
+    /// A key or value its declaration refuses.
+    pub fn tunables(&self) -> Result<Tunables, LimitError> {
         let mut t = Tunables::defaults();
         if !self.enabled {
             (t.max_tilt, t.max_rate, t.crash_distance) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
-            return t;
+            return Ok(t);
         }
-        t.max_tilt = self.max_tilt.map_or(t.max_tilt, f64::to_radians);
-        t.max_rate = self.max_rate.unwrap_or(t.max_rate);
-        t.crash_distance = self.crash_distance.unwrap_or(t.crash_distance);
-        t
+        for (p, v) in failsafe_section(&self.limits)? {
+            t.set(p, v);
+        }
+        Ok(t)
     }
 
     fn validate(&self, file: &Path) -> Result<(), ConfigError> {
-        for (key, v, hi) in [
-            ("failsafe.max_tilt", self.max_tilt, 180.0),
-            ("failsafe.max_rate", self.max_rate, f64::INFINITY),
-            ("failsafe.crash_distance", self.crash_distance, f64::INFINITY),
-        ] {
-            if let Some(v) = v {
-                if !(v > 0.0 && v <= hi) {
-                    return Err(ConfigError::invalid(file, key, format!("must be in (0, {hi}], got {v}")));
-                }
-            }
-        }
-        Ok(())
+        self.tunables().map(|_| ()).map_err(|e| ConfigError::invalid(file, &e.key, e.reason))
     }
 }
 
@@ -305,7 +298,7 @@ impl Sweep {
             controllers: f.controllers,
             cells,
             monte_carlo: f.monte_carlo,
-            tunables: f.failsafe.tunables(),
+            tunables: f.failsafe.tunables().map_err(|e| ConfigError::invalid(file, &e.key, e.reason))?,
             params: *params,
             controller_opts: opts.clone(),
         })

@@ -2,7 +2,10 @@
 //! Parsed and validated in one place; an unknown key or a bad value is an error that names
 //! the file and the key. Relative paths are relative to the config file.
 use serde::Deserialize;
+use std::collections::BTreeMap;
 use std::net::SocketAddr;
+
+use crate::autopilot::limits::{failsafe_section, Param};
 use std::path::{Path, PathBuf};
 
 /// Why a service configuration was refused.
@@ -57,18 +60,6 @@ pub enum LinkMode {
     Server,
 }
 
-/// One UDP link.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct LinkConfig {
-    /// The peer's address (client mode).
-    pub address: SocketAddr,
-    /// Local address to bind (port 0 = any free port).
-    pub bind: SocketAddr,
-    /// Client or server.
-    pub mode: LinkMode,
-}
-
 /// The vehicle link (the simulator or autopilot).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -109,35 +100,6 @@ impl Default for GcsLink {
             address: "127.0.0.1:14550".parse().expect("literal"),
             bind: "127.0.0.1:14555".parse().expect("literal"),
             mode: LinkMode::Client,
-        }
-    }
-}
-
-/// Failsafe thresholds (defaults of the parameters FS_STATE_TMO, FS_TJUMP, FS_CRASH_DIST,
-/// FS_MAX_TILT, FS_MAX_RATE).
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct FailsafeConfig {
-    /// No new state for this long (wall clock) while flying: stop commanding, s.
-    pub state_timeout: f64,
-    /// A forward jump of the state's time larger than this: stop commanding, s.
-    pub max_time_jump: f64,
-    /// Tracking error beyond this: abort to the recovery controller, m (eq. 12's D by default).
-    pub crash_distance: f64,
-    /// Tilt beyond this during a mission: abort to the recovery controller, deg.
-    pub max_tilt_deg: f64,
-    /// Any body rate beyond this during a mission: abort to the recovery controller, rad/s.
-    pub max_rate: f64,
-}
-
-impl Default for FailsafeConfig {
-    fn default() -> Self {
-        FailsafeConfig {
-            state_timeout: 0.3,
-            max_time_jump: 0.5,
-            crash_distance: ccdrl_sitl::reward::RewardParams::default().crash_distance,
-            max_tilt_deg: 45.0,
-            max_rate: 4.0,
         }
     }
 }
@@ -271,9 +233,11 @@ pub struct ServiceConfig {
     /// Ground-station link.
     #[serde(default)]
     pub gcs: GcsLink,
-    /// Failsafes.
+    /// Failsafes: start values of the FS_* parameters by their `[failsafe]` keys
+    /// (`crate::autopilot::limits::PARAMS`: `state_timeout`, `max_time_jump`,
+    /// `crash_distance`, `max_tilt_deg`, `max_rate`); the rest keep their defaults.
     #[serde(default)]
-    pub failsafe: FailsafeConfig,
+    pub failsafe: BTreeMap<String, f64>,
     /// Signing (absent = off).
     #[serde(default)]
     pub signing: Option<SigningConfig>,
@@ -330,6 +294,18 @@ impl ServiceConfig {
         Ok(c)
     }
 
+    /// The FS_* parameters `[failsafe]` sets, checked against their declarations.
+    ///
+    /// # Errors
+    /// [`ServiceError::Invalid`] naming the key.
+    pub fn failsafe_values(&self, file: &Path) -> Result<Vec<(Param, f64)>, ServiceError> {
+        failsafe_section(&self.failsafe).map_err(|e| ServiceError::Invalid {
+            file: file.to_path_buf(),
+            key: e.key,
+            reason: e.reason,
+        })
+    }
+
     fn validate(&self, file: &Path) -> Result<(), ServiceError> {
         let bad =
             |key: &str, reason: String| ServiceError::Invalid { file: file.to_path_buf(), key: key.into(), reason };
@@ -340,11 +316,7 @@ impl ServiceConfig {
                 Err(bad(key, format!("must be in (0, {max}] {unit}, got {v}")))
             }
         };
-        pos("failsafe.state_timeout", self.failsafe.state_timeout, 10.0, "s")?;
-        pos("failsafe.max_time_jump", self.failsafe.max_time_jump, 10.0, "s")?;
-        pos("failsafe.crash_distance", self.failsafe.crash_distance, 100.0, "m")?;
-        pos("failsafe.max_tilt_deg", self.failsafe.max_tilt_deg, 180.0, "deg")?;
-        pos("failsafe.max_rate", self.failsafe.max_rate, 50.0, "rad/s")?;
+        self.failsafe_values(file)?;
         if !(self.log.tail.is_finite() && (0.0..=600.0).contains(&self.log.tail)) {
             return Err(bad("log.tail", format!("must be in [0, 600] s, got {}", self.log.tail)));
         }

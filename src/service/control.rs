@@ -7,16 +7,16 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use ccdrl_mav::link::Link;
-use ccdrl_mav::messages::{heartbeat, statustext};
+use ccdrl_mav::messages::{heartbeat, mav_severity, statustext};
 use ccdrl_mav::telemetry;
 use ccdrl_sitl::wire::{self, WireState};
+use mavlink::dialects::common::MavState;
 use tokio::sync::{broadcast, mpsc, oneshot, watch};
 use tokio::time::Instant;
 
-use crate::autopilot::{Autopilot, FlightMode, Out};
+use crate::autopilot::{Autopilot, FlightMode, Out, Status, Tunables};
 pub use crate::autopilot::{ControlReport, ControlSetup, ControlStatus};
-
-use super::tunables::Tunables;
+use crate::controller_cache::{ControllerCache, ControllerChoice};
 
 /// A new vehicle state from the vehicle link.
 #[derive(Debug, Clone, Copy)]
@@ -65,6 +65,9 @@ pub type RowSink = Box<dyn FnMut(&crate::flight::LogRow) + Send>;
 /// The task's state (one owner: this task).
 pub struct Control {
     ap: Autopilot,
+    /// The build cache; `None` only while a build runs on the blocking pool.
+    cache: Option<ControllerCache>,
+    choice: ControllerChoice,
     vehicle: Arc<Link>,
     gcs: Arc<Link>,
     tun: watch::Receiver<Tunables>,
@@ -77,12 +80,37 @@ impl Control {
     /// A control task for `setup`, sending on the two links.
     pub fn new(
         setup: ControlSetup,
+        choice: ControllerChoice,
         vehicle: Arc<Link>,
         gcs: Arc<Link>,
         tun: watch::Receiver<Tunables>,
         status: watch::Sender<ControlStatus>,
     ) -> Self {
-        Control { ap: Autopilot::new(setup), vehicle, gcs, tun, status, epoch: Instant::now(), rows: None }
+        let cache = Some(ControllerCache::new(choice.clone(), setup.params));
+        let ap = Autopilot::new(setup);
+        Control { ap, cache, choice, vehicle, gcs, tun, status, epoch: Instant::now(), rows: None }
+    }
+
+    /// Hands the autopilot the controller a mission start under `tun` flies, built on the
+    /// blocking pool when it is not the one it holds (a start with an unchanged configuration
+    /// loads nothing). The control task waits for it; states queue meanwhile.
+    ///
+    /// # Errors
+    /// Why the controller cannot be built.
+    async fn prepare(&mut self, tun: Tunables) -> Result<(), String> {
+        let params = self.ap.setup().params;
+        let mut cache = self.cache.take().unwrap_or_else(|| ControllerCache::new(self.choice.clone(), params));
+        let held = self.ap.has_controller();
+        let job = tokio::task::spawn_blocking(move || {
+            let r = cache.fresh(&tun, held);
+            (cache, r)
+        });
+        let (cache, built) = job.await.map_err(|e| format!("controller build failed: {e}"))?;
+        self.cache = Some(cache);
+        if let Some(c) = built? {
+            self.ap.set_controller(c);
+        }
+        Ok(())
     }
 
     /// Hands every log row, once its reward is known (or the mission is over), to `sink`.
@@ -116,6 +144,13 @@ impl Control {
         let mut ctl = tokio::time::interval(Duration::from_secs_f64(self.ap.setup().params.control_dt));
         ctl.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
         let mut watch = tokio::time::interval(Duration::from_millis(50));
+        if self.ap.setup().autostart {
+            // The mission starts on the first state: its controller must be there before it.
+            let tun0 = *self.tun.borrow();
+            if let Err(e) = self.prepare(tun0).await {
+                tracing::warn!(target: "service", "controller: {e}");
+            }
+        }
         loop {
             let tun = *self.tun.borrow();
             let outs = tokio::select! {
@@ -127,15 +162,29 @@ impl Control {
                     self.ap.on_state(m, s.wire.time_usec, now, &tun)
                 }
                 Some(r) = inp.modes.recv() => {
-                    let (res, outs) = self.ap.set_mode(r.mode, &tun);
-                    self.carry_out(outs).await;
+                    let ready = match r.mode {
+                        FlightMode::Mission if self.ap.can_start() => self.prepare(tun).await,
+                        _ => Ok(()),
+                    };
+                    let res = match ready {
+                        Ok(()) => {
+                            let (res, outs) = self.ap.set_mode(r.mode, &tun);
+                            self.carry_out(outs).await;
+                            res
+                        }
+                        Err(e) => Err(e),
+                    };
                     let _ = r.reply.send(res);
                     Vec::new()
                 }
                 Some(r) = inp.reports.recv() => match r {
                     VehicleReport::FlightOver(what) => self.ap.on_vehicle_ended(&what),
                     VehicleReport::Channels(c, answer) => {
-                        let _ = answer.send(self.ap.set_channels(c));
+                        let res = self.ap.set_channels(c);
+                        if let Err(e) = &res {
+                            tracing::info!(target: "service", "fence not plannable: {e}");
+                        }
+                        let _ = answer.send(res);
                         Vec::new()
                     }
                 },
@@ -150,12 +199,13 @@ impl Control {
             self.forward_rows();
         }
         self.forward_rows();
-        let (report, outs) = self.ap.finish();
+        let (mut report, outs) = self.ap.finish();
         for o in outs {
             if let Out::Say(sev, text) = o {
-                self.gcs.send(&statustext(sev, &text)).await;
+                self.gcs.send(&statustext(mav_severity(sev), &text)).await;
             }
         }
+        report.controller_builds = self.cache.as_ref().map_or(0, ControllerCache::builds);
         report
     }
 
@@ -168,8 +218,9 @@ impl Control {
             match o {
                 Out::Say(sev, text) => {
                     tracing::debug!(target: "service", "{text}");
-                    self.gcs.send(&statustext(sev, &text)).await;
+                    self.gcs.send(&statustext(mav_severity(sev), &text)).await;
                 }
+                Out::Note(text) => tracing::info!(target: "service", "{text}"),
                 Out::Actuate { t_us, controls, armed, .. } => {
                     let msg = telemetry::actuator_controls(t_us, &controls, armed, lockstep);
                     if self.vehicle.send(&msg).await {
@@ -183,9 +234,18 @@ impl Control {
 
     async fn heartbeat(&mut self) {
         let (armed, st, custom) = self.ap.heartbeat();
-        let hb = heartbeat(false, armed, st, custom);
+        let hb = heartbeat(false, armed, mav_state(st), custom);
         self.vehicle.send(&hb).await;
         self.gcs.send(&hb).await;
         let _ = self.status.send(self.ap.status());
+    }
+}
+
+/// The MAV_STATE of the autopilot's [`Status`].
+pub fn mav_state(s: Status) -> MavState {
+    match s {
+        Status::Standby => MavState::MAV_STATE_STANDBY,
+        Status::Active => MavState::MAV_STATE_ACTIVE,
+        Status::Critical => MavState::MAV_STATE_CRITICAL,
     }
 }

@@ -1,5 +1,5 @@
 //! The MAVLink companion service (MAVLINK.md): flies the morphing quadrotor over MAVLink with
-//! the same [`crate::flight::Pilot`] as the in-process flight.
+//! the same [`crate::autopilot::Autopilot`] as the in-process flight.
 //!
 //! Tasks, each the only owner of its state, connected by bounded channels (no lock is held
 //! across an await; the links' peer address is a `std` mutex held for a copy):
@@ -8,7 +8,7 @@
 //! - ground-station link ([`links::gcs_rx`]): the signing gate and [`router`] rules;
 //! - controller loop ([`control::Control`]): failsafes ([`monitor`]), the pilot (controller +
 //!   arm scheduler), HIL_ACTUATOR_CONTROLS, the companion HEARTBEAT;
-//! - parameters and commands ([`ops::Ops`]): the parameter protocol ([`tunables`]),
+//! - parameters and commands ([`ops::Ops`]): the parameter protocol ([`crate::autopilot::limits`]),
 //!   COMMAND_LONG ([`commands`]), SYS_STATUS, and the vehicle's geofence kept in step (its
 //!   channels re-plan the arms at the next MISSION_START);
 //! - logging: every frame in and out through the links' tap to [`crate::tlog`].
@@ -23,7 +23,6 @@ pub mod links;
 pub mod ops;
 pub mod router;
 pub mod signing;
-pub mod tunables;
 mod vehicle_ops;
 
 use std::future::Future;
@@ -31,7 +30,7 @@ use std::net::SocketAddr;
 use std::path::PathBuf;
 
 use ccdrl_mav::link::{Link, PeerMode, StatsSnapshot, TapFrame};
-use ccdrl_mav::param_protocol::ParamTable;
+use ccdrl_mav::param_protocol::{ParamError, ParamTable};
 use ccdrl_sitl::mission::Mission;
 use ccdrl_sitl::VehicleParams;
 use tokio::net::UdpSocket;
@@ -40,7 +39,12 @@ use tokio::sync::{broadcast, mpsc, watch};
 pub use config::{LinkMode, ServiceConfig, ServiceError};
 use control::{Control, ControlInputs, ControlReport, ControlSetup, ControlStatus};
 use ops::{Ops, OpsReport};
-use tunables::Tunables;
+
+use ccdrl_sitl::param_def::ParamId;
+
+use crate::autopilot::limits::Param;
+use crate::autopilot::Tunables;
+use crate::controller_cache::ControllerChoice;
 
 use crate::flightlog::writer::{Event as LogEvent, FlightLogger};
 
@@ -50,8 +54,10 @@ pub const COMPANION: (u8, u8) = (1, 191);
 /// A resolved configuration: everything loaded and checked, ready to fly.
 #[derive(Debug, Clone)]
 pub struct ServicePlan {
-    /// What the control task flies: vehicle, mission, arm plan, controller, lockstep, autostart.
+    /// What the autopilot flies: vehicle, mission, arm plan, lockstep, autostart.
     pub flight: ControlSetup,
+    /// The controller the control task builds for it.
+    pub controller: ControllerChoice,
     /// The simulator's address (client mode).
     pub vehicle_peer: SocketAddr,
     /// The ground station: where to send (client) or learn from replies (server).
@@ -84,36 +90,24 @@ impl ServicePlan {
         let plan = crate::mission_setup::plan_arms(&mission, &params).map_err(|e| bad("mission", format!("{e:#}")))?;
         crate::catalog::build(&c.controller.kind, &params, &c.controller.opts())
             .map_err(|e| bad("controller.kind", format!("{e:#}")))?;
-        let mut table = ParamTable::new(tunables::SERVICE_PARAMS);
-        for (key, id, v) in [
-            ("failsafe.state_timeout", tunables::STATE_TMO, c.failsafe.state_timeout),
-            ("failsafe.max_time_jump", tunables::TJUMP, c.failsafe.max_time_jump),
-            ("failsafe.crash_distance", tunables::CRASH_DIST, c.failsafe.crash_distance),
-            ("failsafe.max_tilt_deg", tunables::MAX_TILT, c.failsafe.max_tilt_deg),
-            ("failsafe.max_rate", tunables::MAX_RATE, c.failsafe.max_rate),
-        ] {
-            table.set(id, v as f32).map_err(|e| bad(key, e.to_string()))?;
+        let mut table = ParamTable::<Param>::new();
+        for (p, v) in c.failsafe_values(file)? {
+            let key = format!("failsafe.{}", p.def().key.unwrap_or(p.def().id));
+            table.set(p, v as f32).map_err(|e| bad(&key, e.to_string()))?;
         }
         let signing = match &c.signing {
             Some(s) => Some((signing::load_key(&s.key_file)?, s.link_id)),
             None => None,
         };
         Ok(ServicePlan {
-            flight: ControlSetup {
-                params,
-                mission,
-                plan,
-                controller: c.controller.kind.clone(),
-                controller_opts: c.controller.opts(),
-                lockstep: c.sim.lockstep,
-                autostart: c.autostart,
-            },
+            flight: ControlSetup { params, mission, plan, lockstep: c.sim.lockstep, autostart: c.autostart },
+            controller: ControllerChoice { kind: c.controller.kind.clone(), opts: c.controller.opts() },
             vehicle_peer: c.sim.address,
             gcs_peer: match c.gcs.mode {
                 LinkMode::Client => PeerMode::Fixed(c.gcs.address),
                 LinkMode::Server => PeerMode::Learn,
             },
-            tunables: Tunables::from_table(&table),
+            tunables: Tunables::from_values(|p| table.get(p)),
             signing,
             flights: c.log.dir.as_ref().map(|dir| crate::flightlog::writer::FlightLogConfig {
                 dir: dir.clone(),
@@ -131,18 +125,11 @@ impl ServicePlan {
     pub fn new(params: VehicleParams, mission: Mission, vehicle_peer: SocketAddr, gcs_peer: PeerMode) -> Self {
         let plan = mission.arms.clone();
         ServicePlan {
-            flight: ControlSetup {
-                params,
-                mission,
-                plan,
-                controller: "pid".into(),
-                controller_opts: crate::catalog::ControllerOpts::default(),
-                lockstep: true,
-                autostart: false,
-            },
+            flight: ControlSetup { params, mission, plan, lockstep: true, autostart: false },
+            controller: ControllerChoice::default(),
             vehicle_peer,
             gcs_peer,
-            tunables: Tunables::from_table(&ParamTable::new(tunables::SERVICE_PARAMS)),
+            tunables: Tunables::defaults(),
             signing: None,
             tlog: None,
             csv: None,
@@ -234,17 +221,11 @@ pub async fn run_service(
     let (status_tx, status_rx) =
         watch::channel(ControlStatus { mode: crate::autopilot::FlightMode::Idle, fault: false, t: 0.0, commands: 0 });
 
-    let mut table = ParamTable::new(tunables::SERVICE_PARAMS);
-    let t = plan.tunables;
-    let _ = table.set(tunables::STATE_TMO, t.state_timeout as f32);
-    let _ = table.set(tunables::TJUMP, t.max_time_jump as f32);
-    let _ = table.set(tunables::CRASH_DIST, t.crash_distance as f32);
-    let _ = table.set(tunables::MAX_TILT, t.max_tilt.to_degrees() as f32);
-    let _ = table.set(tunables::MAX_RATE, t.max_rate as f32);
+    let table = param_table(&plan.tunables).map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e))?;
 
     let setup = plan.flight.clone();
     let channels = setup.mission.channels.clone();
-    let mut control = Control::new(setup, vehicle.clone(), gcs.clone(), tun_rx, status_tx);
+    let mut control = Control::new(setup, plan.controller.clone(), vehicle.clone(), gcs.clone(), tun_rx, status_tx);
     if let (Some(ev), true) = (&events, rows_wanted) {
         let ev = ev.clone();
         control = control.with_rows(Box::new(move |r| {
@@ -312,6 +293,21 @@ pub async fn run_service(
         crate::flight::write_csv(p, &control.log)?;
     }
     Ok(ServiceReport { control, ops, vehicle: vs, gcs: gs, tlog_frames, flight_frames })
+}
+
+/// The parameter table the ground station sees: every parameter the plan's tunables hold, at
+/// their values (CC_CTRL = 1 for a plan that forces the PID).
+///
+/// # Errors
+/// A value outside its declared range (a plan built in code with a bad tunable).
+pub fn param_table(t: &Tunables) -> Result<ParamTable<Param>, ParamError> {
+    let mut table = ParamTable::<Param>::new();
+    for p in Param::ALL {
+        if let Some(v) = t.value(p) {
+            table.set(p, v as f32)?;
+        }
+    }
+    Ok(table)
 }
 
 /// Copies the links' tap to the log thread, with a wall-clock tick every 0.5 s (a flight's tail

@@ -26,13 +26,14 @@ use tokio::time::Instant;
 use super::commands::{decide, id as cmd_id, result, Decision, Interval, Requested};
 use super::control::{ControlStatus, ModeRequest, VehicleReport};
 use super::links::{raw_target, Intervals};
-use super::tunables::{Tunables, SYS_RATE};
 use super::COMPANION;
+use crate::autopilot::limits::Param;
+use crate::autopilot::Tunables;
 
 /// The ops task's inputs and outputs.
 pub struct Ops {
     /// The parameter table (this task owns it).
-    pub params: ParamTable,
+    pub params: ParamTable<Param>,
     /// Ground-station link.
     pub gcs: Arc<Link>,
     /// Vehicle link (for error counters).
@@ -129,7 +130,7 @@ impl Ops {
         mut shutdown: broadcast::Receiver<()>,
     ) -> OpsReport {
         let mut rep = OpsReport::default();
-        let mut sys = tokio::time::interval(Duration::from_secs_f32(1.0 / self.params.get(SYS_RATE)));
+        let mut sys = tokio::time::interval(Duration::from_secs_f32(1.0 / self.params.get(Param::SysRate)));
         let mut sys_off = false;
         let mut retry = tokio::time::interval(Duration::from_millis(100));
         let epoch = Instant::now();
@@ -244,10 +245,10 @@ impl Ops {
                     }
                     ParamReply::Changed(i) => {
                         let d = self.params.defs()[i];
-                        let v = self.params.get(d.id);
+                        let v = self.params.get(Param::ALL[i]);
                         crate::keep_latest(&mut rep.param_changes, (d.id.to_string(), v), REPORT_KEPT);
-                        let _ = self.tunables.send(Tunables::from_table(&self.params));
-                        if d.id == SYS_RATE {
+                        let _ = self.tunables.send(Tunables::from_values(|p| self.params.get(p)));
+                        if Param::ALL[i] == Param::SysRate {
                             *sys = tokio::time::interval(Duration::from_secs_f32(1.0 / v));
                         }
                         self.gcs.send(&self.params.value_msg(i)).await;
@@ -309,7 +310,7 @@ impl Ops {
                                 let interval_us = match (id, iv) {
                                     (_, Interval::Off) => -1,
                                     (_, Interval::Every(us)) => us as i32,
-                                    (1, Interval::Default) => (1e6 / self.params.get(SYS_RATE)) as i32,
+                                    (1, Interval::Default) => (1e6 / self.params.get(Param::SysRate)) as i32,
                                     (0, _) => 1_000_000,
                                     (_, Interval::Default) => FORWARDED_STATE_SET
                                         .iter()
@@ -332,8 +333,9 @@ impl Ops {
                                 Interval::Off => *sys_off = true,
                                 Interval::Default => {
                                     *sys_off = false;
-                                    *sys =
-                                        tokio::time::interval(Duration::from_secs_f32(1.0 / self.params.get(SYS_RATE)));
+                                    *sys = tokio::time::interval(Duration::from_secs_f32(
+                                        1.0 / self.params.get(Param::SysRate),
+                                    ));
                                 }
                                 Interval::Every(us) => {
                                     *sys_off = false;

@@ -230,7 +230,7 @@ pub async fn rig_in(
     let sitl = SitlTask::start(SitlConfig::new(mission, p, scenario)).await;
     let mut gcs = Gcs::bind().await;
     let mut plan = ServicePlan::new(*p, mission.clone(), sitl.addr, PeerMode::Fixed(gcs.addr()));
-    plan.flight.controller = controller.into();
+    plan.controller.kind = controller.into();
     let svc = ServiceTask::start(plan).await;
     gcs.peer = Some(svc.gcs_addr);
     (sitl, svc, gcs)
@@ -269,7 +269,7 @@ pub async fn rig_gated_with(
     let gate = Gate::start(sitl.addr).await;
     let mut gcs = Gcs::bind().await;
     let mut plan = ServicePlan::new(*p, mission.clone(), gate.addr, PeerMode::Fixed(gcs.addr()));
-    plan.flight.controller = controller.into();
+    plan.controller.kind = controller.into();
     plan.tlog = tlog;
     let svc = ServiceTask::start(plan).await;
     gcs.peer = Some(svc.gcs_addr);

@@ -62,6 +62,26 @@ pub struct Schedule {
     pub notes: Vec<Note>,
 }
 
+/// The arm plan the pilot follows: fixed, timeline and sinusoid plans as written; a scheduled
+/// plan is planned from the channels.
+///
+/// # Errors
+/// A scheduled mission that cannot be flown (names the channel and why).
+pub fn plan_arms(mission: &Mission, params: &VehicleParams) -> Result<ArmPlan, ScheduleError> {
+    Ok(schedule(mission, params)?.map_or_else(|| mission.arms.clone(), |s| s.plan))
+}
+
+/// The scheduler's full output for a scheduled mission, `None` for other arm plans.
+///
+/// # Errors
+/// As [`plan_arms`].
+pub fn schedule(mission: &Mission, params: &VehicleParams) -> Result<Option<Schedule>, ScheduleError> {
+    match &mission.arms {
+        ArmPlan::Scheduled(spec) => plan(mission, spec, params).map(Some),
+        _ => Ok(None),
+    }
+}
+
 /// The attitude that tracks acceleration `a` with zero yaw: body z along a + g e_z.
 pub fn predicted_attitude(a: &Vector3<f64>, g: f64) -> UnitQuaternion<f64> {
     let f = a + Vector3::new(0.0, 0.0, g);

@@ -1,5 +1,5 @@
-//! The pure per-tick flight logic: reference, controller and arm plan. Both the in-process
-//! flight and the MAVLink service call [`Pilot::tick`], so they compute the same commands.
+//! The per-tick flight logic of a mission: reference, controller and arm plan ([`Pilot::tick`],
+//! which the autopilot calls on every mission tick).
 use ccdrl_sitl::controller::{Controller, Measurement};
 use ccdrl_sitl::mission::ArmPlan;
 use ccdrl_sitl::trajectory::{RefPoint, Reference};

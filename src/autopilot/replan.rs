@@ -3,16 +3,14 @@
 //! cannot plan is refused with the reason while the current channels and plan stay; planned
 //! ones are flown from the next mission start.
 use std::path::Path;
-use std::sync::Arc;
 
-use ccdrl_mav::vehicle::FenceCheck;
 use ccdrl_sitl::mission::{ArmPlan, Mission};
+use ccdrl_sitl::node::Severity;
 use ccdrl_sitl::world::Channel;
 use ccdrl_sitl::VehicleParams;
-use mavlink::dialects::common::MavSeverity;
 
+use super::scheduler::{plan_arms, ScheduleError};
 use super::Autopilot;
-use crate::scheduler::ScheduleError;
 
 /// `mission` through `channels`, and its arm plan.
 ///
@@ -23,29 +21,17 @@ pub fn replan(mission: &Mission, params: &VehicleParams, channels: &[Channel]) -
     let mut m = mission.clone();
     m.channels = channels.to_vec();
     m.validate(Path::new("fence"), params).map_err(|e| e.to_string())?;
-    let plan = crate::mission_setup::plan_arms(&m, params).map_err(|e| {
-        tracing::info!(target: "service", "fence not plannable: {e:#}");
-        short_reason(&e)
-    })?;
+    let plan = plan_arms(&m, params).map_err(|e| short_reason(&e))?;
     Ok((m, plan))
 }
 
 /// A scheduler error in a few words.
-pub fn short_reason(e: &anyhow::Error) -> String {
-    match e.downcast_ref::<ScheduleError>() {
-        Some(ScheduleError::TooNarrow { channel, width, .. }) => format!("ch {channel} too narrow ({width:.2} m)"),
-        Some(ScheduleError::NoTimeToRetract { channel, .. }) => format!("ch {channel}: no time to retract"),
-        Some(ScheduleError::CheckFailed { channel, .. }) => format!("ch {channel}: plan check fails"),
-        None => format!("{e:#}").chars().take(40).collect(),
+pub fn short_reason(e: &ScheduleError) -> String {
+    match e {
+        ScheduleError::TooNarrow { channel, width, .. } => format!("ch {channel} too narrow ({width:.2} m)"),
+        ScheduleError::NoTimeToRetract { channel, .. } => format!("ch {channel}: no time to retract"),
+        ScheduleError::CheckFailed { channel, .. } => format!("ch {channel}: plan check fails"),
     }
-}
-
-/// The check a SITL in the companion's process makes of an uploaded fence: the arms of
-/// `mission` can be planned through its channels (so the vehicle refuses what the companion
-/// could not fly, with a MISSION_ACK error, and keeps its channels).
-pub fn vehicle_check(mission: &Mission, params: &VehicleParams) -> FenceCheck {
-    let (m, p) = (mission.clone(), *params);
-    FenceCheck(Arc::new(move |ch| replan(&m, &p, ch).map(|_| ())))
 }
 
 impl Autopilot {
@@ -66,7 +52,7 @@ impl Autopilot {
             let n = m.channels.len();
             self.setup.mission = m;
             self.setup.plan = plan;
-            self.say(MavSeverity::MAV_SEVERITY_INFO, format!("arms re-planned for {n} fence channels"));
+            self.say(Severity::Info, format!("arms re-planned for {n} fence channels"));
         }
     }
 }
