@@ -4,6 +4,8 @@
 //! | name | controller |
 //! |---|---|
 //! | `pid` | the geometry-aware cascaded PID of the simulator crate |
+//! | `cascade` | the PX4-grade cascade (`ccdrl_sitl::cascade`), gains from [`ControllerOpts::gains`] |
+//! | `cascade:noff` | the same without the reference's acceleration and jerk feedforward |
 //! | `recovery` | the attitude-first recovery controller (the failsafe), flown as a controller |
 //! | `single:K` | the mode-K policy alone (`single:1` is the paper's "RL" baseline) |
 //! | `ccdrl` | cc-DRL (Algorithm 3) with the default blend ([`ControllerOpts::blend`]) |
@@ -15,6 +17,7 @@
 use crate::policy::blend::{load_mode, CcDrl};
 use crate::weights::BlendMethod;
 use anyhow::{bail, Context, Result};
+use ccdrl_sitl::cascade::{Cascade, CascadeGains};
 use ccdrl_sitl::compensate::Compensated;
 use ccdrl_sitl::controller::Controller;
 use ccdrl_sitl::pid::{GeometricPid, PidGains};
@@ -46,6 +49,9 @@ pub struct ControllerOpts {
     /// `latency` is not used, the compensation estimates that). All sigmas 0, the default: an
     /// exact sensor, no observer.
     pub sensor_noise: SensorSpec,
+    /// A gains TOML for the classical controllers that take one (`cascade`, `cascade:noff`;
+    /// `ccdrl tune` writes them); `None`: their built-in, hand-placed gains.
+    pub gains: Option<PathBuf>,
 }
 
 impl ControllerOpts {
@@ -62,19 +68,21 @@ impl Default for ControllerOpts {
             blend: DEFAULT_BLEND,
             compensation: true,
             sensor_noise: SensorSpec::default(),
+            gains: None,
         }
     }
 }
 
 /// The controller names `--compare` flies, in table order.
 pub fn compare_names() -> Vec<String> {
-    let mut v = vec!["ccdrl".to_string(), "single:1".to_string(), "pid".to_string()];
+    let mut v = ["ccdrl", "single:1", "pid", "cascade", "cascade:noff"].map(String::from).to_vec();
     v.extend(BlendMethod::ALL.iter().map(|m| m.name().to_string()));
     v
 }
 
 /// Every accepted name pattern, for error messages.
-const KNOWN: &str = "pid, recovery, single:K (K = 1..16), ccdrl, maxnorm, simplex, multilinear, nearest, slsqp";
+const KNOWN: &str =
+    "pid, cascade, cascade:noff, recovery, single:K (K = 1..16), ccdrl, maxnorm, simplex, multilinear, nearest, slsqp";
 
 /// The controller named `spec` for vehicle `params`.
 ///
@@ -122,15 +130,20 @@ impl BuildKey {
 fn policy_dir(spec: &str, opts: &ControllerOpts) -> Option<PathBuf> {
     match spec.split_once('@') {
         Some((_, dir)) => Some(Path::new(dir).to_path_buf()),
-        None if spec == "pid" || spec == "recovery" => None,
+        None if is_classical(spec) => None,
         None => Some(opts.policies.clone()),
     }
+}
+
+/// True for the controllers that load no policy files.
+fn is_classical(name: &str) -> bool {
+    matches!(name, "pid" | "recovery" | "cascade" | "cascade:noff")
 }
 
 /// The controller named `spec`, without the compensation.
 fn build_law(spec: &str, params: &VehicleParams, opts: &ControllerOpts) -> Result<Box<dyn Controller>> {
     if let Some((name, dir)) = spec.split_once('@') {
-        if name == "pid" || name == "recovery" || dir.is_empty() {
+        if is_classical(name) || dir.is_empty() {
             bail!("controller `{spec}`: only policy controllers take `@DIR`, and DIR must not be empty");
         }
         let o = ControllerOpts { policies: PathBuf::from(dir), ..opts.clone() };
@@ -141,6 +154,13 @@ fn build_law(spec: &str, params: &VehicleParams, opts: &ControllerOpts) -> Resul
     }
     if spec == "recovery" {
         return Ok(Box::new(Recovery::new(*params, RecoveryGains::default())));
+    }
+    if spec == "cascade" || spec == "cascade:noff" {
+        let gains = match &opts.gains {
+            Some(file) => CascadeGains::load(file).with_context(|| format!("controller `{spec}`: gains"))?,
+            None => CascadeGains::default(),
+        };
+        return Ok(Box::new(Cascade::new(*params, gains, spec == "cascade")));
     }
     if let Some(k) = spec.strip_prefix("single:") {
         let k: usize = match k.parse() {

@@ -73,7 +73,7 @@ pub struct Compensated<C> {
 
 /// The reference `tau` seconds ahead, to second order.
 pub fn advance(r: &RefPoint, tau: f64) -> RefPoint {
-    RefPoint { p: r.p + r.v * tau + r.a * (0.5 * tau * tau), v: r.v + r.a * tau, a: r.a }
+    RefPoint { p: r.p + r.v * tau + r.a * (0.5 * tau * tau), v: r.v + r.a * tau, a: r.a, j: r.j }
 }
 
 impl<C: Controller> Compensated<C> {
@@ -231,7 +231,7 @@ mod tests {
     /// Flies `c` against rotors with decay `e` per hold, seen `d` ticks late; returns it.
     fn fly(mut c: Compensated<GeometricPid>, e: f64, d: usize, ticks: usize) -> Compensated<GeometricPid> {
         let p = VehicleParams::paper();
-        let r = RefPoint { p: Vector3::new(0.3, -0.2, 0.1), v: Vector3::zeros(), a: Vector3::zeros() };
+        let r = RefPoint::new(Vector3::new(0.3, -0.2, 0.1), Vector3::zeros(), Vector3::zeros());
         let mut n = vec![[300.0, 320.0, 280.0, 310.0]; d + 1]; // newest last
         for k in 0..ticks {
             let seen = n[n.len() - 1 - d];
@@ -245,7 +245,7 @@ mod tests {
     #[test]
     fn on_the_nominal_plant_it_is_the_inner_controller_tick_for_tick() {
         let p = VehicleParams::paper();
-        let r = RefPoint { p: Vector3::new(0.1, 0.0, 0.0), v: Vector3::zeros(), a: Vector3::zeros() };
+        let r = RefPoint::new(Vector3::new(0.1, 0.0, 0.0), Vector3::zeros(), Vector3::zeros());
         let (mut bare, mut comp) = (pid(), Compensated::new(pid(), p));
         let mut last = [0.0; 4];
         for k in 0..20 {

@@ -14,6 +14,8 @@
 //! - [`world`], [`metrics`], [`mission`]: channels, flight metrics, mission files
 //! - [`controller`], [`pid`], [`recovery`]: the one `Controller` interface, the geometry-aware baseline
 //!   and the attitude-first recovery controller (the one failsafe)
+//! - [`cascade`], [`hover_thrust`]: the PX4-grade cascade (issue 19) and its thrust-effectiveness
+//!   estimator
 //! - [`compensate`]: latency and motor-lag compensation (estimated online) around any controller
 //! - [`node`]: the SITL vehicle as a pure state machine (`VehicleNode`) under `ccdrl-sitl`'s shell
 //! - [`wire`]: f32 quantisation exactly as on MAVLink
@@ -21,12 +23,14 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod batch;
+pub mod cascade;
 pub mod compensate;
 pub mod controller;
 pub mod dynamics;
 pub mod env;
 pub mod error;
 pub mod frames;
+pub mod hover_thrust;
 pub mod lag_estimate;
 pub mod mass;
 pub mod metrics;

@@ -374,11 +374,11 @@ impl VehicleNode {
         self.fs_next = v.t + v.params.control_dt;
         let descending = since > self.cfg.failsafe_hover;
         let fall = (since - self.cfg.failsafe_hover).max(0.0) * self.cfg.failsafe_descent;
-        let r = RefPoint {
-            p: from - Vector3::new(0.0, 0.0, fall),
-            v: Vector3::new(0.0, 0.0, if descending { -self.cfg.failsafe_descent } else { 0.0 }),
-            a: Vector3::zeros(),
-        };
+        let r = RefPoint::new(
+            from - Vector3::new(0.0, 0.0, fall),
+            Vector3::new(0.0, 0.0, if descending { -self.cfg.failsafe_descent } else { 0.0 }),
+            Vector3::zeros(),
+        );
         let rotors = self.recovery.update(&self.meas, &r);
         if rotors.iter().all(|x| x.is_finite()) {
             self.cmd = Command { rotors, arm_setpoints: v.arms };

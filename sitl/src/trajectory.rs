@@ -3,12 +3,21 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
-/// A reference point: position, velocity and acceleration in world ENU.
+/// A reference point: position, velocity, acceleration and jerk in world ENU.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RefPoint {
     pub p: Vector3<f64>,
     pub v: Vector3<f64>,
     pub a: Vector3<f64>,
+    /// Jerk, m/s^3 (the classical controllers' body-rate feedforward; the policies never see it).
+    pub j: Vector3<f64>,
+}
+
+impl RefPoint {
+    /// A point with no jerk (holds, descents, the failsafe's references).
+    pub fn new(p: Vector3<f64>, v: Vector3<f64>, a: Vector3<f64>) -> Self {
+        RefPoint { p, v, a, j: Vector3::zeros() }
+    }
 }
 
 /// A reference trajectory. TOML: `kind = "figure8" | "hover" | "circle"` plus its fields.
@@ -72,11 +81,10 @@ impl Reference {
                     p: Vector3::new(center[0] + ax * c1, center[1], center[2] + az * s2),
                     v: Vector3::new(-ax * w * s1, 0.0, 2.0 * az * w * c2),
                     a: Vector3::new(-ax * w * w * c1, 0.0, -4.0 * az * w * w * s2),
+                    j: Vector3::new(ax * w * w * w * s1, 0.0, -8.0 * az * w * w * w * c2),
                 }
             }
-            Reference::Hover { position } => {
-                RefPoint { p: Vector3::from(position), v: Vector3::zeros(), a: Vector3::zeros() }
-            }
+            Reference::Hover { position } => RefPoint::new(Vector3::from(position), Vector3::zeros(), Vector3::zeros()),
             Reference::Circle { radius: r, period, center } => {
                 let w = 2.0 * PI / period;
                 let (s, c) = (w * t).sin_cos();
@@ -84,6 +92,7 @@ impl Reference {
                     p: Vector3::new(center[0] + r * c, center[1], center[2] + r * s),
                     v: Vector3::new(-r * w * s, 0.0, r * w * c),
                     a: Vector3::new(-r * w * w * c, 0.0, -r * w * w * s),
+                    j: Vector3::new(r * w * w * w * s, 0.0, -r * w * w * w * c),
                 }
             }
         }
@@ -121,13 +130,14 @@ mod tests {
     use super::*;
 
     #[test]
-    fn velocity_and_acceleration_are_the_derivatives_of_position() {
+    fn velocity_acceleration_and_jerk_are_the_derivatives_of_position() {
         for r in [Reference::figure8(), Reference::Circle { radius: 0.7, period: 6.0, center: [0.1, 0.2, 0.3] }] {
             for &t in &[0.0, 1.3, 7.7] {
                 let h = 1e-5;
                 let (a, b, c) = (r.sample(t - h), r.sample(t), r.sample(t + h));
                 assert!(((c.p - a.p) / (2.0 * h) - b.v).norm() < 1e-8);
                 assert!(((c.v - a.v) / (2.0 * h) - b.a).norm() < 1e-8);
+                assert!(((c.a - a.a) / (2.0 * h) - b.j).norm() < 1e-8);
             }
         }
     }

@@ -279,7 +279,7 @@ fn recovery_holds_a_point_and_lands_softly() {
     while !st.end().is_over() {
         let m = sensor.measure(&st.vehicle, st.t());
         let descent = 0.3;
-        let r = RefPoint { p: p0 - Vector3::z() * (descent * m.t), v: -Vector3::z() * descent, a: Vector3::zeros() };
+        let r = RefPoint::new(p0 - Vector3::z() * (descent * m.t), -Vector3::z() * descent, Vector3::zeros());
         let u = rec.update(&m, &r);
         st.step(&Command { rotors: u, arm_setpoints: [0.15; 4] });
     }

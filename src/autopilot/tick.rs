@@ -168,16 +168,14 @@ impl Autopilot {
             return None;
         }
         let (rec, r, arms) = match &mut self.active {
-            Active::Hold { rec, at, arms, .. } => {
-                (rec, RefPoint { p: *at, v: Vector3::zeros(), a: Vector3::zeros() }, *arms)
-            }
+            Active::Hold { rec, at, arms, .. } => (rec, RefPoint::new(*at, Vector3::zeros(), Vector3::zeros()), *arms),
             Active::Land { rec, from, t0, arms } => {
                 let fall = (m.t - *t0) * LAND_RATE;
-                let r = RefPoint {
-                    p: *from - Vector3::new(0.0, 0.0, fall),
-                    v: Vector3::new(0.0, 0.0, -LAND_RATE),
-                    a: Vector3::zeros(),
-                };
+                let r = RefPoint::new(
+                    *from - Vector3::new(0.0, 0.0, fall),
+                    Vector3::new(0.0, 0.0, -LAND_RATE),
+                    Vector3::zeros(),
+                );
                 (rec, r, *arms)
             }
             _ => return None,

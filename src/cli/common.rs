@@ -41,7 +41,7 @@ pub fn parse_four(s: &str) -> Result<[f64; 4], String> {
 /// Which controller, and where its policies are.
 #[derive(clap::Args, Debug, Clone)]
 pub struct ControllerArgs {
-    /// Controller: pid, single:K (K = 1..16), ccdrl, or a blend method (maxnorm, simplex,
+    /// Controller: pid, cascade, cascade:noff, single:K (K = 1..16), ccdrl, or a blend method (maxnorm, simplex,
     /// multilinear, nearest, slsqp) for cc-DRL with that blend.
     #[arg(long, default_value = "ccdrl")]
     pub controller: String,
@@ -54,6 +54,9 @@ pub struct ControllerArgs {
     /// Fly without the latency and motor-lag compensation (`ccdrl_sitl::compensate`) around the controllers.
     #[arg(long)]
     pub no_compensation: bool,
+    /// Gains TOML of `cascade` / `cascade:noff` (`ccdrl tune` writes one; default: built in).
+    #[arg(long)]
+    pub gains: Option<PathBuf>,
 }
 
 impl ControllerArgs {
@@ -63,6 +66,7 @@ impl ControllerArgs {
             policies: self.policies.clone(),
             blend: self.blend.unwrap_or(crate::catalog::DEFAULT_BLEND),
             compensation: !self.no_compensation,
+            gains: self.gains.clone(),
             ..Default::default()
         }
     }

@@ -46,6 +46,9 @@ pub struct RunArgs {
     /// Fly without the latency and motor-lag compensation (`ccdrl_sitl::compensate`) around the controllers.
     #[arg(long)]
     pub no_compensation: bool,
+    /// Gains TOML of `cascade` / `cascade:noff` (`ccdrl tune` writes one; default: built in).
+    #[arg(long)]
+    pub gains: Option<PathBuf>,
     #[command(flatten)]
     pub vehicle: VehicleArgs,
 }
@@ -87,6 +90,7 @@ fn run_sweep(a: RunArgs) -> Result<()> {
         policies: a.policies.clone(),
         blend: a.blend.unwrap_or(crate::catalog::DEFAULT_BLEND),
         compensation: !a.no_compensation,
+        gains: a.gains.clone(),
         ..Default::default()
     };
     let sweep = Sweep::load(&a.file, &params, &opts)?;

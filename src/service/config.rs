@@ -221,6 +221,9 @@ pub struct ControllerConfig {
     /// The sensor noise (sigma_p, sigma_v, sigma_att, sigma_w) the compensation's observer is
     /// told (`ccdrl_sitl::state_filter`); all 0, the default: an exact sensor, no observer.
     pub sensor_noise: ccdrl_sitl::scenario::SensorSpec,
+    /// A gains TOML for `cascade` / `cascade:noff` (relative to this file; `ccdrl tune` writes
+    /// them); absent: their built-in gains.
+    pub gains: Option<PathBuf>,
 }
 
 impl Default for ControllerConfig {
@@ -231,6 +234,7 @@ impl Default for ControllerConfig {
             blend: crate::catalog::DEFAULT_BLEND,
             compensation: true,
             sensor_noise: Default::default(),
+            gains: None,
         }
     }
 }
@@ -243,6 +247,7 @@ impl ControllerConfig {
             blend: self.blend,
             compensation: self.compensation,
             sensor_noise: self.sensor_noise,
+            gains: self.gains.clone(),
         }
     }
 }
@@ -310,6 +315,9 @@ impl ServiceConfig {
         rel(&mut c.mission);
         rel(&mut c.vehicle);
         rel(&mut c.controller.policies);
+        if let Some(g) = &mut c.controller.gains {
+            rel(g);
+        }
         if let Some(s) = &mut c.signing {
             rel(&mut s.key_file);
         }
