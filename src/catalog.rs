@@ -135,6 +135,32 @@ fn policy_dir(spec: &str, opts: &ControllerOpts) -> Option<PathBuf> {
     }
 }
 
+/// `cascade` (feedforward on) or `cascade:noff` with `gains`, without the compensation.
+fn cascade_law(spec: &str, params: &VehicleParams, gains: CascadeGains) -> Box<dyn Controller> {
+    Box::new(Cascade::new(*params, gains, spec == "cascade"))
+}
+
+/// `cascade` / `cascade:noff` with these `gains` (not a file), inside the compensation as
+/// [`build`] puts it: what `ccdrl tune` flies for each candidate.
+///
+/// # Errors
+/// `spec` is not one of the two.
+pub fn build_cascade(
+    spec: &str,
+    params: &VehicleParams,
+    opts: &ControllerOpts,
+    gains: CascadeGains,
+) -> Result<Box<dyn Controller>> {
+    if spec != "cascade" && spec != "cascade:noff" {
+        bail!("controller `{spec}`: only cascade and cascade:noff take tuned gains");
+    }
+    let c = cascade_law(spec, params, gains);
+    if opts.compensation {
+        return Ok(Box::new(Compensated::new(c, *params).with_sensor_noise(&opts.sensor_noise)));
+    }
+    Ok(c)
+}
+
 /// True for the controllers that load no policy files.
 fn is_classical(name: &str) -> bool {
     matches!(name, "pid" | "recovery" | "cascade" | "cascade:noff")
@@ -160,7 +186,7 @@ fn build_law(spec: &str, params: &VehicleParams, opts: &ControllerOpts) -> Resul
             Some(file) => CascadeGains::load(file).with_context(|| format!("controller `{spec}`: gains"))?,
             None => CascadeGains::default(),
         };
-        return Ok(Box::new(Cascade::new(*params, gains, spec == "cascade")));
+        return Ok(cascade_law(spec, params, gains));
     }
     if let Some(k) = spec.strip_prefix("single:") {
         let k: usize = match k.parse() {

@@ -12,6 +12,7 @@
 //! - [`scenarios`]: scenario sweeps (the robustness table); [`stats`]: their statistics
 //! - [`service`]: the MAVLink companion service; [`flightlog`]: its per-flight logs; [`tlog`]: its
 //!   traffic log; [`plot`]: SVG charts
+//! - [`tune`]: `ccdrl tune`, CMA-ES on the episode reward for the classical controllers' gains
 //! - [`cli`]: the `ccdrl` subcommands
 pub mod autopilot;
 pub mod catalog;
@@ -27,6 +28,7 @@ pub mod scheduler;
 pub mod service;
 pub mod stats;
 pub mod tlog;
+pub mod tune;
 pub mod weights;
 pub use ccdrl_mav as mav;
 pub use ccdrl_sitl as sitl;

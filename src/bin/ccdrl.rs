@@ -32,6 +32,8 @@ enum Cmd {
     Logs(ccdrl::cli::logs::Args),
     /// Fly a scenario sweep (grid or Monte Carlo, optionally one shard) or merge shard outputs.
     Scenarios(ccdrl::cli::scenarios::Args),
+    /// Tune a classical controller's gains by CMA-ES on the episode reward over a scenario set.
+    Tune(ccdrl::cli::tune::Args),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -48,5 +50,6 @@ fn main() -> anyhow::Result<()> {
         Cmd::Demo(a) => ccdrl::cli::demo::run(a),
         Cmd::Scenarios(a) => ccdrl::cli::scenarios::run(a),
         Cmd::Logs(a) => ccdrl::cli::logs::run(a),
+        Cmd::Tune(a) => ccdrl::cli::tune::run(a),
     }
 }

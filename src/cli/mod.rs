@@ -13,6 +13,7 @@ pub mod serve;
 pub mod sim;
 pub mod train;
 pub mod train_plan;
+pub mod tune;
 pub mod weights;
 
 /// Logs go to stderr, filtered by `RUST_LOG` (default `info`).
