@@ -13,7 +13,8 @@
 //!
 //! A policy controller may name its policy directory after an `@`: `ccdrl@config/policies/robust`
 //! or `single:1@out/train` fly that set instead of [`ControllerOpts::policies`] (so one sweep can
-//! compare two sets).
+//! compare two sets). The cascade names its gains file the same way:
+//! `cascade@config/gains/cascade.toml` ([`TUNED`]: the shipped tuned gains, `ccdrl tune`).
 use crate::policy::blend::{load_mode, CcDrl};
 use crate::weights::BlendMethod;
 use anyhow::{bail, Context, Result};
@@ -73,9 +74,13 @@ impl Default for ControllerOpts {
     }
 }
 
+/// The shipped tuned cascades (`config/gains/`, written by `ccdrl tune`; the file headers have the
+/// commands), relative to the repository root.
+pub const TUNED: [&str; 2] = ["cascade@config/gains/cascade.toml", "cascade:noff@config/gains/cascade_noff.toml"];
+
 /// The controller names `--compare` flies, in table order.
 pub fn compare_names() -> Vec<String> {
-    let mut v = ["ccdrl", "single:1", "pid", "cascade", "cascade:noff"].map(String::from).to_vec();
+    let mut v = ["ccdrl", "single:1", "pid", "cascade", "cascade:noff", TUNED[0], TUNED[1]].map(String::from).to_vec();
     v.extend(BlendMethod::ALL.iter().map(|m| m.name().to_string()));
     v
 }
@@ -129,6 +134,7 @@ impl BuildKey {
 /// The policy directory `spec` loads from, if it loads any.
 fn policy_dir(spec: &str, opts: &ControllerOpts) -> Option<PathBuf> {
     match spec.split_once('@') {
+        Some((name, _)) if is_classical(name) => None,
         Some((_, dir)) => Some(Path::new(dir).to_path_buf()),
         None if is_classical(spec) => None,
         None => Some(opts.policies.clone()),
@@ -169,8 +175,12 @@ fn is_classical(name: &str) -> bool {
 /// The controller named `spec`, without the compensation.
 fn build_law(spec: &str, params: &VehicleParams, opts: &ControllerOpts) -> Result<Box<dyn Controller>> {
     if let Some((name, dir)) = spec.split_once('@') {
+        if (name == "cascade" || name == "cascade:noff") && !dir.is_empty() {
+            let o = ControllerOpts { gains: Some(PathBuf::from(dir)), ..opts.clone() };
+            return Ok(Box::new(Named { name: spec.to_string(), inner: build_law(name, params, &o)? }));
+        }
         if is_classical(name) || dir.is_empty() {
-            bail!("controller `{spec}`: only policy controllers take `@DIR`, and DIR must not be empty");
+            bail!("controller `{spec}`: only policy controllers take `@DIR` (and cascade `@GAINS_FILE`), and it must not be empty");
         }
         let o = ControllerOpts { policies: PathBuf::from(dir), ..opts.clone() };
         return Ok(Box::new(Named { name: spec.to_string(), inner: build_law(name, params, &o)? }));

@@ -196,9 +196,9 @@ mod tests {
         (es, best)
     }
 
-    /// Reference: the rotated ellipsoid and Rosenbrock in 5-D reach 1e-10 (Hansen's purecma
-    /// needs a few hundred generations for these). Broken by dropping the rank-mu update
-    /// (cmu = 0): Rosenbrock stalls far above the bound.
+    /// Reference: Rosenbrock and an ellipsoid (condition 1e3) in 5-D reach 1e-10 (Hansen's
+    /// purecma needs a few hundred generations for these). Seen to fail with the step-size
+    /// adaptation removed (sigma held at 0.5): the ellipsoid stops at 2e-8.
     #[test]
     fn it_finds_the_minimum_of_the_rosenbrock_function_and_an_ellipsoid() {
         let rosen = |x: &DVector<f64>| {
