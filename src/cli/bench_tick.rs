@@ -80,6 +80,27 @@ pub fn run(policies: &Path, p: &VehicleParams, n: usize) -> Result<()> {
             crate::catalog::DEFAULT_BLEND.name()
         );
     }
+    classical(&p, &inputs, &reference)
+}
+
+/// Times the classical controllers' tick on the same inputs: `pid`, `cascade` (hand-placed and
+/// the shipped tuned gains, `catalog::TUNED`) and `cascade:noff`, each bare (no compensation).
+fn classical(p: &VehicleParams, inputs: &[(Measurement, f64)], reference: &Reference) -> Result<()> {
+    let opts = crate::catalog::ControllerOpts { compensation: false, ..Default::default() };
+    for name in ["pid", "cascade", "cascade:noff", crate::catalog::TUNED[0]] {
+        let mut c = crate::catalog::build(name, p, &opts)?;
+        let mut times = Vec::with_capacity(inputs.len());
+        for (meas, t) in inputs {
+            let r = reference.sample(*t);
+            let s = Instant::now();
+            let u = c.update(black_box(meas), &r);
+            times.push(s.elapsed().as_secs_f64() * 1e6);
+            black_box(u);
+        }
+        times.sort_by(f64::total_cmp);
+        let (med, p99, max) = (quantile(&times, 0.5), quantile(&times, 0.99), quantile(&times, 1.0));
+        println!("{name:<12} {med:>12.2} {p99:>12.2} {max:>12.1}   classical");
+    }
     Ok(())
 }
 
