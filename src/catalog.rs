@@ -4,6 +4,8 @@
 //! | name | controller |
 //! |---|---|
 //! | `pid` | the geometry-aware cascaded PID of the simulator crate |
+//! | `cascade` | the PX4-grade cascade (`ccdrl_sitl::cascade`), gains from [`ControllerOpts::gains`] |
+//! | `cascade:noff` | the same without the reference's acceleration and jerk feedforward |
 //! | `recovery` | the attitude-first recovery controller (the failsafe), flown as a controller |
 //! | `single:K` | the mode-K policy alone (`single:1` is the paper's "RL" baseline) |
 //! | `ccdrl` | cc-DRL (Algorithm 3) with the default blend ([`ControllerOpts::blend`]) |
@@ -11,10 +13,12 @@
 //!
 //! A policy controller may name its policy directory after an `@`: `ccdrl@config/policies/robust`
 //! or `single:1@out/train` fly that set instead of [`ControllerOpts::policies`] (so one sweep can
-//! compare two sets).
+//! compare two sets). The cascade names its gains file the same way:
+//! `cascade@config/gains/cascade.toml` ([`TUNED`]: the shipped tuned gains, `ccdrl tune`).
 use crate::policy::blend::{load_mode, CcDrl};
 use crate::weights::BlendMethod;
 use anyhow::{bail, Context, Result};
+use ccdrl_sitl::cascade::{Cascade, CascadeGains};
 use ccdrl_sitl::compensate::Compensated;
 use ccdrl_sitl::controller::Controller;
 use ccdrl_sitl::pid::{GeometricPid, PidGains};
@@ -46,6 +50,9 @@ pub struct ControllerOpts {
     /// `latency` is not used, the compensation estimates that). All sigmas 0, the default: an
     /// exact sensor, no observer.
     pub sensor_noise: SensorSpec,
+    /// A gains TOML for the classical controllers that take one (`cascade`, `cascade:noff`;
+    /// `ccdrl tune` writes them); `None`: their built-in, hand-placed gains.
+    pub gains: Option<PathBuf>,
 }
 
 impl ControllerOpts {
@@ -62,19 +69,25 @@ impl Default for ControllerOpts {
             blend: DEFAULT_BLEND,
             compensation: true,
             sensor_noise: SensorSpec::default(),
+            gains: None,
         }
     }
 }
 
+/// The shipped tuned cascades (`config/gains/`, written by `ccdrl tune`; the file headers have the
+/// commands), relative to the repository root.
+pub const TUNED: [&str; 2] = ["cascade@config/gains/cascade.toml", "cascade:noff@config/gains/cascade_noff.toml"];
+
 /// The controller names `--compare` flies, in table order.
 pub fn compare_names() -> Vec<String> {
-    let mut v = vec!["ccdrl".to_string(), "single:1".to_string(), "pid".to_string()];
+    let mut v = ["ccdrl", "single:1", "pid", "cascade", "cascade:noff", TUNED[0], TUNED[1]].map(String::from).to_vec();
     v.extend(BlendMethod::ALL.iter().map(|m| m.name().to_string()));
     v
 }
 
 /// Every accepted name pattern, for error messages.
-const KNOWN: &str = "pid, recovery, single:K (K = 1..16), ccdrl, maxnorm, simplex, multilinear, nearest, slsqp";
+const KNOWN: &str =
+    "pid, cascade, cascade:noff, recovery, single:K (K = 1..16), ccdrl, maxnorm, simplex, multilinear, nearest, slsqp";
 
 /// The controller named `spec` for vehicle `params`.
 ///
@@ -121,17 +134,53 @@ impl BuildKey {
 /// The policy directory `spec` loads from, if it loads any.
 fn policy_dir(spec: &str, opts: &ControllerOpts) -> Option<PathBuf> {
     match spec.split_once('@') {
+        Some((name, _)) if is_classical(name) => None,
         Some((_, dir)) => Some(Path::new(dir).to_path_buf()),
-        None if spec == "pid" || spec == "recovery" => None,
+        None if is_classical(spec) => None,
         None => Some(opts.policies.clone()),
     }
+}
+
+/// `cascade` (feedforward on) or `cascade:noff` with `gains`, without the compensation.
+fn cascade_law(spec: &str, params: &VehicleParams, gains: CascadeGains) -> Box<dyn Controller> {
+    Box::new(Cascade::new(*params, gains, spec == "cascade"))
+}
+
+/// `cascade` / `cascade:noff` with these `gains` (not a file), inside the compensation as
+/// [`build`] puts it: what `ccdrl tune` flies for each candidate.
+///
+/// # Errors
+/// `spec` is not one of the two.
+pub fn build_cascade(
+    spec: &str,
+    params: &VehicleParams,
+    opts: &ControllerOpts,
+    gains: CascadeGains,
+) -> Result<Box<dyn Controller>> {
+    if spec != "cascade" && spec != "cascade:noff" {
+        bail!("controller `{spec}`: only cascade and cascade:noff take tuned gains");
+    }
+    let c = cascade_law(spec, params, gains);
+    if opts.compensation {
+        return Ok(Box::new(Compensated::new(c, *params).with_sensor_noise(&opts.sensor_noise)));
+    }
+    Ok(c)
+}
+
+/// True for the controllers that load no policy files.
+fn is_classical(name: &str) -> bool {
+    matches!(name, "pid" | "recovery" | "cascade" | "cascade:noff")
 }
 
 /// The controller named `spec`, without the compensation.
 fn build_law(spec: &str, params: &VehicleParams, opts: &ControllerOpts) -> Result<Box<dyn Controller>> {
     if let Some((name, dir)) = spec.split_once('@') {
-        if name == "pid" || name == "recovery" || dir.is_empty() {
-            bail!("controller `{spec}`: only policy controllers take `@DIR`, and DIR must not be empty");
+        if (name == "cascade" || name == "cascade:noff") && !dir.is_empty() {
+            let o = ControllerOpts { gains: Some(PathBuf::from(dir)), ..opts.clone() };
+            return Ok(Box::new(Named { name: spec.to_string(), inner: build_law(name, params, &o)? }));
+        }
+        if is_classical(name) || dir.is_empty() {
+            bail!("controller `{spec}`: only policy controllers take `@DIR` (and cascade `@GAINS_FILE`), and it must not be empty");
         }
         let o = ControllerOpts { policies: PathBuf::from(dir), ..opts.clone() };
         return Ok(Box::new(Named { name: spec.to_string(), inner: build_law(name, params, &o)? }));
@@ -141,6 +190,13 @@ fn build_law(spec: &str, params: &VehicleParams, opts: &ControllerOpts) -> Resul
     }
     if spec == "recovery" {
         return Ok(Box::new(Recovery::new(*params, RecoveryGains::default())));
+    }
+    if spec == "cascade" || spec == "cascade:noff" {
+        let gains = match &opts.gains {
+            Some(file) => CascadeGains::load(file).with_context(|| format!("controller `{spec}`: gains"))?,
+            None => CascadeGains::default(),
+        };
+        return Ok(cascade_law(spec, params, gains));
     }
     if let Some(k) = spec.strip_prefix("single:") {
         let k: usize = match k.parse() {
