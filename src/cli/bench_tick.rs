@@ -84,10 +84,17 @@ pub fn run(policies: &Path, p: &VehicleParams, n: usize) -> Result<()> {
 }
 
 /// Times the classical controllers' tick on the same inputs: `pid`, `cascade` (hand-placed and
-/// the shipped tuned gains, `catalog::TUNED`) and `cascade:noff`, each bare (no compensation).
+/// the shipped tuned gains, `catalog::TUNED`, when found) and `cascade:noff`, each bare.
 fn classical(p: &VehicleParams, inputs: &[(Measurement, f64)], reference: &Reference) -> Result<()> {
     let opts = crate::catalog::ControllerOpts { compensation: false, ..Default::default() };
-    for name in ["pid", "cascade", "cascade:noff", crate::catalog::TUNED[0]] {
+    // The tuned cascade's file is relative to the repository root: timed when it is there.
+    let tuned = crate::catalog::TUNED[0];
+    let have_tuned = tuned.split_once('@').is_some_and(|(_, f)| Path::new(f).exists());
+    for name in ["pid", "cascade", "cascade:noff", tuned] {
+        if name == tuned && !have_tuned {
+            println!("{name}: not found from this directory, not timed");
+            continue;
+        }
         let mut c = crate::catalog::build(name, p, &opts)?;
         let mut times = Vec::with_capacity(inputs.len());
         for (meas, t) in inputs {

@@ -133,6 +133,27 @@ impl CascadeGains {
 mod tests {
     use super::*;
 
+    /// A bad gains file names the key: unknown, mistyped or out of range. Seen to fail by
+    /// dropping `deny_unknown_fields` (the unknown key loads).
+    #[test]
+    fn a_bad_gains_file_names_the_key() {
+        let dir = std::env::temp_dir().join(format!("ccdrl-gains-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for (text, key) in [
+            ("xy_pole = [0.8, 0.8, 0.9]\n", "xy_pole"),
+            ("att_pole = 1.2\n", "att_pole"),
+            ("z_poles = 0.8\n", "z_poles"),
+        ] {
+            let f = dir.join("g.toml");
+            std::fs::write(&f, text).unwrap();
+            let e = CascadeGains::load(&f).unwrap_err().to_string();
+            assert!(e.contains(key) && e.contains("g.toml"), "{text}: {e}");
+        }
+        std::fs::write(dir.join("ok.toml"), "att_pole = 0.3\n").unwrap();
+        assert_eq!(CascadeGains::load(&dir.join("ok.toml")).unwrap().att_pole, 0.3);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
     /// Broken by swapping kd and ki in the return: the poles land elsewhere.
     #[test]
     fn zoh3_gains_place_the_three_poles() {
