@@ -90,7 +90,7 @@ mod tests {
     }
 
     /// Near full thrust a roll torque is kept by lowering the collective, and the yaw torque is
-    /// the first to give. Broken by clipping rotors instead (the roll torque shrinks).
+    /// the first to give. Broken by flying the demanded collective unshifted.
     #[test]
     fn roll_and_pitch_come_before_collective_before_yaw() {
         let (p, m) = mixer();
