@@ -74,7 +74,7 @@ async fn over_mavlink_the_cascade_under_a_60_ms_lag_is_the_in_process_flight() {
     let sitl = SitlTask::start(SitlConfig::new(&m, &p, &sc)).await;
     let mut gcs = Gcs::bind().await;
     let mut sp = ServicePlan::new(p, m.clone(), sitl.addr, PeerMode::Fixed(gcs.addr()));
-    sp.flight.controller = "cascade".into();
+    sp.controller.kind = "cascade".into();
     sp.flight.plan = plan;
     let svc = ServiceTask::start(sp).await;
     gcs.peer = Some(svc.gcs_addr);
