@@ -1,18 +1,21 @@
 //! ccdrl: cc-DRL flight control for a morphing quadrotor (Yang, Wu and Wang), shipped as a
-//! MAVLink companion service. The pure core lives in `ccdrl_sitl` (re-exported as [`sitl`]).
+//! MAVLink companion service. The simulator is `ccdrl_sitl` (re-exported as [`sitl`]), the
+//! MAVLink pieces `ccdrl_mav` ([`mav`]); docs/architecture.md draws how they fit.
 //!
-//! - [`autopilot`]: the companion's pure state machine (modes, aborts, recovery), under the service
-//! - [`flight`]: the per-tick `Pilot` (shared with the service) and the in-process flight
-//! - [`catalog`]: controllers by name (`pid`, `single:K`, `ccdrl`, ...)
+//! - [`autopilot`]: THE core, pure and fenced: the companion's state machine (modes, aborts,
+//!   recovery), its pilot, failsafe limits and parameters, arm scheduler and replanning
+//! - [`flight`]: the in-process flight (the bundled vehicle and the autopilot in one loop), its log
+//! - [`catalog`]: controllers by name (`pid`, `single:K`, `ccdrl`, ...); [`controller_cache`]:
+//!   the shells' build cache of the configured controller
 //! - [`policy`]: policy files, the observation builders and cc-DRL's blend (Algorithm 3);
 //!   [`weights`]: the blend weights (Algorithm 2)
 //! - [`ppo`]: PPO with a Beta policy (Algorithm 1) and training plans
-//! - [`mission_setup`]: loading missions and planning their arm motion; [`scheduler`]: the
-//!   arm-length scheduler for narrow-channel missions
+//! - [`mission_setup`]: loading missions and vehicles (the planning is [`autopilot::scheduler`])
 //! - [`scenarios`]: scenario sweeps (the robustness table); [`stats`]: their statistics
 //! - [`service`]: the MAVLink companion service; [`flightlog`]: its per-flight logs; [`tlog`]: its
 //!   traffic log; [`plot`]: SVG charts
 //! - [`cli`]: the `ccdrl` subcommands
+#![deny(rustdoc::broken_intra_doc_links)]
 pub mod autopilot;
 pub mod catalog;
 pub mod cli;

@@ -4,10 +4,6 @@
 use std::fs::File;
 use std::io::{self, BufWriter, Read, Write};
 use std::path::Path;
-use std::thread::JoinHandle;
-
-use ccdrl_mav::link::TapFrame;
-use tokio::sync::mpsc;
 
 /// Capacity of the channel between the links and the log writer.
 pub const TAP_CAPACITY: usize = 4096;
@@ -46,29 +42,6 @@ impl TlogWriter {
     pub fn frames(&self) -> u64 {
         self.frames
     }
-}
-
-/// Starts the log writer on its own thread (file I/O stays off the async runtime). It ends,
-/// flushed, when every sender of the returned channel has been dropped, and returns the
-/// number of frames written.
-pub fn spawn_writer(mut w: TlogWriter) -> (mpsc::Sender<TapFrame>, JoinHandle<u64>) {
-    let (tx, mut rx) = mpsc::channel::<TapFrame>(TAP_CAPACITY);
-    let h = std::thread::Builder::new()
-        .name("tlog".into())
-        .spawn(move || {
-            let mut failed = false;
-            while let Some(f) = rx.blocking_recv() {
-                if let Err(e) = w.write(f.t_us, f.frame.as_slice()) {
-                    if !failed {
-                        tracing::error!("tlog write failed: {e}");
-                        failed = true;
-                    }
-                }
-            }
-            w.frames()
-        })
-        .expect("spawning the tlog thread");
-    (tx, h)
 }
 
 /// Reads a .tlog back into (timestamp µs, frame bytes) records. A cut-off last record is

@@ -7,7 +7,6 @@ mod common;
 use std::net::SocketAddr;
 use std::time::Duration;
 
-use ccdrl::autopilot::controls_in_range;
 use ccdrl::mav::codec;
 use ccdrl::mav::link::PeerMode;
 use ccdrl::mav::msgs::*;
@@ -16,6 +15,7 @@ use ccdrl::service::ServicePlan;
 use ccdrl::sitl::controller::Measurement;
 use ccdrl::sitl::scenario::Scenario;
 use ccdrl::sitl::stepper::Stepper;
+use ccdrl::sitl::wire::controls_in_range;
 use ccdrl::sitl::wire::{self, WireState};
 use ccdrl::sitl::VehicleParams;
 use common::*;

@@ -104,9 +104,7 @@ pub fn state_assembler(data: &[u8]) {
             let m = ccdrl_sitl::wire::decode_state(&w);
             for o in ap.on_state(m, w.time_usec, now, &tun) {
                 if let ccdrl::autopilot::Out::Actuate { controls, .. } = o {
-                    let ok = controls.iter().all(|c| c.is_finite())
-                        && controls[..4].iter().all(|c| (0.0..=1.0).contains(c))
-                        && controls[4..].iter().all(|c| (-1.0..=1.0).contains(c));
+                    let ok = ccdrl_sitl::wire::controls_in_range(&controls);
                     assert!(ok, "actuator controls out of range: {controls:?}");
                 }
             }

@@ -10,7 +10,9 @@
 //!   pure `ccdrl_sitl::node::VehicleNode`; [`vehicle_gcs`]: its ground-station side.
 //! - [`streams`]: per-link message rates; [`gcs_telemetry`], [`geo`]: what a ground station
 //!   draws the vehicle from, in lat/lon about the mission's home.
-//! - [`mission_protocol`], [`fence`]: the mission protocol, and the channels as a geofence.
+//! - [`mission_protocol`], [`fence`]: the mission protocol, and the channels as a geofence;
+//!   [`mission_wire`]: its messages coded from raw payloads (extension fields).
+#![deny(rustdoc::broken_intra_doc_links)]
 pub mod codec;
 pub mod fence;
 pub mod gcs_telemetry;

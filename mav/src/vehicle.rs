@@ -83,7 +83,7 @@ pub static SITL_PARAMS: &[ParamDef] = &[
     },
     ParamDef {
         id: "SIM_FS_DESC",
-        default: 0.3,
+        default: ccdrl_sitl::recovery::LAND_RATE as f32,
         min: 0.1,
         max: 0.5,
         integer: false,

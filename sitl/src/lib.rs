@@ -18,6 +18,11 @@
 //! - [`compensate`]: latency and motor-lag compensation (estimated online) around any controller
 //! - [`node`]: the SITL vehicle as a pure state machine (`VehicleNode`) under `ccdrl-sitl`'s shell
 //! - [`wire`]: f32 quantisation exactly as on MAVLink
+//! - [`error`]: the crate's one error type (configuration and input files)
+//! - [`lag_estimate`]: the online estimate of the rotors' time constant; [`recovery_rotors`]: the
+//!   recovery controller's rotor side (torque-first mix, lead state); [`state_filter`]: the
+//!   observer for a noisy sensor
+#![deny(rustdoc::broken_intra_doc_links)]
 // Index loops over the four rotors read like the equations they implement.
 #![allow(clippy::needless_range_loop)]
 

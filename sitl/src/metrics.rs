@@ -206,14 +206,15 @@ impl MetricsRecorder {
         let rw = &self.reward_params;
         let (r, end) = if !obs.iter().all(|x| x.is_finite()) {
             (rw.survival + rw.crash_penalty - rw.c_pos * rw.crash_distance, FlightEnd::CrashNonFinite)
-        } else if rw.is_crash(obs) {
-            (rw.reward(obs, u, StepKind::Crash), FlightEnd::CrashDistance)
-        } else if ground_crash {
-            (rw.reward(obs, u, StepKind::Crash), FlightEnd::CrashGround)
-        } else if last {
-            (rw.reward(obs, u, StepKind::Final), FlightEnd::Completed)
         } else {
-            (rw.reward(obs, u, StepKind::Running), FlightEnd::Running)
+            let far = rw.is_crash(obs);
+            let end = match (far, ground_crash, last) {
+                (true, _, _) => FlightEnd::CrashDistance,
+                (_, true, _) => FlightEnd::CrashGround,
+                (_, _, true) => FlightEnd::Completed,
+                _ => FlightEnd::Running,
+            };
+            (rw.reward(obs, u, StepKind::of(far || ground_crash, last)), end)
         };
         self.reward += r;
         self.sq_err += if e.is_finite() { e * e } else { 0.0 };

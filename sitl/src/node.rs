@@ -71,7 +71,13 @@ pub struct NodeConfig {
 
 impl Default for NodeConfig {
     fn default() -> Self {
-        NodeConfig { lockstep: true, failsafe_timeout: 0.5, failsafe_hover: 1.0, failsafe_descent: 0.3, record: true }
+        NodeConfig {
+            lockstep: true,
+            failsafe_timeout: 0.5,
+            failsafe_hover: 1.0,
+            failsafe_descent: crate::recovery::LAND_RATE,
+            record: true,
+        }
     }
 }
 
@@ -372,12 +378,10 @@ impl VehicleNode {
             return;
         }
         self.fs_next = v.t + v.params.control_dt;
-        let descending = since > self.cfg.failsafe_hover;
-        let fall = (since - self.cfg.failsafe_hover).max(0.0) * self.cfg.failsafe_descent;
-        let r = RefPoint {
-            p: from - Vector3::new(0.0, 0.0, fall),
-            v: Vector3::new(0.0, 0.0, if descending { -self.cfg.failsafe_descent } else { 0.0 }),
-            a: Vector3::zeros(),
+        let r = if since > self.cfg.failsafe_hover {
+            crate::recovery::descent(from, since - self.cfg.failsafe_hover, self.cfg.failsafe_descent)
+        } else {
+            RefPoint { p: from, v: Vector3::zeros(), a: Vector3::zeros() }
         };
         let rotors = self.recovery.update(&self.meas, &r);
         if rotors.iter().all(|x| x.is_finite()) {

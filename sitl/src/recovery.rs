@@ -98,6 +98,15 @@ use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
+/// The landing descent rate, m/s: the companion's Land mode and the vehicle's own failsafe
+/// descent (its SIM_FS_DESC default).
+pub const LAND_RATE: f64 = 0.3;
+
+/// The reference of a descent from `from` at `rate` m/s, `t` s after it began.
+pub fn descent(from: Vector3<f64>, t: f64, rate: f64) -> RefPoint {
+    RefPoint { p: from - Vector3::new(0.0, 0.0, t * rate), v: Vector3::new(0.0, 0.0, -rate), a: Vector3::zeros() }
+}
+
 /// Tuning of the recovery controller. Poles are per control interval (0 <= z < 1).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

@@ -57,6 +57,19 @@ pub enum StepKind {
     Final,
 }
 
+impl StepKind {
+    /// The case of a step that `crashed` (beyond D, or into the ground), or else is the `last`.
+    pub fn of(crashed: bool, last: bool) -> Self {
+        if crashed {
+            StepKind::Crash
+        } else if last {
+            StepKind::Final
+        } else {
+            StepKind::Running
+        }
+    }
+}
+
 impl RewardParams {
     /// r_{s,u} of eq. 20b: the weighted norms of the observation `s` (taken after the step) and
     /// the applied rotor speeds `u` (rad/s).

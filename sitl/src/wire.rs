@@ -95,20 +95,24 @@ pub fn encode_command(c: &Command, p: &VehicleParams) -> [f32; 8] {
     out
 }
 
+/// Every control is finite, rotors in [0, 1] and arms in [-1, 1] (MAVLINK.md), the eight of
+/// HIL_ACTUATOR_CONTROLS (false when fewer are given).
+pub fn controls_in_range(c: &[f32]) -> bool {
+    c.len() >= 8
+        && c[..4].iter().all(|x| x.is_finite() && (0.0..=1.0).contains(x))
+        && c[4..8].iter().all(|x| x.is_finite() && (-1.0..=1.0).contains(x))
+}
+
 /// Decodes HIL_ACTUATOR_CONTROLS.controls back to a command. `None` if a value is not finite
-/// or outside its range ([0, 1] for rotors, [-1, 1] for arms).
+/// or outside its range ([`controls_in_range`]).
 pub fn decode_command(controls: &[f32], p: &VehicleParams) -> Option<Command> {
-    if controls.len() < 8 {
+    if !controls_in_range(controls) {
         return None;
     }
     let mut rotors = [0.0; 4];
     let mut arms = [0.0; 4];
     for i in 0..4 {
-        let n = controls[i] as f64;
-        let a = controls[4 + i] as f64;
-        if !(n.is_finite() && (0.0..=1.0).contains(&n) && a.is_finite() && (-1.0..=1.0).contains(&a)) {
-            return None;
-        }
+        let (n, a) = (controls[i] as f64, controls[4 + i] as f64);
         rotors[i] = n * p.n_max;
         arms[i] = p.l_min + (a + 1.0) / 2.0 * (p.l_max - p.l_min);
     }

@@ -36,10 +36,9 @@ pub use limits::Tunables;
 pub use log_row::LogRow;
 use monitor::{Monitor, Verdict};
 pub use pilot::{Pilot, Tick};
-pub use tick::controls_in_range;
 
-/// Descent rate of the land mode, m/s.
-pub const LAND_RATE: f64 = 0.3;
+/// Descent rate of the land mode, m/s (the vehicle's failsafe descends at it too).
+pub use ccdrl_sitl::recovery::LAND_RATE;
 
 pub use types::{ControlReport, ControlSetup, ControlStatus, FlightMode, Out, Status};
 
@@ -379,3 +378,6 @@ impl Autopilot {
         }
     }
 }
+
+#[cfg(test)]
+mod tests;

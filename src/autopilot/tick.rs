@@ -1,21 +1,15 @@
 //! One control interval of the autopilot: the mode's command, the aborts that lead to the
-//! recovery controller, and the range check on the wire form.
+//! recovery controller, and the output check before the command goes out.
 use ccdrl_sitl::controller::{Controller, Measurement};
 use ccdrl_sitl::metrics::tilt;
 use ccdrl_sitl::node::Severity;
-use ccdrl_sitl::recovery::{Recovery, RecoveryGains};
+use ccdrl_sitl::recovery::{descent, Recovery, RecoveryGains};
 use ccdrl_sitl::trajectory::RefPoint;
 use ccdrl_sitl::{wire, Command};
 use nalgebra::Vector3;
 
 use super::pilot::check_output;
 use super::{Active, Autopilot, FlightMode, Latest, LogRow, Out, Tunables, LAND_RATE};
-
-/// Every control is finite, rotors in [0, 1] and arms in [-1, 1] (MAVLINK.md).
-pub fn controls_in_range(c: &[f32; 8]) -> bool {
-    c[..4].iter().all(|x| x.is_finite() && (0.0..=1.0).contains(x))
-        && c[4..].iter().all(|x| x.is_finite() && (-1.0..=1.0).contains(x))
-}
 
 /// Why a mission hands over to the recovery controller, if it must.
 fn divergence(m: &Measurement, err: f64, tun: &Tunables) -> Option<String> {
@@ -57,12 +51,8 @@ impl Autopilot {
             self.say(Severity::Critical, format!("recovery {fault}: withheld"));
             return;
         }
+        // The range was checked above; the encoding clamps into the wire's ranges (MAVLINK.md).
         let controls = wire::encode_command(&cmd, &p);
-        if !controls_in_range(&controls) {
-            self.report.withheld += 1;
-            self.say(Severity::Critical, "controller output out of range: command withheld".into());
-            return;
-        }
         let out = Out::Actuate { t_us: l.t_us, cmd, controls, armed: true };
         self.sent_for = Some((l.t_us, out.clone()));
         self.out.push(out);
@@ -129,14 +119,7 @@ impl Autopilot {
         let Some(row) = self.report.log.last_mut().filter(|r| r.reward.is_nan()) else { return };
         let rw = ccdrl_sitl::reward::RewardParams::default();
         let obs = ccdrl_sitl::observation::observe(&m.state, &self.setup.mission.reference.sample(tm));
-        let kind = if rw.is_crash(&obs) {
-            ccdrl_sitl::reward::StepKind::Crash
-        } else if last {
-            ccdrl_sitl::reward::StepKind::Final
-        } else {
-            ccdrl_sitl::reward::StepKind::Running
-        };
-        row.reward = rw.reward(&obs, &row.rotors, kind);
+        row.reward = rw.reward(&obs, &row.rotors, ccdrl_sitl::reward::StepKind::of(rw.is_crash(&obs), last));
     }
 
     /// The recovery controller's command in Hold (position) or Land (descent to touchdown).
@@ -156,15 +139,7 @@ impl Autopilot {
             Active::Hold { rec, at, arms, .. } => {
                 (rec, RefPoint { p: *at, v: Vector3::zeros(), a: Vector3::zeros() }, *arms)
             }
-            Active::Land { rec, from, t0, arms } => {
-                let fall = (m.t - *t0) * LAND_RATE;
-                let r = RefPoint {
-                    p: *from - Vector3::new(0.0, 0.0, fall),
-                    v: Vector3::new(0.0, 0.0, -LAND_RATE),
-                    a: Vector3::zeros(),
-                };
-                (rec, r, *arms)
-            }
+            Active::Land { rec, from, t0, arms } => (rec, descent(*from, m.t - *t0, LAND_RATE), *arms),
             _ => return None,
         };
         Some(Command { rotors: rec.update(&m, &r), arm_setpoints: arms })

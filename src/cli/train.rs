@@ -142,7 +142,18 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         return plot_all(&a.out);
     }
     if let Some(plan_file) = &a.plan {
-        return super::train_plan::run_args(&a, plan_file);
+        anyhow::ensure!(
+            a.mode.is_none() && !a.refine && a.from.is_none() && a.only.is_empty() && a.steps.is_none(),
+            "--plan runs the plan's own stages; --mode, --refine, --from, --only and --steps do not apply"
+        );
+        let run = super::train_plan::PlanArgs {
+            out: a.out.clone(),
+            jobs: a.jobs,
+            shard: a.shard.clone(),
+            params: a.vehicle.load()?,
+            source_revision: source_revision(),
+        };
+        return super::train_plan::run_args(&run, plan_file, &plot_all);
     }
     let mut cfg =
         PpoConfig::load(&a.config).with_context(|| format!("loading PPO config {} (--config)", a.config.display()))?;

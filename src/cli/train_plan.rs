@@ -323,15 +323,26 @@ fn assemble(r: &PlanRun<'_>, res: &[UnitResult]) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// `ccdrl train --plan FILE` with the command's arguments.
-pub fn run_args(a: &super::train::Args, plan_file: &Path) -> anyhow::Result<()> {
+/// What `ccdrl train --plan FILE` takes from the command line.
+pub struct PlanArgs {
+    /// `--out`.
+    pub out: PathBuf,
+    /// `--jobs`.
+    pub jobs: usize,
+    /// `--shard I/N`.
+    pub shard: Option<String>,
+    /// The vehicle.
+    pub params: VehicleParams,
+    /// The source revision recorded in the plan's JSON.
+    pub source_revision: String,
+}
+
+/// `ccdrl train --plan FILE` with the command's arguments; `plot` draws the curves of a
+/// complete plan.
+pub fn run_args(a: &PlanArgs, plan_file: &Path, plot: &dyn Fn(&Path) -> anyhow::Result<()>) -> anyhow::Result<()> {
     let plan = crate::ppo::plan::Plan::load(plan_file).map_err(anyhow::Error::msg)?;
-    anyhow::ensure!(
-        a.mode.is_none() && !a.refine && a.from.is_none() && a.only.is_empty() && a.steps.is_none(),
-        "--plan runs the plan's own stages; --mode, --refine, --from, --only and --steps do not apply"
-    );
     let shard = shard_of(a.shard.as_deref())?;
-    let params = a.vehicle.load()?;
+    let params = a.params;
     let plan_run = PlanRun {
         plan: &plan,
         plan_file: plan_file.to_path_buf(),
@@ -339,7 +350,7 @@ pub fn run_args(a: &super::train::Args, plan_file: &Path) -> anyhow::Result<()> 
         jobs: a.jobs,
         shard,
         params,
-        source_revision: super::train::source_revision(),
+        source_revision: a.source_revision.clone(),
         poll: std::time::Duration::from_secs(5),
     };
     println!(
@@ -358,7 +369,7 @@ pub fn run_args(a: &super::train::Args, plan_file: &Path) -> anyhow::Result<()> 
     if assembled {
         print!("{}", std::fs::read_to_string(a.out.join("summary.md")).unwrap_or_default());
         if plan.complete() {
-            super::train::plot_all(&a.out)?;
+            plot(&a.out)?;
         }
         println!("wrote {}/mode01..16.safetensors, summary.md, plan.json in {wall:.0} s wall", a.out.display());
     }

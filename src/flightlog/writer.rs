@@ -293,39 +293,42 @@ pub use super::disk::{is_segment_name, list_stored, read_report};
 
 pub use crate::flight::log::csv_line;
 
+/// The log thread's input and its handle (it returns the session's and the flights' frames).
+pub type LogThread = (std::sync::mpsc::Sender<Event>, JoinHandle<(u64, u64)>);
+
 /// Runs the log thread: an optional whole-session .tlog (`[log] tlog`, idle included) and
 /// optional per-flight logs, fed by the returned channel. It ends, flushed and closed, when
 /// every sender is dropped, and returns the frames written to the session .tlog and to the
 /// flights' .tlogs.
+///
+/// # Errors
+/// The thread cannot be started.
 pub fn spawn(
     mut session: Option<crate::tlog::TlogWriter>,
     mut flights: Option<FlightLogger>,
-) -> (std::sync::mpsc::Sender<Event>, JoinHandle<(u64, u64)>) {
+) -> std::io::Result<LogThread> {
     let (tx, rx) = std::sync::mpsc::channel::<Event>();
-    let h = std::thread::Builder::new()
-        .name("flightlog".into())
-        .spawn(move || {
-            let mut failed = false;
-            while let Ok(ev) = rx.recv() {
-                if let (Event::Frame(f), Some(w)) = (&ev, &mut session) {
-                    if let Err(e) = w.write(f.t_us, f.frame.as_slice()) {
-                        if !failed {
-                            tracing::error!("tlog write failed: {e}");
-                            failed = true;
-                        }
+    let h = std::thread::Builder::new().name("flightlog".into()).spawn(move || {
+        let mut failed = false;
+        while let Ok(ev) = rx.recv() {
+            if let (Event::Frame(f), Some(w)) = (&ev, &mut session) {
+                if let Err(e) = w.write(f.t_us, f.frame.as_slice()) {
+                    if !failed {
+                        tracing::error!("tlog write failed: {e}");
+                        failed = true;
                     }
-                }
-                if let Some(l) = &mut flights {
-                    l.on_event(ev);
                 }
             }
             if let Some(l) = &mut flights {
-                l.finish();
+                l.on_event(ev);
             }
-            (session.map_or(0, |w| w.frames()), flights.map_or(0, |l| l.frames()))
-        })
-        .expect("spawning the flight-log thread");
-    (tx, h)
+        }
+        if let Some(l) = &mut flights {
+            l.finish();
+        }
+        (session.map_or(0, |w| w.frames()), flights.map_or(0, |l| l.frames()))
+    })?;
+    Ok((tx, h))
 }
 
 #[cfg(test)]

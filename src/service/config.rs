@@ -274,6 +274,12 @@ impl ServiceConfig {
         rel(&mut c.mission);
         rel(&mut c.vehicle);
         rel(&mut c.controller.policies);
+        // `kind = "ccdrl@DIR"`: DIR is a policy directory too, relative to this file.
+        if let Some((name, set)) = c.controller.kind.split_once('@').filter(|(_, d)| !d.is_empty()) {
+            let mut set = PathBuf::from(set);
+            rel(&mut set);
+            c.controller.kind = format!("{name}@{}", set.display());
+        }
         if let Some(s) = &mut c.signing {
             rel(&mut s.key_file);
         }

@@ -33,6 +33,14 @@ fn relative_paths_are_relative_to_the_config_file() {
     std::fs::write(&f, "mission = \"m.toml\"\n[log]\ntlog = \"logs/a.tlog\"\ncsv = \"/abs/a.csv\"").unwrap();
     let c = ServiceConfig::load(&f).unwrap();
     assert_eq!(c.mission, dir.join("m.toml"));
+    // Seen to fail before `kind`'s DIR was resolved: it stayed `ccdrl@sets/robust`.
+    std::fs::write(&f, "mission = \"m.toml\"\n[controller]\nkind = \"ccdrl@sets/robust\"").unwrap();
+    let k = ServiceConfig::load(&f).unwrap().controller.kind;
+    assert_eq!(k, format!("ccdrl@{}", dir.join("sets/robust").display()));
+    std::fs::write(&f, "mission = \"m.toml\"\n[controller]\nkind = \"single:2@/abs/set\"").unwrap();
+    assert_eq!(ServiceConfig::load(&f).unwrap().controller.kind, "single:2@/abs/set");
+    std::fs::write(&f, "mission = \"m.toml\"\n[log]\ntlog = \"logs/a.tlog\"\ncsv = \"/abs/a.csv\"").unwrap();
+    let c = ServiceConfig::load(&f).unwrap();
     assert_eq!(c.log.tlog, Some(dir.join("logs/a.tlog")));
     assert_eq!(c.log.csv, Some(PathBuf::from("/abs/a.csv")));
     let _ = std::fs::remove_dir_all(dir);
@@ -79,4 +87,28 @@ fn the_sensor_noise_reaches_the_observer_and_a_bad_one_is_refused() {
     assert!(e.contains("controller.sensor_noise.sigma_v"), "{e}");
     let e = parse("mission = \"m.toml\"\n[controller]\nsensor_noise = { latency = 1 }").unwrap_err().to_string();
     assert!(e.contains("controller.sensor_noise.latency"), "{e}");
+}
+
+/// Seen to fail with the old start table (only the FS_* values copied, `let _ =` on each set):
+/// CC_CTRL read 0 and the infinite tilt was dropped silently.
+#[test]
+fn the_start_table_shows_every_tunable_of_the_plan_and_refuses_one_out_of_range() {
+    use crate::autopilot::limits::Param;
+    let mut t = crate::autopilot::Tunables::defaults();
+    t.force_pid = true;
+    t.max_rate = 7.5;
+    let table = crate::service::param_table(&t).unwrap();
+    assert_eq!((table.get(Param::CtrlKind), table.get(Param::MaxRate)), (1.0, 7.5));
+    t.max_tilt = f64::INFINITY;
+    let e = crate::service::param_table(&t).unwrap_err().to_string();
+    assert!(e.contains("FS_MAX_TILT"), "{e}");
+}
+
+#[test]
+fn a_failsafe_key_is_spelled_as_the_parameter_declares_it_and_checked_against_its_range() {
+    let c = parse("mission = \"m.toml\"\n[failsafe]\nmax_tilt_deg = 30").unwrap();
+    assert_eq!(c.failsafe_values(std::path::Path::new("s.toml")).unwrap().len(), 1);
+    // FS_MAX_TILT's minimum is 5 deg, over MAVLink and in the file alike.
+    let e = parse("mission = \"m.toml\"\n[failsafe]\nmax_tilt_deg = 3").unwrap_err().to_string();
+    assert!(e.contains("failsafe.max_tilt_deg") && e.contains("[5, 180]"), "{e}");
 }

@@ -199,7 +199,7 @@ pub async fn run_service(
     };
     let rows_wanted = plan.flights.as_ref().is_some_and(|c| c.csv);
     let (tap, events, writer, bridge) = if session.is_some() || flights.is_some() {
-        let (events, h) = crate::flightlog::writer::spawn(session, flights);
+        let (events, h) = crate::flightlog::writer::spawn(session, flights)?;
         let (tap, tap_rx) = mpsc::channel::<TapFrame>(crate::tlog::TAP_CAPACITY);
         let bridge = tokio::spawn(log_bridge(tap_rx, events.clone()));
         (Some(tap), Some(events), Some(h), Some(bridge))

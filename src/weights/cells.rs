@@ -21,7 +21,6 @@
 //! Each list is sorted by decreasing `UB_B(C)`, so the solve can stop at the first basis whose
 //! upper bound is below the incumbent's objective minus the tie tolerance.
 use super::basis::{Basis, TIE_TOL};
-use super::maxnorm::candidates;
 
 /// Cells per axis over `[0, 1/2]`.
 pub const GRID: usize = 12;
@@ -41,7 +40,7 @@ pub struct Entry {
     /// Upper bound of `sum chi^2` for this basis on the cell (rounded up to f32, to keep the
     /// table small).
     pub ub: f32,
-    /// Index of the basis in [`candidates`].
+    /// Index of the basis in the candidates (`super::maxnorm::candidates`).
     pub basis: u16,
 }
 
@@ -116,9 +115,9 @@ fn cell_list(k: [usize; 4], bases: &[Basis]) -> Vec<Entry> {
 }
 
 impl CellTable {
-    /// Builds the table (a few tens of ms; done once, on first use).
-    pub fn build() -> Self {
-        let bases = candidates();
+    /// Builds the table over the candidate `bases` (`super::maxnorm::candidates`; a few tens
+    /// of ms, done once, on first use).
+    pub fn build(bases: &[Basis]) -> Self {
         let mut offsets = Vec::with_capacity(GRID.pow(4) + 1);
         let mut entries = Vec::new();
         offsets.push(0);

@@ -90,7 +90,7 @@ pub fn candidates() -> &'static [Basis] {
 /// The per-cell candidate lists (step 4), built once on first use.
 pub fn table() -> &'static CellTable {
     static TABLE: OnceLock<CellTable> = OnceLock::new();
-    TABLE.get_or_init(CellTable::build)
+    TABLE.get_or_init(|| CellTable::build(candidates()))
 }
 
 /// The symmetry that maps `u` into `R`: reduced coordinate `j` is original arm `perm[j]`,
