@@ -1,6 +1,6 @@
 //! The one plotting module: line charts drawn with `plotters`, written as SVG or PNG by the
 //! file's extension. Flight charts (`flight::plots`) and training curves (`ppo::curve`) both
-//! draw through [`write`]: a [`Chart`] (titles, ranges, size) and a few [`Series`]. Heat maps
+//! draw through [`write`](fn@write): a [`Chart`] (titles, ranges, size) and a few [`Series`]. Heat maps
 //! (the scenario sweeps) draw through [`write_heatmap`].
 use plotters::coord::ranged1d::{KeyPointHint, NoDefaultFormatting, Ranged, ValueFormatter};
 use plotters::coord::types::RangedCoordf64;

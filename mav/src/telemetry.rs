@@ -1,5 +1,5 @@
 //! The state and actuator messages of MAVLINK.md, built from and read back into
-//! [`wire::WireState`] and the HIL_ACTUATOR_CONTROLS array, so the SITL encoder and the
+//! [`ccdrl_sitl::wire::WireState`] and the HIL_ACTUATOR_CONTROLS array, so the SITL encoder and the
 //! service decoder use the same quantisation as the in-process flight.
 use mavlink::dialects::common::*;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
@@ -87,7 +87,7 @@ pub fn attitude(w: &WireState) -> MavMessage {
 }
 
 /// HIL_ACTUATOR_CONTROLS for the interval starting at `time_usec` (controls from
-/// [`crate::wire::encode_command`]). `armed` sets MAV_MODE_FLAG_SAFETY_ARMED.
+/// [`ccdrl_sitl::wire::encode_command`]). `armed` sets MAV_MODE_FLAG_SAFETY_ARMED.
 pub fn actuator_controls(time_usec: u64, controls: &[f32; 8], armed: bool, lockstep: bool) -> MavMessage {
     let mut c = [0.0f32; 16];
     c[..8].copy_from_slice(controls);

@@ -1,6 +1,6 @@
 //! The SITL vehicle as an autopilot to a ground station (MAVLINK.md "What real ground stations
 //! need"), the part of its shell that the companion's control stream never sees:
-//! - the ground-station stream set ([`streams::VEHICLE_GCS_SET`], PX4 Normal rates) on the
+//! - the ground-station stream set ([`crate::streams::VEHICLE_GCS_SET`], PX4 Normal rates) on the
 //!   vehicle's boot clock, each message at its due time (state interpolated between control
 //!   steps), after the control stream of each step;
 //! - REQUEST_MESSAGE, SET/GET_MESSAGE_INTERVAL, AUTOPILOT_VERSION with the real capabilities,

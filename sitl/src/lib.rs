@@ -11,7 +11,7 @@
 //! - [`reward`]: eq. 20b with Table II
 //! - [`stepper`]: THE flight stepper (wind, physics, ground, observation, score) every path uses
 //! - [`scenario`], [`sensor`], [`wind`]: plant/belief split, sensor noise and latency, gusts
-//! - [`env`], [`batch`], [`randomise`]: the training environment, its rayon batch, domain randomisation
+//! - [`env`](mod@env), [`batch`], [`randomise`]: the training environment, its rayon batch, domain randomisation
 //! - [`world`], [`metrics`], [`mission`]: channels, flight metrics, mission files
 //! - [`controller`], [`pid`], [`recovery`]: the one `Controller` interface, the geometry-aware baseline
 //!   and the attitude-first recovery controller (the one failsafe)

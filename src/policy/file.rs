@@ -4,11 +4,11 @@
 //!
 //! | name | dtype | shape |
 //! |---|---|---|
-//! | `actor.l1.weight` / `actor.l1.bias` | F32 | [64, 12] / [64] |
-//! | `actor.l2.weight` / `actor.l2.bias` | F32 | [64, 64] / [64] |
-//! | `actor.head.weight` / `actor.head.bias` | F32 | [8, 64] / [8] (rows: alpha1..4, beta1..4) |
-//! | `critic.l1.weight` ... `critic.head.bias` | F32 | as the actor, head [1, 64] / [1] |
-//! | `obs_norm.mean` / `obs_norm.var` | F64 | [12] / [12] |
+//! | `actor.l1.weight` / `actor.l1.bias` | F32 | `[64, 12]` / `[64]` |
+//! | `actor.l2.weight` / `actor.l2.bias` | F32 | `[64, 64]` / `[64]` |
+//! | `actor.head.weight` / `actor.head.bias` | F32 | `[8, 64]` / `[8]` (rows: alpha1..4, beta1..4) |
+//! | `critic.l1.weight` ... `critic.head.bias` | F32 | as the actor, head `[1, 64]` / `[1]` |
+//! | `obs_norm.mean` / `obs_norm.var` | F64 | `[12]` / `[12]` |
 //!
 //! A policy of another observation variant (metadata `obs_variant`, e.g. `rotors20`) has its
 //! width `d` in place of 12. Files without the key are `paper12`.

@@ -6,9 +6,9 @@
 //! - [`beta`]: Beta sampling, log-density, entropy and score-function gradients.
 //! - [`obs_norm`]: running mean/variance and the frozen normaliser.
 //! - [`actor_net`]: the actor-critic pair and the f64 inference network.
-//! - [`file`]: safetensors policy files and checkpoints.
+//! - [`file`](mod@file): safetensors policy files and checkpoints.
 //! - [`blend`]: [`blend::CcDrl`], the cc-DRL controller (Algorithm 3).
-//! - [`single`]: [`controller::Policy`], a trained mode policy as a `Controller`.
+//! - [`single`]: [`single::Policy`], a trained mode policy as a `Controller`.
 pub mod actor_net;
 pub mod batched_mlp;
 pub mod beta;

@@ -6,7 +6,7 @@
 //! - vehicle link ([`links::vehicle_rx`]): reassembles states for the control task and
 //!   forwards telemetry to the ground station at that link's own rates;
 //! - ground-station link ([`links::gcs_rx`]): the signing gate and [`router`] rules;
-//! - controller loop ([`control::Control`]): failsafes ([`monitor`]), the pilot (controller +
+//! - controller loop ([`control::Control`]): failsafes ([`crate::autopilot::monitor`]), the pilot (controller +
 //!   arm scheduler), HIL_ACTUATOR_CONTROLS, the companion HEARTBEAT;
 //! - parameters and commands ([`ops::Ops`]): the parameter protocol ([`crate::autopilot::limits`]),
 //!   COMMAND_LONG ([`commands`]), SYS_STATUS, and the vehicle's geofence kept in step (its

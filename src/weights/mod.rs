@@ -15,7 +15,7 @@
 //! - [`nearest`]: one-hot on the nearest mode (does *not* reproduce `l` off the vertices).
 //!
 //! [`brute`] is the brute-force reference over all `C(16, 5) = 4368` bases; [`cells`] holds the
-//! exact solver's per-cell candidate lists; [`bench`] times the methods side by side.
+//! exact solver's per-cell candidate lists; [`bench`](mod@bench) times the methods side by side.
 pub mod basis;
 pub mod bench;
 pub mod brute;
