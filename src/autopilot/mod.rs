@@ -1,5 +1,5 @@
 //! The core: the companion's autopilot, a pure, synchronous state machine (no sockets, no
-//! clock, no files, no logging; it imports only the simulator crate, nalgebra and serde, which
+//! clock, no files, no logging; it imports only the simulator crate, nalgebra and thiserror, which
 //! `tests/core_fence.rs` checks), with its pilot ([`pilot`]), failsafe limits and parameters
 //! ([`limits`]), arm scheduler ([`scheduler`]) and replanning ([`replan`]). The MAVLink
 //! service's control task (`service::control`) and the in-process flight (`flight::fly`)
