@@ -1,5 +1,5 @@
 //! The core: the companion's autopilot, a pure, synchronous state machine (no sockets, no
-//! clock, no files, no logging; it imports only the simulator crate, nalgebra and serde, which
+//! clock, no files, no logging; it imports only the simulator crate, nalgebra and thiserror, which
 //! `tests/core_fence.rs` checks), with its pilot ([`pilot`]), failsafe limits and parameters
 //! ([`limits`]), arm scheduler ([`scheduler`]) and replanning ([`replan`]). The MAVLink
 //! service's control task (`service::control`) and the in-process flight (`flight::fly`)
@@ -36,10 +36,9 @@ pub use limits::Tunables;
 pub use log_row::LogRow;
 use monitor::{Monitor, Verdict};
 pub use pilot::{Pilot, Tick};
-pub use tick::controls_in_range;
 
-/// Descent rate of the land mode, m/s.
-pub const LAND_RATE: f64 = 0.3;
+/// Descent rate of the land mode, m/s (the vehicle's failsafe descends at it too).
+pub use ccdrl_sitl::recovery::LAND_RATE;
 
 pub use types::{ControlReport, ControlSetup, ControlStatus, FlightMode, Out, Status};
 
@@ -379,3 +378,6 @@ impl Autopilot {
         }
     }
 }
+
+#[cfg(test)]
+mod tests;

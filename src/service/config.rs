@@ -282,6 +282,12 @@ impl ServiceConfig {
         if let Some(g) = &mut c.controller.gains {
             rel(g);
         }
+        // `kind = "ccdrl@DIR"`: DIR is a policy directory too, relative to this file.
+        if let Some((name, set)) = c.controller.kind.split_once('@').filter(|(_, d)| !d.is_empty()) {
+            let mut set = PathBuf::from(set);
+            rel(&mut set);
+            c.controller.kind = format!("{name}@{}", set.display());
+        }
         if let Some(s) = &mut c.signing {
             rel(&mut s.key_file);
         }

@@ -6,7 +6,7 @@
 //! - vehicle link ([`links::vehicle_rx`]): reassembles states for the control task and
 //!   forwards telemetry to the ground station at that link's own rates;
 //! - ground-station link ([`links::gcs_rx`]): the signing gate and [`router`] rules;
-//! - controller loop ([`control::Control`]): failsafes ([`monitor`]), the pilot (controller +
+//! - controller loop ([`control::Control`]): failsafes ([`crate::autopilot::monitor`]), the pilot (controller +
 //!   arm scheduler), HIL_ACTUATOR_CONTROLS, the companion HEARTBEAT;
 //! - parameters and commands ([`ops::Ops`]): the parameter protocol ([`crate::autopilot::limits`]),
 //!   COMMAND_LONG ([`commands`]), SYS_STATUS, and the vehicle's geofence kept in step (its
@@ -199,7 +199,7 @@ pub async fn run_service(
     };
     let rows_wanted = plan.flights.as_ref().is_some_and(|c| c.csv);
     let (tap, events, writer, bridge) = if session.is_some() || flights.is_some() {
-        let (events, h) = crate::flightlog::writer::spawn(session, flights);
+        let (events, h) = crate::flightlog::writer::spawn(session, flights)?;
         let (tap, tap_rx) = mpsc::channel::<TapFrame>(crate::tlog::TAP_CAPACITY);
         let bridge = tokio::spawn(log_bridge(tap_rx, events.clone()));
         (Some(tap), Some(events), Some(h), Some(bridge))
