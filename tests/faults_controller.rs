@@ -145,7 +145,7 @@ fn pure_autopilot(inner: &str, how: Failure) {
     let mut st = Stepper::for_mission(&m, &p, &Scenario::default());
     let meas = |st: &Stepper| {
         let v = &st.vehicle;
-        Measurement { t: st.t(), state: v.state, arms: v.arms, rotors: v.rotors }
+        Measurement { t: st.t(), state: v.state, arms: v.arms, rotors: v.rotors, ages: Default::default() }
     };
     let now = |st: &Stepper| st.t() + 0.01; // arrival time on the companion's clock
     let m0 = meas(&st);

@@ -58,6 +58,8 @@ async fn flood(to: SocketAddr, seed: u64, progress: Arc<AtomicUsize>) -> usize {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let w = ccdrl::sitl::wire::WireState {
         time_usec: 1_000_000,
+        state_usec: 1_000_000,
+        feedback_usec: 1_000_000,
         pos_ned: [1.0, 2.0, -3.0],
         q_ned: [1.0, 0.0, 0.0, 0.0],
         vel_frd: [0.0; 3],

@@ -78,7 +78,13 @@ async fn nan_or_degenerate_state_stops_the_commands_with_a_statustext_and_valid_
     let mut v = Stepper::for_mission(&m, &p, &Scenario::default());
     let state = |st: &Stepper, k: usize| {
         let v = &st.vehicle;
-        wire::encode_state(&Measurement { t: k as f64 * p.control_dt, state: v.state, arms: v.arms, rotors: v.rotors })
+        wire::encode_state(&Measurement {
+            t: k as f64 * p.control_dt,
+            state: v.state,
+            arms: v.arms,
+            rotors: v.rotors,
+            ages: Default::default(),
+        })
     };
     veh.send_state(&state(&v, 0)).await;
     tokio::time::sleep(Duration::from_millis(100)).await;

@@ -146,7 +146,13 @@ fn a_policy_acts_on_its_variants_inputs_and_only_on_them() {
     use ccdrl::policy::single::Policy;
     use ccdrl_sitl::controller::{Controller, Measurement};
     let r = ccdrl_sitl::trajectory::Reference::figure8().sample(0.0);
-    let m0 = Measurement { t: 0.0, state: ccdrl_sitl::State::at_rest(r.p), arms: [0.2; 4], rotors: [400.0; 4] };
+    let m0 = Measurement {
+        t: 0.0,
+        state: ccdrl_sitl::State::at_rest(r.p),
+        arms: [0.2; 4],
+        rotors: [400.0; 4],
+        ages: Default::default(),
+    };
     let m1 = Measurement { rotors: [700.0; 4], ..m0 };
     let mut robust = Policy::from_file(&rotors20());
     let (a0, a1) = (robust.update(&m0, &r), {

@@ -58,7 +58,14 @@ async fn a_lockstep_flight_under_noise_latency_and_gusts_is_the_in_process_fligh
     let m = figure8(&p);
     let sc = Scenario {
         seed: 42,
-        sensor: SensorSpec { sigma_p: 0.005, sigma_v: 0.025, sigma_att: 0.005, sigma_w: 0.01, latency: 1 },
+        sensor: SensorSpec {
+            sigma_p: 0.005,
+            sigma_v: 0.025,
+            sigma_att: 0.005,
+            sigma_w: 0.01,
+            latency: 1,
+            ..Default::default()
+        },
         wind: WindSpec { force: [0.2, 0.0, 0.0], sigma_g: 0.5, tau_g: 1.0 },
         ..Default::default()
     };

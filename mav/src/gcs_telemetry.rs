@@ -230,6 +230,8 @@ mod tests {
     fn ws(north: f32, east: f32, down: f32) -> WireState {
         WireState {
             time_usec: 0,
+            state_usec: 0,
+            feedback_usec: 0,
             pos_ned: [north, east, down],
             q_ned: [1.0, 0.0, 0.0, 0.0],
             vel_frd: [1.0, 0.0, 0.0],

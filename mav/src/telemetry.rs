@@ -12,7 +12,7 @@ pub const FLAG_LOCKSTEP: u64 = 1;
 /// ODOMETRY (331): position, attitude, body velocity and body rates (LOCAL_NED / BODY_FRD).
 pub fn odometry(w: &WireState) -> MavMessage {
     MavMessage::ODOMETRY(ODOMETRY_DATA {
-        time_usec: w.time_usec,
+        time_usec: w.state_usec,
         x: w.pos_ned[0],
         y: w.pos_ned[1],
         z: w.pos_ned[2],
@@ -42,7 +42,20 @@ pub fn actuator_status(w: &WireState) -> MavMessage {
     let mut actuator = [0.0f32; 32];
     actuator[..4].copy_from_slice(&w.rotors);
     actuator[4..8].copy_from_slice(&w.arms);
-    MavMessage::ACTUATOR_OUTPUT_STATUS(ACTUATOR_OUTPUT_STATUS_DATA { time_usec: w.time_usec, active: 8, actuator })
+    MavMessage::ACTUATOR_OUTPUT_STATUS(ACTUATOR_OUTPUT_STATUS_DATA { time_usec: w.feedback_usec, active: 8, actuator })
+}
+
+/// TIMESYNC (111) request (tc1 = 0) carrying the sender's clock `now_us` in ts1 (ns), as PX4's
+/// TIMESYNC stream sends them: published by the vehicle just before each ODOMETRY, so the
+/// companion knows the vehicle's clock at publication (in lockstep, the step's time).
+pub fn timesync_request(now_us: u64) -> MavMessage {
+    MavMessage::TIMESYNC(TIMESYNC_DATA { tc1: 0, ts1: (now_us as i64).saturating_mul(1000) })
+}
+
+/// The answer to a TIMESYNC request `req` (tc1 = 0), as PX4 gives it: tc1 = own clock `now_ns`,
+/// ts1 echoed. `None` for a message that is not a request (an answer, tc1 != 0).
+pub fn timesync_reply(req: &TIMESYNC_DATA, now_ns: i64) -> Option<MavMessage> {
+    (req.tc1 == 0).then_some(MavMessage::TIMESYNC(TIMESYNC_DATA { tc1: now_ns, ts1: req.ts1 }))
 }
 
 /// World-frame NED velocity of a wire state (for LOCAL_POSITION_NED).
@@ -62,7 +75,7 @@ fn quat(q: &[f32; 4]) -> Option<UnitQuaternion<f64>> {
 pub fn local_position(w: &WireState) -> MavMessage {
     let v = vel_ned(w);
     MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA {
-        time_boot_ms: (w.time_usec / 1000) as u32,
+        time_boot_ms: (w.state_usec / 1000) as u32,
         x: w.pos_ned[0],
         y: w.pos_ned[1],
         z: w.pos_ned[2],
@@ -75,7 +88,7 @@ pub fn local_position(w: &WireState) -> MavMessage {
 /// ATTITUDE_QUATERNION (ground stations show it).
 pub fn attitude(w: &WireState) -> MavMessage {
     MavMessage::ATTITUDE_QUATERNION(ATTITUDE_QUATERNION_DATA {
-        time_boot_ms: (w.time_usec / 1000) as u32,
+        time_boot_ms: (w.state_usec / 1000) as u32,
         q1: w.q_ned[0],
         q2: w.q_ned[1],
         q3: w.q_ned[2],
@@ -105,9 +118,14 @@ pub fn actuator_controls(time_usec: u64, controls: &[f32; 8], armed: bool, locks
 
 /// Reassembles wire states from the state messages, whichever the vehicle sends:
 /// ODOMETRY (+ ACTUATOR_OUTPUT_STATUS), or LOCAL_POSITION_NED + ATTITUDE_QUATERNION for
-/// autopilots without ODOMETRY. Actuator feedback is the latest ACTUATOR_OUTPUT_STATUS.
+/// autopilots without ODOMETRY. Actuator feedback is the latest ACTUATOR_OUTPUT_STATUS. The
+/// state's publication time (`time_usec`) is the ts1 of the vehicle's TIMESYNC request sent just
+/// before it when that is not older than the state's own stamp, else the stamp (an autopilot
+/// that does not send them: the state is taken as immediate).
 #[derive(Debug, Default, Clone)]
 pub struct StateAssembler {
+    feedback_usec: u64,
+    vehicle_now_us: Option<u64>,
     rotors: Option<[f32; 4]>,
     arms: Option<[f32; 4]>,
     seen_odometry: bool,
@@ -127,6 +145,11 @@ impl StateAssembler {
                 l.copy_from_slice(&a.actuator[4..8]);
                 self.rotors = Some(r);
                 self.arms = Some(l);
+                self.feedback_usec = a.time_usec;
+                None
+            }
+            MavMessage::TIMESYNC(t) if t.tc1 == 0 && t.ts1 >= 0 => {
+                self.vehicle_now_us = Some((t.ts1 / 1000) as u64);
                 None
             }
             MavMessage::ODOMETRY(o) => {
@@ -135,7 +158,9 @@ impl StateAssembler {
                     o.frame_id == MavFrame::MAV_FRAME_LOCAL_NED && o.child_frame_id == MavFrame::MAV_FRAME_BODY_FRD;
                 let (rotors, arms) = (self.rotors?, self.arms?);
                 Some(WireState {
-                    time_usec: o.time_usec,
+                    time_usec: self.now_at(o.time_usec),
+                    state_usec: o.time_usec,
+                    feedback_usec: self.feedback_usec,
                     pos_ned: [o.x, o.y, o.z],
                     // A frame we do not understand is reported as invalid (NaN) state.
                     q_ned: if ok { o.q } else { [f32::NAN; 4] },
@@ -157,6 +182,11 @@ impl StateAssembler {
         }
     }
 
+    /// The publication time of a state stamped `stamp` (see the type's docs).
+    fn now_at(&self, stamp: u64) -> u64 {
+        self.vehicle_now_us.map_or(stamp, |n| n.max(stamp))
+    }
+
     fn pair(&mut self) -> Option<WireState> {
         let (p, a) = (self.lpn.clone()?, self.att.clone()?);
         if p.time_boot_ms != a.time_boot_ms {
@@ -170,8 +200,11 @@ impl StateAssembler {
             Some(q) => q.inverse() * Vector3::new(p.vx as f64, p.vy as f64, p.vz as f64),
             None => Vector3::repeat(f64::NAN),
         };
+        let stamp = p.time_boot_ms as u64 * 1000;
         Some(WireState {
-            time_usec: p.time_boot_ms as u64 * 1000,
+            time_usec: self.now_at(stamp),
+            state_usec: stamp,
+            feedback_usec: self.feedback_usec,
             pos_ned: [p.x, p.y, p.z],
             q_ned,
             vel_frd: [v.x as f32, v.y as f32, v.z as f32],
@@ -190,6 +223,8 @@ mod tests {
         let q = UnitQuaternion::from_euler_angles(0.1, -0.2, 0.3);
         WireState {
             time_usec: 1_200_000,
+            state_usec: 1_200_000,
+            feedback_usec: 1_200_000,
             pos_ned: [1.0, -2.0, -0.5],
             q_ned: [q.w as f32, q.i as f32, q.j as f32, q.k as f32],
             vel_frd: [0.5, 0.25, -0.125],

@@ -11,6 +11,13 @@
 //! (recovering from a lost datagram). Real time: the shell advances the node on a
 //! `rt_period` timer; a wall-clock gap longer than `max_gap` (the process was paused) is not
 //! integrated.
+//!
+//! The vehicle's clock (MAVLINK.md "Time"): in lockstep the simulated time, in real time the
+//! wall clock since the SITL started, either plus `clock_offset_us`. Every stamp it sends is on
+//! that clock: ODOMETRY (and LOCAL_POSITION_NED, ATTITUDE_QUATERNION) the time the state estimate
+//! was taken, ACTUATOR_OUTPUT_STATUS the time the feedback was, and a TIMESYNC request (tc1 = 0,
+//! ts1 = now) just before each ODOMETRY. It answers TIMESYNC requests as PX4 does (tc1 = its
+//! clock, ts1 echoed).
 use std::future::Future;
 use std::net::SocketAddr;
 use std::sync::Arc;
@@ -114,6 +121,8 @@ pub struct SitlConfig {
     pub home: ccdrl_sitl::mission::Home,
     /// A check of uploaded fences beyond the vehicle's own (the companion's scheduler).
     pub fence_check: Option<FenceCheck>,
+    /// The vehicle's clock runs this far ahead of its time base, µs (for TIMESYNC tests).
+    pub clock_offset_us: u64,
 }
 
 impl SitlConfig {
@@ -131,6 +140,7 @@ impl SitlConfig {
             companion: None,
             home: mission.home,
             fence_check: None,
+            clock_offset_us: 0,
         }
     }
 }
@@ -282,13 +292,24 @@ impl Shell {
         self.heartbeat().await;
     }
 
+    /// The vehicle's clock now, µs (see the module docs).
+    fn clock_us(&self) -> u64 {
+        let base = if self.cfg.node.lockstep {
+            wire::time_to_usec(self.node.measurement().t)
+        } else {
+            wire::time_to_usec(self.secs(Instant::now()))
+        };
+        base.saturating_add(self.cfg.clock_offset_us)
+    }
+
     async fn publish(&mut self) {
         self.last_pub = Instant::now();
-        let w = wire::encode_state(&self.node.measurement());
-        // ODOMETRY last: it completes the state for the companion.
+        let w = wire::encode_state(&self.node.measurement()).rebased(self.clock_us());
+        // ODOMETRY last: it completes the state for the companion, after the clock it was sent at.
         self.link.send(&telemetry::actuator_status(&w)).await;
         self.link.send(&telemetry::local_position(&w)).await;
         self.link.send(&telemetry::attitude(&w)).await;
+        self.link.send(&telemetry::timesync_request(w.time_usec)).await;
         self.link.send(&telemetry::odometry(&w)).await;
         // Then the ground station's messages that fell due (after the controller's state).
         self.emit_gcs().await;
@@ -326,8 +347,15 @@ impl Shell {
                 let armed = c.mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED);
                 let cmd = wire::decode_command(&c.controls[..8], &self.node.vehicle().params);
                 let now = self.secs(Instant::now());
-                let outs = self.node.on_controls(armed, c.time_usec, cmd, now);
+                let t_us = c.time_usec.saturating_sub(self.cfg.clock_offset_us);
+                let outs = self.node.on_controls(armed, t_us, cmd, now);
                 self.carry_out(outs).await;
+            }
+            MavMessage::TIMESYNC(t) => {
+                let now_ns = (self.clock_us() as i64).saturating_mul(1000);
+                if let Some(reply) = telemetry::timesync_reply(t, now_ns) {
+                    self.link.send(&reply).await;
+                }
             }
             m @ (MavMessage::PARAM_REQUEST_LIST(_) | MavMessage::PARAM_REQUEST_READ(_) | MavMessage::PARAM_SET(_)) => {
                 match self.params.handle(m, VEHICLE_ID) {

@@ -34,21 +34,42 @@
 //! vehicle's one-step prediction from the last estimate, with the command that moved it, corrected
 //! toward the measurement.
 //!
+//! **A stamped late state** (issue 20, [`crate::predict`]). A state estimate whose age the
+//! measurement carries ([`crate::controller::Ages`]: its time stamp, on the vehicle's clock) is
+//! predicted from the time it was taken to the tick's time, one physics step at a time with the
+//! commands that acted meanwhile, on the believed vehicle; the rotor feedback's own latency is
+//! still the estimated d.
+//!
+//! **Noisy rotor telemetry** ([`crate::lag_robust`]). When the exact fits have rejected rotor
+//! movement and none has explained more than it rejected (noise or rounding on the reported
+//! speeds), the latency and tau come from the pooled robust fits instead.
+//!
 //! With no latency and no lag estimated (the nominal world) and no noise told, the wrapper is the
 //! inner controller, tick for tick.
 use crate::controller::{Controller, Measurement};
+use crate::lag_robust::RobustLag;
 use crate::mass::{hub_inertia, mass_props};
 use crate::params::VehicleParams;
+use crate::predict::History;
 use crate::recovery_rotors::{lead, HoldResponse, LagEstimator};
 use crate::scenario::SensorSpec;
 use crate::scenario::MIN_MOTOR_TAU;
-use crate::state_filter::{ProcessNoise, StateFilter};
+use crate::state_filter::{steady_gain, ProcessNoise, StateFilter};
 use crate::trajectory::RefPoint;
 use crate::vehicle::{Command, Vehicle};
 use nalgebra::{Matrix3, Vector3};
 
 /// Largest latency considered, control steps (MODEL.md: d = 0, 1, 2).
 pub const MAX_LATENCY: usize = 2;
+
+/// How far (1 sigma, rad/s) the rotor model's one-hold prediction may be off.
+pub const ROTOR_MODEL_SIGMA: f64 = 2.0;
+
+/// A first-order fit's residual (rad/s, per rotor sample) above this means noisy telemetry.
+pub const NOISE_FLOOR: f64 = 0.05;
+
+/// With noisy telemetry, a longer latency must halve the shorter one's residual score.
+pub const ROBUST_MARGIN: f64 = 0.5;
 
 /// How far (s) the lag estimate moves before [`Controller::status`] reports it again.
 pub const REPORT_TAU_STEP: f64 = 0.005;
@@ -60,6 +81,14 @@ pub struct Compensated<C> {
     j_hub: Matrix3<f64>,
     /// One estimator per candidate latency d = 0..=MAX_LATENCY.
     fits: [LagEstimator; MAX_LATENCY + 1],
+    /// The same candidates fitted for noisy telemetry.
+    robust: [RobustLag; MAX_LATENCY + 1],
+    /// The commands sent and the rotor reports, for a stamped late state.
+    history: History,
+    /// The profile's lag (tau, decay per hold), assumed while nothing is known.
+    prior: (f64, f64),
+    /// Noisy telemetry: the rotor speeds as the first-order model and the reports estimate them.
+    rotor_est: Option<[f64; 4]>,
     /// The commands sent, newest first (c_{k-1}, c_{k-2}, ...).
     sent: Vec<[f64; 4]>,
     /// The estimates last reported by [`Controller::status`] (latency, tau).
@@ -84,6 +113,10 @@ impl<C: Controller> Compensated<C> {
             inner,
             j_hub: hub_inertia(&params),
             fits: std::array::from_fn(|_| fit.clone()),
+            robust: std::array::from_fn(|_| RobustLag::new(params.control_dt, 0.0)),
+            history: History::new(),
+            prior: (fit.tau(), fit.decay()),
+            rotor_est: None,
             sent: Vec::with_capacity(MAX_LATENCY + 1),
             reported: (0, 0.0),
             params,
@@ -138,25 +171,87 @@ impl<C: Controller> Compensated<C> {
 
     /// The latency estimated so far, control steps.
     pub fn latency_estimate(&self) -> usize {
+        self.lag().0
+    }
+
+    /// The motor time constant estimated so far, s (0: ideal motors).
+    pub fn motor_tau_estimate(&self) -> f64 {
+        self.lag().1
+    }
+
+    /// True when the rotor telemetry is noisy (see the module docs): every exact candidate has
+    /// rejected more rotor movement than it explained, or even the best pooled first-order fit
+    /// of the candidates fitted so far leaves a residual above [`NOISE_FLOOR`] (the right one
+    /// on exact telemetry leaves only f32 rounding, from its first tick).
+    fn noisy(&self) -> bool {
+        if self.fits.iter().all(|f| f.evidence() < 0.0) {
+            return true;
+        }
+        // Candidates not fitted yet have an infinite residual; none fitted: not known yet.
+        let best = self.robust.iter().map(RobustLag::residual_var).fold(f64::INFINITY, f64::min);
+        best.is_finite() && best > NOISE_FLOOR * NOISE_FLOOR
+    }
+
+    /// The latency (control steps), tau (s) and decay per hold estimated so far.
+    fn lag(&self) -> (usize, f64, f64) {
         let mut best = 0;
         for d in 1..=MAX_LATENCY {
             if self.fits[d].evidence() > self.fits[best].evidence() {
                 best = d;
             }
         }
-        best
+        if !self.noisy() {
+            let f = &self.fits[best];
+            return (best, f.tau(), f.decay());
+        }
+        if !self.robust.iter().all(|f| f.score().is_finite()) {
+            return (0, self.prior.0, self.prior.1); // not enough ticks yet: the profile's lag
+        }
+        // A longer latency only when it explains the rotors clearly better (noise alone makes
+        // the scores of a steady flight nearly equal).
+        let mut d = 0;
+        for k in 1..=MAX_LATENCY {
+            if self.robust[k].score() < ROBUST_MARGIN * self.robust[d].score() {
+                d = k;
+            }
+        }
+        (d, self.robust[d].tau(), self.robust[d].decay())
     }
 
-    /// The motor time constant estimated so far, s (0: ideal motors).
-    pub fn motor_tau_estimate(&self) -> f64 {
-        self.fits[self.latency_estimate()].tau()
+    /// Noisy telemetry: the reported rotor speeds `m.rotors` (latency `d`, decay `decay` per
+    /// hold) corrected from the first-order model's prediction, n = c + (n_prev - c) e with c the
+    /// command that moved them, by the steady-state gain ([`steady_gain`]) for the noise the
+    /// robust fit measured and a model error of [`ROTOR_MODEL_SIGMA`] per hold.
+    fn filter_rotors(&mut self, m: &Measurement, d: usize, decay: f64) -> Measurement {
+        let noise = self.robust.iter().map(RobustLag::residual_var).fold(f64::INFINITY, f64::min).sqrt();
+        let est = match (self.rotor_est, self.sent.get(d)) {
+            (Some(prev), Some(c)) if noise.is_finite() => {
+                let k = steady_gain(ROTOR_MODEL_SIGMA, noise);
+                std::array::from_fn(|i| {
+                    let pred = c[i] + (prev[i] - c[i]) * decay;
+                    pred + k * (m.rotors[i] - pred)
+                })
+            }
+            _ => m.rotors,
+        };
+        self.rotor_est = Some(est);
+        Measurement { rotors: est, ..*m }
+    }
+
+    /// The stamped late state of `m` predicted to `m.t` (see the module docs); the rotor speeds
+    /// predicted too when the feedback is `late`.
+    fn predict_aged(&self, m: &Measurement, tau: f64, late: bool) -> Measurement {
+        let tau = if tau >= MIN_MOTOR_TAU { tau } else { 0.0 };
+        let v = crate::predict::predict(&self.params, m, m.t, &self.history, tau);
+        let rotors = if late { v.rotors } else { m.rotors };
+        Measurement { t: m.t, state: v.state, arms: m.arms, rotors, ages: Default::default() }
     }
 
     /// The measurement `m` (taken `d` steps ago) advanced by the `d` commands sent since, on the
     /// believed vehicle with motor lag `tau`.
     fn predict(&self, m: &Measurement, d: usize, tau: f64) -> Measurement {
         let v = self.on_model(m, self.sent[..d].iter().rev(), m.arms, tau);
-        Measurement { t: m.t, state: v.state, arms: v.arms, rotors: v.rotors }
+        Measurement { t: m.t, state: v.state, arms: v.arms, rotors: v.rotors, ages: m.ages }
     }
 }
 
@@ -168,6 +263,9 @@ impl<C: Controller> Controller for Compensated<C> {
     fn reset(&mut self) {
         self.inner.reset();
         self.fits.iter_mut().for_each(LagEstimator::reset);
+        self.robust.iter_mut().for_each(RobustLag::reset);
+        self.history.clear();
+        self.rotor_est = None;
         self.sent.clear();
         self.reported = (0, 0.0);
         self.prev = None;
@@ -176,10 +274,25 @@ impl<C: Controller> Controller for Compensated<C> {
 
     fn update(&mut self, m: &Measurement, r: &RefPoint) -> [f64; 4] {
         self.fits.iter_mut().for_each(|f| f.observe(m));
-        let d = self.latency_estimate();
-        let (tau, decay) = (self.fits[d].tau(), self.fits[d].decay());
-        let est = self.estimate(m, d, tau);
-        let now = if d > 0 && self.sent.len() >= d { self.predict(&est, d, tau) } else { est };
+        self.robust.iter_mut().for_each(|f| f.observe(m));
+        let (d, tau, decay) = self.lag();
+        let filtered = if self.noisy() { Some(self.filter_rotors(m, d, decay)) } else { None };
+        let raw = m;
+        let m = filtered.as_ref().unwrap_or(raw);
+        let aged = m.ages.state > 0.0;
+        // The feedback's own stamp when it has one, else the estimated whole-step latency.
+        let fb_age = if m.ages.feedback > 0.0 { m.ages.feedback } else { d as f64 * self.params.control_dt };
+        if aged {
+            self.history.reported(m.t - fb_age, m.rotors);
+        }
+        let est = if aged { *m } else { self.estimate(m, d, tau) };
+        let now = if aged {
+            self.predict_aged(&est, tau, fb_age > 0.0)
+        } else if d > 0 && self.sent.len() >= d {
+            self.predict(&est, d, tau)
+        } else {
+            est
+        };
         let cmd = if tau > 0.0 {
             let p = &self.params;
             let props = mass_props(p, &self.j_hub, &now.arms);
@@ -192,11 +305,20 @@ impl<C: Controller> Controller for Compensated<C> {
         // Candidate d pairs this measurement with the command that moves its rotors next, c_{k-d}.
         self.sent.insert(0, cmd);
         self.sent.truncate(MAX_LATENCY + 1);
-        for (d, f) in self.fits.iter_mut().enumerate() {
+        for (d, (f, r)) in self.fits.iter_mut().zip(self.robust.iter_mut()).enumerate() {
             match self.sent.get(d) {
-                Some(c) => f.record(m, c),
-                None => f.skip(),
+                Some(c) => {
+                    f.record(raw, c);
+                    r.record(raw, c);
+                }
+                None => {
+                    f.skip();
+                    r.skip();
+                }
             }
+        }
+        if aged {
+            self.history.sent(m.t, Command { rotors: cmd, arm_setpoints: m.arms });
         }
         // The report moves on a new latency or a lag 5 ms away from the one reported.
         if d != self.reported.0 || (tau - self.reported.1).abs() > REPORT_TAU_STEP {
@@ -221,7 +343,7 @@ mod tests {
     use crate::state::State;
 
     fn meas(t: f64, rotors: [f64; 4]) -> Measurement {
-        Measurement { t, state: State::at_rest(Vector3::zeros()), arms: [0.2; 4], rotors }
+        Measurement { t, state: State::at_rest(Vector3::zeros()), arms: [0.2; 4], rotors, ages: Default::default() }
     }
 
     fn pid() -> GeometricPid {

@@ -2,7 +2,8 @@
 use crate::state::State;
 use crate::trajectory::RefPoint;
 
-/// What a controller sees at a control tick: time, measured state and actuator feedback.
+/// What a controller sees at a control tick: time, measured state and actuator feedback, and how
+/// old they are.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Measurement {
     /// Time since mission start, s.
@@ -13,6 +14,20 @@ pub struct Measurement {
     pub arms: [f64; 4],
     /// Measured rotor speeds, rad/s.
     pub rotors: [f64; 4],
+    /// How old the state and the feedback are at `t` (MODEL.md "Latency").
+    pub ages: Ages,
+}
+
+/// How old each signal of a [`Measurement`] is when the controller gets it, s: its own time
+/// stamp is `t - age` (MODEL.md "Latency": each signal is stamped with the time it was taken).
+/// Zero for an immediate signal, and for the whole-step `latency` of the scenario world, which
+/// is stamped on arrival (the companion infers it from the rotor feedback).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Ages {
+    /// The state estimate (position, velocity, attitude, rates), s.
+    pub state: f64,
+    /// The rotor speeds and arm lengths, s.
+    pub feedback: f64,
 }
 
 /// A flight controller: maps a measurement and the reference to rotor-speed commands.

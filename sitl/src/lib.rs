@@ -16,6 +16,8 @@
 //! - [`controller`], [`pid`], [`recovery`]: the one `Controller` interface, the geometry-aware baseline
 //!   and the attitude-first recovery controller (the one failsafe)
 //! - [`compensate`]: latency and motor-lag compensation (estimated online) around any controller
+//! - [`predict`], [`timesync`], [`lag_robust`]: a late state predicted to its actuation time, the
+//!   vehicle clock from TIMESYNC, the rotor-lag fit for noisy telemetry (issue 20)
 //! - [`node`]: the SITL vehicle as a pure state machine (`VehicleNode`) under `ccdrl-sitl`'s shell
 //! - [`wire`]: f32 quantisation exactly as on MAVLink
 // Index loops over the four rotors read like the equations they implement.
@@ -29,6 +31,7 @@ pub mod env;
 pub mod error;
 pub mod frames;
 pub mod lag_estimate;
+pub mod lag_robust;
 pub mod mass;
 pub mod metrics;
 pub mod mission;
@@ -38,6 +41,7 @@ pub mod observation;
 pub mod param_def;
 pub mod params;
 pub mod pid;
+pub mod predict;
 pub mod randomise;
 pub mod recovery;
 pub mod recovery_rotors;
@@ -47,6 +51,7 @@ pub mod sensor;
 pub mod state;
 pub mod state_filter;
 pub mod stepper;
+pub mod timesync;
 pub mod trajectory;
 pub mod vehicle;
 pub mod wind;

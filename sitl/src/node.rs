@@ -110,9 +110,10 @@ pub struct VehicleNode {
 
 impl VehicleNode {
     /// A node flying `stepper` (the plant, its course and wind), measured through `sensor`.
-    pub fn new(cfg: NodeConfig, stepper: Stepper, mut sensor: Sensor) -> Self {
+    pub fn new(cfg: NodeConfig, mut stepper: Stepper, mut sensor: Sensor) -> Self {
+        stepper.keep_history(sensor.spec().history_span());
+        let meas = sensor.read(&stepper, 0.0);
         let v = &stepper.vehicle;
-        let meas = sensor.measure(v, 0.0);
         let cmd = Command { rotors: v.rotors, arm_setpoints: v.arms };
         // The failsafe flies the profile the vehicle was built with (an autopilot's own tuning).
         let recovery = Recovery::new(v.params, RecoveryGains::default());
@@ -134,7 +135,8 @@ impl VehicleNode {
         }
     }
 
-    /// The measured state to publish (time k dT in lockstep, the vehicle clock in real time).
+    /// The measured state to publish (time k dT in lockstep, the simulated time in real time),
+    /// each signal with its age.
     pub fn measurement(&self) -> Measurement {
         self.meas
     }
@@ -258,7 +260,7 @@ impl VehicleNode {
         }
         self.after_step(&s, out);
         let t1 = self.stepper.t();
-        self.meas = self.sensor.measure(&self.stepper.vehicle, t1);
+        self.meas = self.sensor.read(&self.stepper, t1);
     }
 
     fn after_step(&mut self, s: &StepOut, out: &mut Vec<NodeOut>) {
@@ -361,7 +363,7 @@ impl VehicleNode {
             // On the ground: motors off.
             self.cmd.rotors = [0.0; 4];
         }
-        self.meas = self.sensor.measure(&self.stepper.vehicle, t);
+        self.meas = self.sensor.read(&self.stepper, t);
         out
     }
 

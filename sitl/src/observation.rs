@@ -115,7 +115,7 @@ mod tests {
     fn meas() -> Measurement {
         let mut s = State::at_rest(Vector3::new(1.0, 2.0, 3.0));
         s.v = Vector3::new(0.1, 0.2, 0.3);
-        Measurement { t: 0.0, state: s, arms: [0.2; 4], rotors: [400.0, 410.0, 420.0, 430.0] }
+        Measurement { t: 0.0, state: s, arms: [0.2; 4], rotors: [400.0, 410.0, 420.0, 430.0], ages: Default::default() }
     }
 
     #[test]

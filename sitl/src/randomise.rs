@@ -40,7 +40,14 @@ impl Default for Randomise {
             inertia: [0.9, 1.4],
             k_f: [0.85, 1.05],
             motor_tau: [0.01, 0.08],
-            sensor: SensorSpec { sigma_p: 0.01, sigma_v: 0.05, sigma_att: 0.01, sigma_w: 0.02, latency: 0 },
+            sensor: SensorSpec {
+                sigma_p: 0.01,
+                sigma_v: 0.05,
+                sigma_att: 0.01,
+                sigma_w: 0.02,
+                latency: 0,
+                ..Default::default()
+            },
             latency: 1.0,
             sigma_g: 1.0,
         }
@@ -109,6 +116,7 @@ impl Randomise {
             sigma_att: z.sigma_att * n,
             sigma_w: z.sigma_w * n,
             latency: usize::from(on[5] && u[5] < self.latency * s),
+            ..SensorSpec::default()
         };
         let wind = WindSpec { sigma_g: pick(6, self.sigma_g * s * u[6], 0.0), ..WindSpec::default() };
         Scenario { seed: rng.gen(), plant, sensor, wind, ..Scenario::default() }

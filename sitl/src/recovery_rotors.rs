@@ -259,7 +259,8 @@ mod tests {
             let mut plant = p;
             plant.motor_tau = tau;
             let state = State { w: Vector3::new(3.0, -2.0, 1.5), ..State::at_rest(Vector3::zeros()) };
-            let measure = |v: &Vehicle| Measurement { t: v.t, state: v.state, arms, rotors: v.rotors };
+            let measure =
+                |v: &Vehicle| Measurement { t: v.t, state: v.state, arms, rotors: v.rotors, ages: Default::default() };
             let (thrust, torque) = (25.0, Vector3::new(0.6, -0.9, 0.4));
             let miss = |lagged: bool| {
                 let mut v = Vehicle::new(plant, state, arms);
@@ -289,6 +290,7 @@ mod tests {
             state: State::at_rest(Vector3::zeros()),
             arms: [0.15; 4],
             rotors,
+            ages: Default::default(),
         };
         est.record(&m(0.0, [400.0; 4]), &[500.0, 300.0, 450.0, 350.0]);
         // Rotors at the command to within f32 rounding: no lag.

@@ -37,7 +37,11 @@ impl Default for PlantSpec {
     }
 }
 
-/// Zero-mean Gaussian noise on the measured state, drawn per sample, and its latency.
+/// The largest latency of a signal a scenario may set, s.
+pub const MAX_SIGNAL_LATENCY: f64 = 0.5;
+
+/// Zero-mean Gaussian noise on the measured state, drawn per sample, its latency, and the rotor
+/// telemetry's noise and resolution (MODEL.md "Sensor noise", "Latency", "Rotor telemetry").
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SensorSpec {
@@ -49,14 +53,41 @@ pub struct SensorSpec {
     pub sigma_att: f64,
     /// Body-rate sigma, rad/s.
     pub sigma_w: f64,
-    /// The measured state reaches the controller this many control steps late (0, 1, 2).
+    /// The whole measurement (state and feedback) reaches the controller this many control steps
+    /// late (0, 1, 2), stamped on arrival: the companion is not told (MODEL.md's special case).
     pub latency: usize,
+    /// The state estimate reaches the controller this late, s (rounded to physics steps), stamped
+    /// with the time it was taken.
+    pub state_latency: f64,
+    /// The rotor speeds and arm lengths reach the controller this late, s (rounded to physics
+    /// steps), stamped with the time they were taken.
+    pub feedback_latency: f64,
+    /// Relative Gaussian noise on each reported rotor speed (a fraction of the speed).
+    pub sigma_n: f64,
+    /// Resolution of the reported rotor speeds, rad/s (0: exact).
+    pub rotor_resolution: f64,
 }
 
 impl SensorSpec {
     /// True when the sensor is exact and immediate.
     pub fn is_ideal(&self) -> bool {
-        self.sigma_p == 0.0 && self.sigma_v == 0.0 && self.sigma_att == 0.0 && self.sigma_w == 0.0 && self.latency == 0
+        self.sigma_p == 0.0
+            && self.sigma_v == 0.0
+            && self.sigma_att == 0.0
+            && self.sigma_w == 0.0
+            && self.latency == 0
+            && self.is_whole_step()
+    }
+
+    /// True when the signals are neither separately late nor the rotor telemetry noisy or
+    /// quantised: the sensor of issue 8 (noise on the state, the whole-step `latency`).
+    pub fn is_whole_step(&self) -> bool {
+        self.state_latency == 0.0 && self.feedback_latency == 0.0 && self.sigma_n == 0.0 && self.rotor_resolution == 0.0
+    }
+
+    /// How far back the sensor reaches into the vehicle's past, s.
+    pub fn history_span(&self) -> f64 {
+        self.state_latency.max(self.feedback_latency)
     }
 }
 
@@ -170,6 +201,28 @@ impl Scenario {
         if s.latency > 2 {
             return Err(ConfigError::invalid(file, "sensor.latency", format!("must be 0, 1 or 2, got {}", s.latency)));
         }
+        for (key, v) in [("sensor.state_latency", s.state_latency), ("sensor.feedback_latency", s.feedback_latency)] {
+            nonneg(key, v)?;
+            if v > MAX_SIGNAL_LATENCY {
+                return Err(ConfigError::invalid(
+                    file,
+                    key,
+                    format!("must be at most {MAX_SIGNAL_LATENCY} s, got {v}"),
+                ));
+            }
+        }
+        if s.latency > 0 && (s.state_latency > 0.0 || s.feedback_latency > 0.0) {
+            return Err(ConfigError::invalid(
+                file,
+                "sensor.latency",
+                "set either the whole-step latency or state_latency / feedback_latency, not both",
+            ));
+        }
+        nonneg("sensor.sigma_n", s.sigma_n)?;
+        if s.sigma_n >= 0.5 {
+            return Err(ConfigError::invalid(file, "sensor.sigma_n", format!("must be below 0.5, got {}", s.sigma_n)));
+        }
+        nonneg("sensor.rotor_resolution", s.rotor_resolution)?;
         nonneg("wind.sigma_g", self.wind.sigma_g)?;
         pos("wind.tau_g", self.wind.tau_g)?;
         if self.wind.force.iter().any(|f| !f.is_finite()) {

@@ -20,6 +20,7 @@ use crate::vehicle::{Command, Vehicle};
 use crate::wind::Wind;
 use crate::world::{Footprint, World};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use std::collections::VecDeque;
 
 /// What a flight is scored against.
 #[derive(Debug, Clone, PartialEq)]
@@ -87,6 +88,25 @@ pub fn start_state(p0: Vector3<f64>, init: &InitialSpec) -> State {
     State { p: p0 + Vector3::from(init.position), v: Vector3::from(init.velocity), q, w: Vector3::from(init.rates) }
 }
 
+/// The true vehicle after one physics step, kept for a sensor whose signals arrive late.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Snapshot {
+    /// Vehicle time, s.
+    pub t: f64,
+    /// The true state.
+    pub state: State,
+    /// Actual arm lengths, m.
+    pub arms: [f64; 4],
+    /// Actual rotor speeds, rad/s.
+    pub rotors: [f64; 4],
+}
+
+impl Snapshot {
+    fn of(v: &Vehicle) -> Self {
+        Snapshot { t: v.t, state: v.state, arms: v.arms, rotors: v.rotors }
+    }
+}
+
 /// The world around one flight.
 #[derive(Debug, Clone)]
 pub struct Stepper {
@@ -97,6 +117,9 @@ pub struct Stepper {
     wind: Wind,
     k: usize,
     resting: bool,
+    /// The last physics steps, oldest first ([`Stepper::keep_history`]); empty unless asked for.
+    history: VecDeque<Snapshot>,
+    history_len: usize,
 }
 
 impl Stepper {
@@ -105,7 +128,28 @@ impl Stepper {
         let fp = Footprint { r_prop: vehicle.params.r_prop, hub_radius: vehicle.params.hub_radius };
         let mut rec = MetricsRecorder::new(course.reward, course.world.clone(), fp, vehicle.t);
         rec.start_at(&vehicle);
-        Stepper { vehicle, course, rec, wind, k: 0, resting: false }
+        Stepper { vehicle, course, rec, wind, k: 0, resting: false, history: VecDeque::new(), history_len: 0 }
+    }
+
+    /// Keeps the true vehicle of the last `span` seconds (and a physics step more) at every
+    /// physics step, for [`Stepper::at`]. A span of 0 keeps nothing (the default).
+    pub fn keep_history(&mut self, span: f64) {
+        let h = self.vehicle.params.physics_dt;
+        self.history_len = if span > 0.0 { (span / h).ceil() as usize + 2 } else { 0 };
+        self.history = VecDeque::with_capacity(self.history_len + 1);
+        if self.history_len > 0 {
+            self.history.push_back(Snapshot::of(&self.vehicle));
+        }
+    }
+
+    /// The true vehicle at the last physics step at or before time `t` (the oldest kept if `t`
+    /// is before it, the current vehicle without a history).
+    pub fn at(&self, t: f64) -> Snapshot {
+        // 1e-7 s absorbs the rounding of the accumulated physics steps (0.002 s each).
+        match self.history.iter().rev().find(|s| s.t <= t + 1e-7) {
+            Some(s) => *s,
+            None => self.history.front().copied().unwrap_or_else(|| Snapshot::of(&self.vehicle)),
+        }
     }
 
     /// A flight of `mission` under `scenario` with the plant `plant` (the start rule applied).
@@ -137,7 +181,12 @@ impl Stepper {
         }
         let mut course = self.course.clone();
         course.world = world;
+        let span = self.history_len;
         *self = Stepper::new(self.vehicle.clone(), course, self.wind.clone());
+        if span > 0 {
+            self.history_len = span;
+            self.history.push_back(Snapshot::of(&self.vehicle));
+        }
         true
     }
 
@@ -216,6 +265,12 @@ impl Stepper {
         self.ground_contact(&before, events);
         if let Some(e) = self.rec.physics_step(&self.vehicle) {
             events.push(Event::World(e));
+        }
+        if self.history_len > 0 {
+            if self.history.len() == self.history_len {
+                self.history.pop_front();
+            }
+            self.history.push_back(Snapshot::of(&self.vehicle));
         }
     }
 

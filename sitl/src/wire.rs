@@ -2,7 +2,7 @@
 //! ODOMETRY in LOCAL_NED / BODY_FRD, ACTUATOR_OUTPUT_STATUS, HIL_ACTUATOR_CONTROLS. The SITL
 //! encoder, the service decoder and the in-process flight all go through these functions, so a
 //! flight over MAVLink and an in-process flight with quantisation are the same computation.
-use crate::controller::Measurement;
+use crate::controller::{Ages, Measurement};
 use crate::frames::{enu_to_ned, flu_to_frd, frd_to_flu, ned_to_enu, quat_enu_to_ned, quat_from_wxyz, quat_ned_to_enu};
 use crate::params::VehicleParams;
 use crate::state::State;
@@ -12,8 +12,13 @@ use nalgebra::{UnitQuaternion, Vector3};
 /// The vehicle state as carried on the wire.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WireState {
-    /// Time since mission start, µs (ODOMETRY.time_usec).
+    /// The vehicle's clock when it published the state, µs (lockstep: the step's time, which the
+    /// HIL_ACTUATOR_CONTROLS answering it echoes; sent as the TIMESYNC request's ts1).
     pub time_usec: u64,
+    /// When the state estimate was taken, µs (ODOMETRY.time_usec; MODEL.md "Latency").
+    pub state_usec: u64,
+    /// When the rotor speeds and arm lengths were taken, µs (ACTUATOR_OUTPUT_STATUS.time_usec).
+    pub feedback_usec: u64,
     /// Position, LOCAL_NED, m.
     pub pos_ned: [f32; 3],
     /// Attitude FRD -> NED as (w, x, y, z).
@@ -48,6 +53,8 @@ pub fn encode_state(m: &Measurement) -> WireState {
     let v_body = s.q.inverse() * s.v;
     WireState {
         time_usec: time_to_usec(m.t),
+        state_usec: time_to_usec(m.t - m.ages.state),
+        feedback_usec: time_to_usec(m.t - m.ages.feedback),
         pos_ned: f32x3(&enu_to_ned(&s.p)),
         q_ned: [q.w as f32, q.i as f32, q.j as f32, q.k as f32],
         vel_frd: f32x3(&flu_to_frd(&v_body)),
@@ -73,7 +80,28 @@ pub fn decode_state(w: &WireState) -> Option<Measurement> {
         state: State { p: ned_to_enu(&f64x3(&w.pos_ned)), v: q * v_body, q, w: frd_to_flu(&f64x3(&w.rates_frd)) },
         rotors: w.rotors.map(|x| x as f64),
         arms: w.arms.map(|x| x as f64),
+        ages: Ages { state: age_s(w.time_usec, w.state_usec), feedback: age_s(w.time_usec, w.feedback_usec) },
     })
+}
+
+/// How long before `now_us` a signal stamped `stamp_us` was taken, s (0 for a stamp ahead of it).
+fn age_s(now_us: u64, stamp_us: u64) -> f64 {
+    now_us.saturating_sub(stamp_us) as f64 * 1e-6
+}
+
+impl WireState {
+    /// The same state published at `now_us` on another clock (every stamp moved with it, the
+    /// ages kept): the SITL's vehicle clock, which may run offset from its simulated time.
+    pub fn rebased(mut self, now_us: u64) -> Self {
+        let (s, f) = (
+            self.time_usec - self.state_usec.min(self.time_usec),
+            self.time_usec - self.feedback_usec.min(self.time_usec),
+        );
+        self.time_usec = now_us;
+        self.state_usec = now_us.saturating_sub(s);
+        self.feedback_usec = now_us.saturating_sub(f);
+        self
+    }
 }
 
 /// A measurement after a round trip through the wire encoding.

@@ -67,6 +67,7 @@ fn the_wire_encoding_round_trips_to_f32_precision() {
         },
         arms: [0.25, 0.15, 0.2, 0.18],
         rotors: [370.0, 380.0, 360.0, 390.0],
+        ages: Default::default(),
     };
     let w = wire::encode_state(&m);
     assert_eq!(w.time_usec, 12_300_000);
@@ -83,7 +84,13 @@ fn the_wire_encoding_round_trips_to_f32_precision() {
 
 #[test]
 fn nan_on_the_wire_is_rejected() {
-    let m = Measurement { t: 0.0, state: State::at_rest(Vector3::zeros()), arms: [0.15; 4], rotors: [0.0; 4] };
+    let m = Measurement {
+        t: 0.0,
+        state: State::at_rest(Vector3::zeros()),
+        arms: [0.15; 4],
+        rotors: [0.0; 4],
+        ages: Default::default(),
+    };
     let mut w = wire::encode_state(&m);
     w.vel_frd[1] = f32::NAN;
     assert!(wire::decode_state(&w).is_none());

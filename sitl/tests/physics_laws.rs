@@ -65,7 +65,7 @@ fn flight(physics_dt: f64) -> Vec<Vector3<f64>> {
     let mut out = vec![];
     for k in 0..200 {
         let t = k as f64 * p.control_dt;
-        let m = Measurement { t, state: v.state, arms: v.arms, rotors: v.rotors };
+        let m = Measurement { t, state: v.state, arms: v.arms, rotors: v.rotors, ages: Default::default() };
         let rotors = pid.update(&m, &reference.sample(t));
         // Arms expand and retract during the flight, so the moving-mass terms are exercised.
         let sp = if ((t / 4.0) as usize).is_multiple_of(2) { [0.25, 0.2, 0.15, 0.22] } else { [0.15; 4] };

@@ -134,7 +134,13 @@ fn fake_vehicle(sock: &StdUdp, svc: SocketAddr, p: &VehicleParams, m: &Mission, 
     let (origin, mut due) = (ccdrl_mav::geo::Origin::new(m.home), Vec::new());
     for k in 0..=m.steps(p) {
         let v = &st.vehicle;
-        let w = wire::encode_state(&Measurement { t: st.t(), state: v.state, arms: v.arms, rotors: v.rotors });
+        let w = wire::encode_state(&Measurement {
+            t: st.t(),
+            state: v.state,
+            arms: v.arms,
+            rotors: v.rotors,
+            ages: Default::default(),
+        });
         send(&telemetry::actuator_status(&w))?;
         send(&telemetry::local_position(&w))?;
         send(&telemetry::attitude(&w))?;

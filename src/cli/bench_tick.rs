@@ -33,7 +33,7 @@ pub fn run(policies: &Path, p: &VehicleParams, n: usize) -> Result<()> {
                 s.v[i] += rng.gen_range(-0.1..0.1);
             }
             let arms = std::array::from_fn(|_| rng.gen_range(p.l_min..p.l_max));
-            (Measurement { t, state: s, arms, rotors: [0.0; 4] }, t)
+            (Measurement { t, state: s, arms, rotors: [0.0; 4], ages: Default::default() }, t)
         })
         .collect();
     println!("cc-DRL controller tick, {n} ticks with fresh random arm lengths each (weights re-solved every tick)");

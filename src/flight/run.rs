@@ -54,7 +54,8 @@ pub fn fly(
         ControlSetup { params: *params, mission: mission.clone(), plan: plan.clone(), lockstep: true, autostart: true };
     let mut ap = Autopilot::new(setup).with_controller(controller);
     let mut log = Vec::with_capacity(mission.steps(params));
-    let mut meas = sensor.measure(&st.vehicle, 0.0);
+    st.keep_history(sc.sensor.history_span());
+    let mut meas = sensor.read(&st, 0.0);
     loop {
         let m = if opts.quantise { wire::quantise_state(&meas) } else { meas };
         let valid = m.state.is_finite();
@@ -71,7 +72,7 @@ pub fn fly(
         let r = mission.reference.sample(t);
         let out = st.step(&cmd);
         log.push(LogRow::new(t, &s0, &r, &cmd, arms0, out.reward));
-        meas = sensor.measure(&st.vehicle, st.t());
+        meas = sensor.read(&st, st.t());
         if out.end.is_over() {
             // As over MAVLink: the vehicle publishes its last state, the companion sees it (at
             // the mission's end it says "mission complete" and disarms), and nothing steps on.

@@ -188,10 +188,16 @@ fn duplicate<'a>(names: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
     names.into_iter().find(|n| !seen.insert(*n))
 }
 
-/// A scenario with random draws (MODEL.md: per-sample sensor noise, Gauss-Markov gusts).
+/// A scenario with random draws (MODEL.md: per-sample sensor and rotor-telemetry noise,
+/// Gauss-Markov gusts).
 pub fn is_random(s: &Scenario) -> bool {
     let n = &s.sensor;
-    n.sigma_p > 0.0 || n.sigma_v > 0.0 || n.sigma_att > 0.0 || n.sigma_w > 0.0 || s.wind.sigma_g > 0.0
+    n.sigma_p > 0.0
+        || n.sigma_v > 0.0
+        || n.sigma_att > 0.0
+        || n.sigma_w > 0.0
+        || n.sigma_n > 0.0
+        || s.wind.sigma_g > 0.0
 }
 
 impl Sweep {

@@ -47,6 +47,10 @@ struct Args {
     /// the mission's `home`.
     #[arg(long, value_parser = parse_home)]
     home: Option<Home>,
+    /// Run the vehicle's clock (every time stamp, TIMESYNC) this many ms ahead of the simulated
+    /// (lockstep) or wall (real time) time, to test the companion's clock sync.
+    #[arg(long, default_value_t = 0)]
+    clock_offset_ms: u64,
 }
 
 fn parse_home(s: &str) -> Result<Home, String> {
@@ -76,6 +80,7 @@ fn main() -> Result<()> {
     cfg.node.failsafe_timeout = a.failsafe_timeout;
     cfg.node.record = false;
     cfg.companion = a.companion;
+    cfg.clock_offset_us = a.clock_offset_ms.saturating_mul(1000);
     if let Some(h) = a.home {
         cfg.home = h;
     }
