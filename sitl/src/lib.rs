@@ -18,6 +18,8 @@
 //! - [`cascade`], [`hover_thrust`]: the PX4-grade cascade (issue 19) and its thrust-effectiveness
 //!   estimator
 //! - [`compensate`]: latency and motor-lag compensation (estimated online) around any controller
+//! - [`predict`], [`timesync`], [`lag_robust`]: a late state predicted to its actuation time, the
+//!   vehicle clock from TIMESYNC, the rotor-lag fit for noisy telemetry (issue 20)
 //! - [`node`]: the SITL vehicle as a pure state machine (`VehicleNode`) under `ccdrl-sitl`'s shell
 //! - [`wire`]: f32 quantisation exactly as on MAVLink
 //! - [`error`]: the crate's one error type (configuration and input files)
@@ -38,6 +40,7 @@ pub mod error;
 pub mod frames;
 pub mod hover_thrust;
 pub mod lag_estimate;
+pub mod lag_robust;
 pub mod mass;
 pub mod metrics;
 pub mod mission;
@@ -47,6 +50,7 @@ pub mod observation;
 pub mod param_def;
 pub mod params;
 pub mod pid;
+pub mod predict;
 pub mod randomise;
 pub mod recovery;
 pub mod recovery_rotors;
@@ -56,6 +60,7 @@ pub mod sensor;
 pub mod state;
 pub mod state_filter;
 pub mod stepper;
+pub mod timesync;
 pub mod trajectory;
 pub mod vehicle;
 pub mod wind;
