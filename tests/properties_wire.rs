@@ -34,13 +34,20 @@ fn x25(bytes: &[u8]) -> u16 {
 }
 
 fn odometry(v: &[f32; 9], t: u64) -> MavMessage {
-    let mut d = ODOMETRY_DATA::default();
-    d.time_usec = t;
-    (d.x, d.y, d.z) = (v[0], v[1], v[2]);
-    (d.vx, d.vy, d.vz) = (v[3], v[4], v[5]);
-    (d.rollspeed, d.pitchspeed, d.yawspeed) = (v[6], v[7], v[8]);
-    d.q = [1.0, 0.0, 0.0, 0.0];
-    MavMessage::ODOMETRY(d)
+    MavMessage::ODOMETRY(ODOMETRY_DATA {
+        time_usec: t,
+        x: v[0],
+        y: v[1],
+        z: v[2],
+        vx: v[3],
+        vy: v[4],
+        vz: v[5],
+        rollspeed: v[6],
+        pitchspeed: v[7],
+        yawspeed: v[8],
+        q: [1.0, 0.0, 0.0, 0.0],
+        ..Default::default()
+    })
 }
 
 fn decode_one(bytes: &[u8], signing: Option<&mavlink::SigningData>) -> Vec<(MavMessage, Signature)> {
@@ -74,10 +81,9 @@ proptest! {
         let mut data = Vec::new();
         for (i, (v, t, rotors)) in frames.iter().enumerate() {
             data.extend_from_slice(codec::encode(header(i as u8), &odometry(v, *t), None).as_slice());
-            let mut a = mavlink::dialects::common::ACTUATOR_OUTPUT_STATUS_DATA::default();
-            a.time_usec = *t;
-            a.active = 8;
-            a.actuator[..4].copy_from_slice(rotors);
+            let mut actuator = [0.0f32; 32];
+            actuator[..4].copy_from_slice(rotors);
+            let a = mavlink::dialects::common::ACTUATOR_OUTPUT_STATUS_DATA { time_usec: *t, active: 8, actuator };
             let m = MavMessage::ACTUATOR_OUTPUT_STATUS(a);
             data.extend_from_slice(codec::encode(header(i as u8), &m, None).as_slice());
         }

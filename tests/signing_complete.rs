@@ -76,7 +76,6 @@ async fn every_frame_the_service_sends_on_a_signed_link_is_signed_with_the_key()
             }
         })
         .await;
-    drop(record);
     assert_eq!(ack, Some(MavResult::MAV_RESULT_ACCEPTED), "a signed REQUEST_MESSAGE is accepted: {said:?}");
     let _ = svc.stop().await;
     let _ = sitl.stop().await;

@@ -16,7 +16,7 @@ fn fly(c: &mut Cascade, plant: VehicleParams, reference: Reference, secs: f64, m
     c.reset();
     let steps = (secs / plant.control_dt).round() as usize;
     for _ in 0..steps {
-        let m = Measurement { t: v.t, state: v.state, arms: v.arms, rotors: v.rotors };
+        let m = Measurement { t: v.t, state: v.state, arms: v.arms, rotors: v.rotors, ages: Default::default() };
         let u = c.update(&m, &reference.sample(v.t));
         v.step(&Command { rotors: u, arm_setpoints: arms });
         each(v.t, c);
@@ -68,7 +68,7 @@ fn step_response(i_limit: f64) -> (f64, usize, f64, f64) {
     v.rotors = ccdrl_sitl::hover_speeds(&p, &arms);
     let r = Reference::Hover { position: [3.0, 0.0, 0.0] };
     for _ in 0..300 {
-        let m = Measurement { t: v.t, state: v.state, arms: v.arms, rotors: v.rotors };
+        let m = Measurement { t: v.t, state: v.state, arms: v.arms, rotors: v.rotors, ages: Default::default() };
         let before = c.translation().integral.x;
         let u = c.update(&m, &r.sample(v.t));
         if c.translation().frozen[0] {

@@ -25,7 +25,13 @@ fn pid() -> Box<dyn Controller> {
 
 fn state_at(ap: &mut Autopilot, t: f64) -> Vec<Out> {
     let p = VehicleParams::paper();
-    let m = Measurement { t, state: State::at_rest(Vector3::new(0.0, 0.0, 1.0)), arms: [p.l_max; 4], rotors: [0.0; 4] };
+    let m = Measurement {
+        t,
+        state: State::at_rest(Vector3::new(0.0, 0.0, 1.0)),
+        arms: [p.l_max; 4],
+        rotors: [0.0; 4],
+        ages: Default::default(),
+    };
     ap.on_state(Some(m), wire::time_to_usec(t), t, &Tunables::defaults())
 }
 

@@ -136,9 +136,7 @@ impl Autopilot {
             return None;
         }
         let (rec, r, arms) = match &mut self.active {
-            Active::Hold { rec, at, arms, .. } => {
-                (rec, RefPoint::new(*at, Vector3::zeros(), Vector3::zeros()), *arms)
-            }
+            Active::Hold { rec, at, arms, .. } => (rec, RefPoint::new(*at, Vector3::zeros(), Vector3::zeros()), *arms),
             Active::Land { rec, from, t0, arms } => (rec, descent(*from, m.t - *t0, LAND_RATE), *arms),
             _ => return None,
         };
