@@ -155,7 +155,25 @@ def compensation():
     return "\n".join(lines)
 
 
+def learned_vs_classical():
+    """Per robustness cell (both missions, all seeds): cc-DRL against the tuned cascade."""
+    ls = flights("robustness")
+    a, b = "ccdrl", "cascade@config/gains/cascade.toml"
+    cells = list(dict.fromkeys(l["cell"] for l in ls))
+    lines = [f"| cell | `{a}`: mean reward, contacts | `{b}`: mean reward, contacts | cc-DRL minus cascade |",
+             "|---|---|---|---|"]
+    for c in cells:
+        ra = [l["report"] for l in ls if l["cell"] == c and l["controller"] == a]
+        rb = [l["report"] for l in ls if l["cell"] == c and l["controller"] == b]
+        ma, mb = (sum(r["reward"] for r in x) / len(x) for x in (ra, rb))
+        ca, cb = (sum(r["collisions"] for r in x) for x in (ra, rb))
+        verdict = "cc-DRL wins" if ma > mb else "cc-DRL loses"
+        lines.append(f"| {c} | {ma:.2f}, {ca} | {mb:.2f}, {cb} | {ma - mb:+.2f} ({verdict}) |")
+    return "\n".join(lines)
+
+
 GENERATORS = {
+    "learned_vs_classical": learned_vs_classical,
     "compensation": compensation,
     "headline": headline,
     "table4": table4,
