@@ -116,6 +116,9 @@ pub fn actuator_controls(time_usec: u64, controls: &[f32; 8], armed: bool, locks
     })
 }
 
+/// The oldest state the sensing model makes (its latencies are at most 0.5 s), µs.
+pub const MAX_STATE_AGE_US: u64 = 500_000;
+
 /// Reassembles wire states from the state messages, whichever the vehicle sends:
 /// ODOMETRY (+ ACTUATOR_OUTPUT_STATUS), or LOCAL_POSITION_NED + ATTITUDE_QUATERNION for
 /// autopilots without ODOMETRY. Actuator feedback is the latest ACTUATOR_OUTPUT_STATUS. The
@@ -183,8 +186,15 @@ impl StateAssembler {
     }
 
     /// The publication time of a state stamped `stamp` (see the type's docs).
+    /// The publication time of a state stamped `stamp`: the vehicle's last TIMESYNC request if it
+    /// is at most [`MAX_STATE_AGE_US`] newer than the stamp, else the stamp. A request on another
+    /// clock (a ground station's TIMESYNC, which carries its wall clock and may reach this link
+    /// through the vehicle) would otherwise make every state look years old.
     fn now_at(&self, stamp: u64) -> u64 {
-        self.vehicle_now_us.map_or(stamp, |n| n.max(stamp))
+        match self.vehicle_now_us {
+            Some(n) if n >= stamp && n - stamp <= MAX_STATE_AGE_US => n,
+            _ => stamp,
+        }
     }
 
     fn pair(&mut self) -> Option<WireState> {

@@ -12,8 +12,8 @@
 //! `rt_period` timer; a wall-clock gap longer than `max_gap` (the process was paused) is not
 //! integrated.
 //!
-//! The vehicle's clock (MAVLINK.md "Time"): in lockstep the simulated time, in real time the
-//! wall clock since the SITL started, either plus `clock_offset_us`. Every stamp it sends is on
+//! The vehicle's clock (MAVLINK.md "Time"): the vehicle node's time (simulated in lockstep; in
+//! real time it runs with the wall clock while the vehicle flies), plus `clock_offset_us`. Every stamp it sends is on
 //! that clock: ODOMETRY (and LOCAL_POSITION_NED, ATTITUDE_QUATERNION) the time the state estimate
 //! was taken, ACTUATOR_OUTPUT_STATUS the time the feedback was, and a TIMESYNC request (tc1 = 0,
 //! ts1 = now) just before each ODOMETRY. It answers TIMESYNC requests as PX4 does (tc1 = its
@@ -292,14 +292,12 @@ impl Shell {
         self.heartbeat().await;
     }
 
-    /// The vehicle's clock now, µs (see the module docs).
+    /// The vehicle's clock now, µs (see the module docs): the node's time in both modes. (A wall
+    /// clock that runs on while the vehicle is idle put the companion's mission time up to a
+    /// control tick behind the vehicle's in real time, and cost cc-DRL 4 reward on paper_asym
+    /// in `ccdrl demo --realtime`, 181.88 -> 177.76, until the companion uses TIMESYNC.)
     fn clock_us(&self) -> u64 {
-        let base = if self.cfg.node.lockstep {
-            wire::time_to_usec(self.node.measurement().t)
-        } else {
-            wire::time_to_usec(self.secs(Instant::now()))
-        };
-        base.saturating_add(self.cfg.clock_offset_us)
+        wire::time_to_usec(self.node.measurement().t).saturating_add(self.cfg.clock_offset_us)
     }
 
     async fn publish(&mut self) {

@@ -51,6 +51,10 @@ pub fn route_id(src: Source, msg_id: u32, target: Option<(u8, u8)>, (sys, comp):
                 Some(_) => Route { local: false, forward: true },
             }
         }
+        // TIMESYNC is a clock exchange of one link (PX4 and MAVROS keep it per link): the
+        // vehicle's requests are for the companion, never a ground station's to answer (MAVProxy
+        // answered the SITL's, and its answers, sent on to the vehicle, stalled a lockstep flight).
+        Source::Vehicle if msg_id == TIMESYNC_ID => Route { local: true, forward: false },
         Source::Vehicle => match target {
             None => Route { local: true, forward: true },
             Some((s, c)) if s == sys && c == comp => Route { local: true, forward: false },
@@ -60,10 +64,18 @@ pub fn route_id(src: Source, msg_id: u32, target: Option<(u8, u8)>, (sys, comp):
     }
 }
 
+/// TIMESYNC's message id.
+const TIMESYNC_ID: u32 = 111;
+
 #[cfg(test)]
 mod tests {
     use super::*;
     const ME: (u8, u8) = (1, 191);
+
+    #[test]
+    fn the_vehicles_timesync_is_the_companions_and_not_forwarded() {
+        assert_eq!(route_id(Source::Vehicle, 111, None, ME), Route { local: true, forward: false });
+    }
 
     #[test]
     fn telemetry_from_the_vehicle_is_used_and_forwarded() {
