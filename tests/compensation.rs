@@ -78,14 +78,7 @@ fn ccdrl_flies_the_channel_through_motor_lag_and_latency_as_in_the_nominal_world
 /// untold, without a wall contact; told of no noise it changes nothing.
 #[test]
 fn told_the_sensor_noise_the_observer_lifts_ccdrl_under_the_low_noise_above_180() {
-    let low = SensorSpec {
-        sigma_p: 0.005,
-        sigma_v: 0.025,
-        sigma_att: 0.005,
-        sigma_w: 0.01,
-        latency: 0,
-        ..Default::default()
-    };
+    let low = SensorSpec::gaussian(0.005, 0.025, 0.005, 0.01);
     let mut failures = Vec::new();
     for seed in 1..=5 {
         let sc = Scenario { sensor: low, seed, ..Scenario::default() };

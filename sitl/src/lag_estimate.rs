@@ -27,6 +27,20 @@ const MIN_DECAY: f64 = 4.54e-5;
 /// Smallest rotor movement (rad/s, root of the sum of squares over the rotors) a tick must show
 /// to count, and the share of it a first-order response must explain.
 const MIN_MOVE: f64 = 5.0;
+
+/// The first-order fit's sums over the four rotors, x = n0 - c (the speed before the hold
+/// against the command), y = n1 - c (after): (sum x^2, sum x y, sum y^2). The hold's factor
+/// exp(-T/tau) is sum x y / sum x^2.
+pub(crate) fn moments(n0: &[f64; 4], c: &[f64; 4], n1: &[f64; 4]) -> (f64, f64, f64) {
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for i in 0..4 {
+        let (x, y) = (n0[i] - c[i], n1[i] - c[i]);
+        sxx += x * x;
+        sxy += x * y;
+        syy += y * y;
+    }
+    (sxx, sxy, syy)
+}
 const MIN_FIT: f64 = 0.999;
 
 impl LagEstimator {
@@ -68,13 +82,7 @@ impl LagEstimator {
         if !(dt > 0.0 && dt < 4.0 * self.hold) {
             return;
         }
-        let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
-        for i in 0..4 {
-            let (x, y) = (n0[i] - c[i], m.rotors[i] - c[i]);
-            sxx += x * x;
-            sxy += x * y;
-            syy += y * y;
-        }
+        let (sxx, sxy, syy) = moments(&n0, &c, &m.rotors);
         if sxx < MIN_MOVE * MIN_MOVE {
             return;
         }

@@ -128,13 +128,7 @@ impl RobustLag {
         if (dt - self.hold).abs().is_nan() || (dt - self.hold).abs() > 0.2 * self.hold {
             return;
         }
-        let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
-        for i in 0..4 {
-            let (x, y) = (n0[i] - c[i], m.rotors[i] - c[i]);
-            sxx += x * x;
-            sxy += x * y;
-            syy += y * y;
-        }
+        let (sxx, sxy, syy) = crate::lag_estimate::moments(&n0, &c, &m.rotors);
         // The tick's residual under the flight's fit so far (its own fit before there is one).
         let e = if self.sxx > 0.0 { self.sxy / self.sxx } else { sxy / sxx.max(1e-300) };
         let r = (syy - 2.0 * e * sxy + e * e * sxx).max(0.0);

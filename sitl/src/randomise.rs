@@ -40,14 +40,7 @@ impl Default for Randomise {
             inertia: [0.9, 1.4],
             k_f: [0.85, 1.05],
             motor_tau: [0.01, 0.08],
-            sensor: SensorSpec {
-                sigma_p: 0.01,
-                sigma_v: 0.05,
-                sigma_att: 0.01,
-                sigma_w: 0.02,
-                latency: 0,
-                ..Default::default()
-            },
+            sensor: SensorSpec::gaussian(0.01, 0.05, 0.01, 0.02),
             latency: 1.0,
             sigma_g: 1.0,
         }

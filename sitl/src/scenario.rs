@@ -69,6 +69,12 @@ pub struct SensorSpec {
 }
 
 impl SensorSpec {
+    /// Immediate Gaussian noise of these sigmas on position (m), velocity (m/s), attitude (rad)
+    /// and body rates (rad/s); exact rotor telemetry.
+    pub fn gaussian(sigma_p: f64, sigma_v: f64, sigma_att: f64, sigma_w: f64) -> Self {
+        SensorSpec { sigma_p, sigma_v, sigma_att, sigma_w, ..Default::default() }
+    }
+
     /// True when the sensor is exact and immediate.
     pub fn is_ideal(&self) -> bool {
         self.sigma_p == 0.0

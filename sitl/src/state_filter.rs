@@ -181,14 +181,7 @@ mod tests {
         use nalgebra::Vector3 as V;
         let exact = StateFilter::new(&SensorSpec::default(), &ProcessNoise::default(), 0.1);
         assert!(exact.is_identity());
-        let noisy = SensorSpec {
-            sigma_p: 0.005,
-            sigma_v: 0.025,
-            sigma_att: 0.005,
-            sigma_w: 0.01,
-            latency: 0,
-            ..Default::default()
-        };
+        let noisy = SensorSpec::gaussian(0.005, 0.025, 0.005, 0.01);
         let f = StateFilter::new(&noisy, &ProcessNoise::default(), 0.1);
         assert!(!f.is_identity());
         let predicted = State::at_rest(V::zeros());

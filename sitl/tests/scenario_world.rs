@@ -110,16 +110,7 @@ fn cells() -> Vec<(&'static str, Scenario)> {
     });
     add("motor_tau", &|s| s.plant.motor_tau = Some(0.03));
     add("arm_rate", &|s| s.plant.arm_rate = Some(0.05));
-    add("noise", &|s| {
-        s.sensor = SensorSpec {
-            sigma_p: 0.005,
-            sigma_v: 0.025,
-            sigma_att: 0.005,
-            sigma_w: 0.01,
-            latency: 0,
-            ..Default::default()
-        }
-    });
+    add("noise", &|s| s.sensor = SensorSpec::gaussian(0.005, 0.025, 0.005, 0.01));
     add("latency", &|s| s.sensor.latency = 1);
     add("wind", &|s| s.wind = WindSpec { force: [0.3, 0.0, 0.0], sigma_g: 0.0, tau_g: 1.0 });
     add("gusts", &|s| s.wind.sigma_g = 0.5);
@@ -182,8 +173,7 @@ fn mean_std(x: &[f64]) -> (f64, f64) {
 
 #[test]
 fn sensor_noise_has_the_stated_mean_and_sigma() {
-    let spec =
-        SensorSpec { sigma_p: 0.01, sigma_v: 0.05, sigma_att: 0.01, sigma_w: 0.02, latency: 0, ..Default::default() };
+    let spec = SensorSpec::gaussian(0.01, 0.05, 0.01, 0.02);
     let mut s = Sensor::new(spec, 11);
     let v = Vehicle::new(VehicleParams::paper(), State::at_rest(Vector3::new(1.0, 2.0, 3.0)), [0.15; 4]);
     let n = 10_000;

@@ -97,14 +97,7 @@ pub fn robustness_cells(seeds: u64) -> Vec<(String, Scenario)> {
         ),
     ];
     for seed in 1..=seeds {
-        let noise = SensorSpec {
-            sigma_p: 0.01,
-            sigma_v: 0.05,
-            sigma_att: 0.01,
-            sigma_w: 0.02,
-            latency: 0,
-            ..Default::default()
-        };
+        let noise = SensorSpec::gaussian(0.01, 0.05, 0.01, 0.02);
         cells.push((format!("noise high #{seed}"), Scenario { seed, sensor: noise, ..Scenario::default() }));
         let wind = WindSpec { sigma_g: 1.0, ..WindSpec::default() };
         cells.push((format!("gusts 1 N #{seed}"), Scenario { seed, wind, ..Scenario::default() }));
