@@ -129,7 +129,10 @@ async fn mavproxy_gets_the_parameters_lists_and_loads_a_fence_and_starts_the_mis
     stdin.write_all(format!("fence load {}\n", file.display()).as_bytes()).await.unwrap();
     line(&lines, "Sent all 16 fence", Duration::from_secs(5)).await;
     line(&lines, "fence accepted: 2 channels", Duration::from_secs(5)).await;
-    tokio::time::sleep(Duration::from_millis(500)).await; // the companion reads the fence back
+    // No sleep for the companion's read-back: it sees the vehicle's MISSION_ACK (and starts
+    // the download) before the vehicle's "fence accepted" that follows it on the same link, and
+    // a MISSION_START that arrives while the download runs waits for it. The assertions on the
+    // re-planned arms below fail if that order breaks.
     stdin.write_all(b"long MISSION_START\n").await.unwrap();
     line(&lines, "Got COMMAND_ACK: MISSION_START: ACCEPTED", Duration::from_secs(5)).await;
     line(&lines, "flight over: completed", Duration::from_secs(10)).await;

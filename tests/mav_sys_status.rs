@@ -50,10 +50,12 @@ async fn sys_status_measures_the_drop_rate_and_the_load() {
         b
     };
     let to = svc.gcs_addr;
+    // The flood runs until the test has seen its whole window (not for a fixed wall time, which a
+    // loaded machine's late SYS_STATUS could outlast).
+    let (stop_flood, flooding) = tokio::sync::watch::channel(true);
     let flood = tokio::spawn(async move {
         let mut sent_bad = 0u64;
-        let end = tokio::time::Instant::now() + Duration::from_millis(2500);
-        while tokio::time::Instant::now() < end {
+        while *flooding.borrow() {
             for _ in 0..3 {
                 sender.send_to(&bad, to).await.unwrap();
                 sent_bad += 1;
@@ -65,6 +67,7 @@ async fn sys_status_measures_the_drop_rate_and_the_load() {
     });
     next_sys_status(&mut gcs).await; // its window began before the flood
     let (_, drop, errors) = next_sys_status(&mut gcs).await;
+    stop_flood.send(false).unwrap();
     eprintln!("flood: drop rate {drop} c%, errors {errors}");
     assert!((7000..=8000).contains(&drop), "drop rate {drop} c% for 3 bad datagrams in 4");
     assert!(errors > 300, "errors_comm {errors}");
@@ -76,18 +79,23 @@ async fn sys_status_measures_the_drop_rate_and_the_load() {
     assert_eq!(errors as u64, sent_bad.min(u16::MAX as u64), "every bad datagram counted");
 
     // A task that keeps one of the two workers busy: about half the workers' time.
-    let spin = tokio::spawn(async {
-        let end = std::time::Instant::now() + Duration::from_millis(2600);
-        while std::time::Instant::now() < end {
-            let t = std::time::Instant::now();
-            while t.elapsed() < Duration::from_millis(5) {
-                std::hint::spin_loop();
+    // It spins until the test has seen its whole window.
+    let spinning = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true));
+    let spin = tokio::spawn({
+        let spinning = spinning.clone();
+        async move {
+            while spinning.load(std::sync::atomic::Ordering::Relaxed) {
+                let t = std::time::Instant::now();
+                while t.elapsed() < Duration::from_millis(5) {
+                    std::hint::spin_loop();
+                }
+                tokio::task::yield_now().await;
             }
-            tokio::task::yield_now().await;
         }
     });
     next_sys_status(&mut gcs).await; // its window began before the spin
     let (load, _, _) = next_sys_status(&mut gcs).await;
+    spinning.store(false, std::sync::atomic::Ordering::Relaxed);
     spin.await.unwrap();
     eprintln!("busy: load {load} permille");
     // One of two workers spinning is about 500 permille (measured here: see the eprintln); 1000,
