@@ -6,7 +6,7 @@
 mod common;
 use std::io::Write;
 use std::net::SocketAddr;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -53,7 +53,9 @@ fn junk(rng: &mut rand_chacha::ChaCha8Rng, frame: &[u8]) -> Vec<u8> {
     }
 }
 
-async fn flood(to: SocketAddr, seed: u64, progress: Arc<AtomicUsize>) -> usize {
+/// Throws bad datagrams at `to` until the flight is over (`over`) and at least [`N`] are thrown:
+/// the flood outlasts the flight by construction, whatever a loaded machine does to either.
+async fn flood(to: SocketAddr, seed: u64, progress: Arc<AtomicUsize>, over: Arc<AtomicBool>) -> usize {
     let sock = tokio::net::UdpSocket::bind("127.0.0.1:0").await.unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let w = ccdrl::sitl::wire::WireState {
@@ -82,7 +84,8 @@ async fn flood(to: SocketAddr, seed: u64, progress: Arc<AtomicUsize>) -> usize {
     .map(|m| codec::encode(h, m, None).as_slice().to_vec())
     .collect();
     let mut sent = 0;
-    for k in 0..N {
+    let mut k = 0;
+    while k < N || !over.load(Ordering::Relaxed) {
         let d = junk(&mut rng, &frames[k % frames.len()]);
         if sock.send_to(&d, to).await.is_ok() {
             sent += 1;
@@ -93,6 +96,7 @@ async fn flood(to: SocketAddr, seed: u64, progress: Arc<AtomicUsize>) -> usize {
         if k % 16 == 15 {
             tokio::time::sleep(Duration::from_millis(1)).await;
         }
+        k += 1;
     }
     sent
 }
@@ -131,10 +135,11 @@ async fn ten_thousand_bad_datagrams_at_each_port_are_counted_and_logged_and_the_
         assert_eq!(r, Some(MavResult::MAV_RESULT_ACCEPTED), "stream {id}");
     }
     let progress: Vec<_> = (0..3).map(|_| Arc::new(AtomicUsize::new(0))).collect();
+    let over = Arc::new(AtomicBool::new(false));
     let floods: Vec<_> = [sitl.addr, svc.vehicle_addr, svc.gcs_addr]
         .into_iter()
         .enumerate()
-        .map(|(i, a)| tokio::spawn(flood(a, i as u64 + 1, progress[i].clone())))
+        .map(|(i, a)| tokio::spawn(flood(a, i as u64 + 1, progress[i].clone(), over.clone())))
         .collect();
     // Start once every flood is well under way, and check they still are at the end.
     while progress.iter().any(|p| p.load(Ordering::Relaxed) < N / 10) {
@@ -143,6 +148,7 @@ async fn ten_thousand_bad_datagrams_at_each_port_are_counted_and_logged_and_the_
     assert_eq!(gcs.command(MavCmd::MAV_CMD_MISSION_START, p7(0.0, 0.0)).await, Some(MavResult::MAV_RESULT_ACCEPTED));
     let done = gcs.statustext("mission complete", Duration::from_secs(60)).await;
     let at_end: Vec<_> = progress.iter().map(|p| p.load(Ordering::Relaxed)).collect();
+    over.store(true, Ordering::Relaxed);
     let mut sent = Vec::new();
     for f in floods {
         sent.push(f.await.unwrap());
@@ -157,12 +163,13 @@ async fn ten_thousand_bad_datagrams_at_each_port_are_counted_and_logged_and_the_
         sim.events,
         svc.control.events
     );
-    assert!(at_end.iter().all(|&k| k < N), "the whole flight flew under the flood: {at_end:?}");
+    // The whole flight flew under the flood: each started before MISSION_START (above) and
+    // stops only after "mission complete" (`over`).
 
     let counted = [sim.stats.bad_datagrams, svc.vehicle.bad_datagrams, svc.gcs.bad_datagrams];
     eprintln!("sent {sent:?} bad datagrams; counted (sitl, service vehicle port, service gcs port) {counted:?}");
     for (i, (&s, &c)) in sent.iter().zip(&counted).enumerate() {
-        assert_eq!(s, N, "port {i}: all sent");
+        assert!(s >= N, "port {i}: {s} sent, fewer than {N}");
         // Every datagram that reached the socket is counted as bad (none of them is valid); a
         // loaded machine may drop a few in the kernel before they arrive.
         assert!(c as usize <= s && c as usize >= s * 95 / 100, "port {i}: counted {c} of {s}");
