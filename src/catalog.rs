@@ -6,6 +6,8 @@
 //! | `pid` | the geometry-aware cascaded PID of the simulator crate |
 //! | `cascade` | the PX4-grade cascade (`ccdrl_sitl::cascade`), gains from [`ControllerOpts::gains`] |
 //! | `cascade:noff` | the same without the reference's acceleration and jerk feedforward |
+//! | `geometric` | geometric tracking control on SE(3) with integral terms (`ccdrl_sitl::geometric`) |
+//! | `geometric:noff` | the same without the acceleration and body-rate feedforward |
 //! | `recovery` | the attitude-first recovery controller (the failsafe), flown as a controller |
 //! | `single:K` | the mode-K policy alone (`single:1` is the paper's "RL" baseline) |
 //! | `ccdrl` | cc-DRL (Algorithm 3) with the default blend ([`ControllerOpts::blend`]) |
@@ -14,13 +16,15 @@
 //! A policy controller may name its policy directory after an `@`: `ccdrl@config/policies/robust`
 //! or `single:1@out/train` fly that set instead of [`ControllerOpts::policies`] (so one sweep can
 //! compare two sets). The cascade names its gains file the same way:
-//! `cascade@config/gains/cascade.toml` ([`TUNED`]: the shipped tuned gains, `ccdrl tune`).
+//! `cascade@config/gains/cascade.toml` ([`TUNED`]: the shipped tuned gains, `ccdrl tune`), and
+//! `geometric` likewise (`geometric@config/gains/geometric.toml`).
 use crate::policy::blend::{load_mode, CcDrl};
 use crate::weights::BlendMethod;
 use anyhow::{bail, Context, Result};
 use ccdrl_sitl::cascade::{Cascade, CascadeGains};
 use ccdrl_sitl::compensate::Compensated;
 use ccdrl_sitl::controller::Controller;
+use ccdrl_sitl::geometric::{Geometric, GeometricGains};
 use ccdrl_sitl::pid::{GeometricPid, PidGains};
 use ccdrl_sitl::recovery::{Recovery, RecoveryGains};
 use ccdrl_sitl::scenario::SensorSpec;
@@ -50,7 +54,7 @@ pub struct ControllerOpts {
     /// `latency` is not used, the compensation estimates that). All sigmas 0, the default: an
     /// exact sensor, no observer.
     pub sensor_noise: SensorSpec,
-    /// A gains TOML for the classical controllers that take one (`cascade`, `cascade:noff`;
+    /// A gains TOML for the classical controllers that take one (`cascade`, `geometric`, `:noff`;
     /// `ccdrl tune` writes them); `None`: their built-in, hand-placed gains.
     pub gains: Option<PathBuf>,
 }
@@ -76,18 +80,24 @@ impl Default for ControllerOpts {
 
 /// The shipped tuned cascades (`config/gains/`, written by `ccdrl tune`; the file headers have the
 /// commands), relative to the repository root.
-pub const TUNED: [&str; 2] = ["cascade@config/gains/cascade.toml", "cascade:noff@config/gains/cascade_noff.toml"];
+pub const TUNED: [&str; 3] = [
+    "cascade@config/gains/cascade.toml",
+    "cascade:noff@config/gains/cascade_noff.toml",
+    "geometric@config/gains/geometric.toml",
+];
 
 /// The controller names `--compare` flies, in table order.
 pub fn compare_names() -> Vec<String> {
-    let mut v = ["ccdrl", "single:1", "pid", "cascade", "cascade:noff", TUNED[0], TUNED[1]].map(String::from).to_vec();
+    let mut v = ["ccdrl", "single:1", "pid", "cascade", "cascade:noff", TUNED[0], TUNED[1], TUNED[2]]
+        .map(String::from)
+        .to_vec();
     v.extend(BlendMethod::ALL.iter().map(|m| m.name().to_string()));
     v
 }
 
 /// Every accepted name pattern, for error messages.
 const KNOWN: &str =
-    "pid, cascade, cascade:noff, recovery, single:K (K = 1..16), ccdrl, maxnorm, simplex, multilinear, nearest, slsqp";
+    "pid, cascade, cascade:noff, geometric, geometric:noff, recovery, single:K (K = 1..16), ccdrl, maxnorm, simplex, multilinear, nearest, slsqp";
 
 /// The controller named `spec` for vehicle `params`.
 ///
@@ -141,26 +151,91 @@ fn policy_dir(spec: &str, opts: &ControllerOpts) -> Option<PathBuf> {
     }
 }
 
-/// `cascade` (feedforward on) or `cascade:noff` with `gains`, without the compensation.
-fn cascade_law(spec: &str, params: &VehicleParams, gains: CascadeGains) -> Box<dyn Controller> {
-    Box::new(Cascade::new(*params, gains, spec == "cascade"))
+/// A classical controller's gains: what a gains file holds and `ccdrl tune` varies.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Gains {
+    Cascade(CascadeGains),
+    Geometric(GeometricGains),
 }
 
-/// `cascade` / `cascade:noff` with these `gains` (not a file), inside the compensation as
-/// [`build`] puts it: what `ccdrl tune` flies for each candidate.
+impl From<&CascadeGains> for Gains {
+    fn from(g: &CascadeGains) -> Self {
+        Gains::Cascade(*g)
+    }
+}
+
+impl From<&Gains> for Gains {
+    fn from(g: &Gains) -> Self {
+        *g
+    }
+}
+
+impl From<&GeometricGains> for Gains {
+    fn from(g: &GeometricGains) -> Self {
+        Gains::Geometric(*g)
+    }
+}
+
+impl Gains {
+    /// The built-in (hand-placed) gains of the family `spec` names (`cascade`, `cascade:noff`,
+    /// `geometric`, `geometric:noff`), or `None` for a controller without a gains file.
+    pub fn built_in(spec: &str) -> Option<Self> {
+        match spec {
+            "cascade" | "cascade:noff" => Some(Gains::Cascade(CascadeGains::default())),
+            "geometric" | "geometric:noff" => Some(Gains::Geometric(GeometricGains::default())),
+            _ => None,
+        }
+    }
+
+    /// The family `spec`'s gains from `file` (its error names the file and the key).
+    ///
+    /// # Errors
+    /// `spec` takes no gains file, or the file does not load.
+    pub fn load(spec: &str, file: &Path) -> Result<Self> {
+        let what = || format!("controller `{spec}`: gains");
+        match Gains::built_in(spec) {
+            Some(Gains::Cascade(_)) => Ok(Gains::Cascade(CascadeGains::load(file).with_context(what)?)),
+            Some(Gains::Geometric(_)) => Ok(Gains::Geometric(GeometricGains::load(file).with_context(what)?)),
+            None => bail!("controller `{spec}`: only cascade and geometric (and their :noff) take gains files"),
+        }
+    }
+
+    /// The gains as a gains TOML's body.
+    ///
+    /// # Errors
+    /// They do not serialise (never for finite values).
+    pub fn to_toml(&self) -> Result<String> {
+        match self {
+            Gains::Cascade(g) => toml::to_string(g),
+            Gains::Geometric(g) => toml::to_string(g),
+        }
+        .context("serialising the gains")
+    }
+}
+
+/// The classical controller `spec` (`cascade`, `geometric` or their `:noff`) with `gains`,
+/// without the compensation.
+fn classical_law(spec: &str, params: &VehicleParams, gains: &Gains) -> Result<Box<dyn Controller>> {
+    let ff = !spec.ends_with(":noff");
+    match (Gains::built_in(spec), gains) {
+        (Some(Gains::Cascade(_)), Gains::Cascade(g)) => Ok(Box::new(Cascade::new(*params, *g, ff))),
+        (Some(Gains::Geometric(_)), Gains::Geometric(g)) => Ok(Box::new(Geometric::new(*params, *g, ff))),
+        _ => bail!("controller `{spec}`: these gains are not its family's"),
+    }
+}
+
+/// `spec` with these `gains` (not a file), inside the compensation as [`build`] puts it: what
+/// `ccdrl tune` flies for each candidate.
 ///
 /// # Errors
-/// `spec` is not one of the two.
-pub fn build_cascade(
+/// `spec` is not `cascade`, `geometric` or their `:noff`, or the gains are another family's.
+pub fn build_tuned(
     spec: &str,
     params: &VehicleParams,
     opts: &ControllerOpts,
-    gains: CascadeGains,
+    gains: &Gains,
 ) -> Result<Box<dyn Controller>> {
-    if spec != "cascade" && spec != "cascade:noff" {
-        bail!("controller `{spec}`: only cascade and cascade:noff take tuned gains");
-    }
-    let c = cascade_law(spec, params, gains);
+    let c = classical_law(spec, params, gains)?;
     if opts.compensation {
         return Ok(Box::new(Compensated::new(c, *params).with_sensor_noise(&opts.sensor_noise)));
     }
@@ -169,18 +244,18 @@ pub fn build_cascade(
 
 /// True for the controllers that load no policy files.
 fn is_classical(name: &str) -> bool {
-    matches!(name, "pid" | "recovery" | "cascade" | "cascade:noff")
+    matches!(name, "pid" | "recovery") || Gains::built_in(name).is_some()
 }
 
 /// The controller named `spec`, without the compensation.
 fn build_law(spec: &str, params: &VehicleParams, opts: &ControllerOpts) -> Result<Box<dyn Controller>> {
     if let Some((name, dir)) = spec.split_once('@') {
-        if (name == "cascade" || name == "cascade:noff") && !dir.is_empty() {
+        if Gains::built_in(name).is_some() && !dir.is_empty() {
             let o = ControllerOpts { gains: Some(PathBuf::from(dir)), ..opts.clone() };
             return Ok(Box::new(Named { name: spec.to_string(), inner: build_law(name, params, &o)? }));
         }
         if is_classical(name) || dir.is_empty() {
-            bail!("controller `{spec}`: only policy controllers take `@DIR` (and cascade `@GAINS_FILE`), and it must not be empty");
+            bail!("controller `{spec}`: only policy controllers take `@DIR` (and cascade and geometric `@GAINS_FILE`), and it must not be empty");
         }
         let o = ControllerOpts { policies: PathBuf::from(dir), ..opts.clone() };
         return Ok(Box::new(Named { name: spec.to_string(), inner: build_law(name, params, &o)? }));
@@ -191,12 +266,12 @@ fn build_law(spec: &str, params: &VehicleParams, opts: &ControllerOpts) -> Resul
     if spec == "recovery" {
         return Ok(Box::new(Recovery::new(*params, RecoveryGains::default())));
     }
-    if spec == "cascade" || spec == "cascade:noff" {
+    if let Some(built_in) = Gains::built_in(spec) {
         let gains = match &opts.gains {
-            Some(file) => CascadeGains::load(file).with_context(|| format!("controller `{spec}`: gains"))?,
-            None => CascadeGains::default(),
+            Some(file) => Gains::load(spec, file)?,
+            None => built_in,
         };
-        return Ok(cascade_law(spec, params, gains));
+        return classical_law(spec, params, &gains);
     }
     if let Some(k) = spec.strip_prefix("single:") {
         let k: usize = match k.parse() {

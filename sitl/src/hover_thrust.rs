@@ -8,6 +8,8 @@
 //! the commanded rotor speeds make on the nominal profile, b3_z the body z axis's vertical
 //! component). A mass or k_f error moves eta; the cascade divides its thrust by it.
 
+use crate::params::VehicleParams;
+
 /// One-state Kalman filter for the thrust effectiveness (a random walk).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ThrustEffectiveness {
@@ -62,6 +64,54 @@ impl ThrustEffectiveness {
         self.eta += k * nu;
         self.var *= 1.0 - k * h;
         true
+    }
+}
+
+/// The thrust's effectiveness as a controller flies it (`cascade`, `geometric`): the filter, the
+/// value the thrust divides by (following the estimate at most `slew` per second, so the thrust
+/// stays continuous), and what the last interval commanded.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ThrustScale {
+    /// The filter.
+    pub eff: ThrustEffectiveness,
+    /// The effectiveness the thrust divides by (1 = nominal), within [0.3, 3].
+    pub eta: f64,
+    /// Largest change of `eta` per second.
+    slew: f64,
+    /// The last tick's vertical velocity (m/s), body z's vertical component and collective
+    /// thrust on the nominal profile (N).
+    last: Option<(f64, f64, f64)>,
+}
+
+impl ThrustScale {
+    /// At eta = 1, the filter's parameters as [`ThrustEffectiveness::new`], `slew` per second.
+    pub fn new(eff: ThrustEffectiveness, slew: f64) -> Self {
+        ThrustScale { eff, eta: 1.0, slew, last: None }
+    }
+
+    /// Back to the prior (at take-off).
+    pub fn reset(&mut self) {
+        self.eff.reset();
+        self.eta = 1.0;
+        self.last = None;
+    }
+
+    /// Steps the filter on the interval that just ended (measured vertical velocity `vz` and
+    /// body z's vertical component `b3z` now) and moves `eta` toward the estimate.
+    pub fn estimate(&mut self, p: &VehicleParams, vz: f64, b3z: f64) {
+        if let Some((vz0, b3z0, thrust)) = self.last {
+            let y = (vz - vz0) / p.control_dt + p.gravity;
+            self.eff.update(y, 0.5 * (b3z + b3z0) * thrust / p.mass);
+        }
+        let step = self.slew * p.control_dt;
+        self.eta = self.eff.eta.clamp(self.eta - step, self.eta + step).clamp(0.3, 3.0);
+    }
+
+    /// Records this tick's commanded rotor speeds (the collective they make on the nominal
+    /// profile) with the measured `vz` and `b3z`, for the next [`Self::estimate`].
+    pub fn record(&mut self, p: &VehicleParams, vz: f64, b3z: f64, speeds: &[f64; 4]) {
+        let thrust = speeds.iter().map(|n| p.k_f * n * n).sum();
+        self.last = Some((vz, b3z, thrust));
     }
 }
 

@@ -16,7 +16,7 @@
 //! - [`controller`], [`pid`], [`recovery`]: the one `Controller` interface, the geometry-aware baseline
 //!   and the attitude-first recovery controller (the one failsafe)
 //! - [`cascade`], [`hover_thrust`]: the PX4-grade cascade (issue 19) and its thrust-effectiveness
-//!   estimator
+//!   estimator; [`geometric`]: geometric tracking control on SE(3) with integral terms (issue 19)
 //! - [`compensate`]: latency and motor-lag compensation (estimated online) around any controller
 //! - [`predict`], [`timesync`], [`lag_robust`]: a late state predicted to its actuation time, the
 //!   vehicle clock from TIMESYNC, the rotor-lag fit for noisy telemetry (issue 20)
@@ -38,6 +38,7 @@ pub mod dynamics;
 pub mod env;
 pub mod error;
 pub mod frames;
+pub mod geometric;
 pub mod hover_thrust;
 pub mod lag_estimate;
 pub mod lag_robust;

@@ -83,15 +83,15 @@ pub fn run(policies: &Path, p: &VehicleParams, n: usize) -> Result<()> {
     classical(&p, &inputs, &reference)
 }
 
-/// Times the classical controllers' tick on the same inputs: `pid`, `cascade` (hand-placed and
-/// the shipped tuned gains, `catalog::TUNED`, when found) and `cascade:noff`, each bare.
+/// Times the classical controllers' tick on the same inputs: `pid`, `cascade`, `geometric` (each
+/// hand-placed and with the shipped tuned gains, `catalog::TUNED`, when found) and their `:noff`,
+/// each bare.
 fn classical(p: &VehicleParams, inputs: &[(Measurement, f64)], reference: &Reference) -> Result<()> {
     let opts = crate::catalog::ControllerOpts { compensation: false, ..Default::default() };
-    // The tuned cascade's file is relative to the repository root: timed when it is there.
-    let tuned = crate::catalog::TUNED[0];
-    let have_tuned = tuned.split_once('@').is_some_and(|(_, f)| Path::new(f).exists());
-    for name in ["pid", "cascade", "cascade:noff", tuned] {
-        if name == tuned && !have_tuned {
+    let (tuned, geo) = (crate::catalog::TUNED[0], crate::catalog::TUNED[2]);
+    for name in ["pid", "cascade", "cascade:noff", tuned, "geometric", "geometric:noff", geo] {
+        // The tuned gains files are relative to the repository root: timed when they are there.
+        if name.split_once('@').is_some_and(|(_, f)| !Path::new(f).exists()) {
             println!("{name}: not found from this directory, not timed");
             continue;
         }

@@ -1,4 +1,5 @@
-//! `ccdrl tune`: CMA-ES on the episode reward for `cascade` / `cascade:noff` gains (`crate::tune`).
+//! `ccdrl tune`: CMA-ES on the episode reward for the gains of `cascade`, `geometric` and their
+//! `:noff` (`crate::tune`).
 use super::common::VehicleArgs;
 use anyhow::{Context, Result};
 use std::path::PathBuf;
@@ -8,7 +9,7 @@ pub struct Args {
     /// The tuning set: a sweep file whose missions and cells are flown for every candidate
     /// (e.g. config/scenarios/tune.toml).
     pub set: PathBuf,
-    /// Controller whose gains are tuned: cascade or cascade:noff.
+    /// Controller whose gains are tuned: cascade, cascade:noff, geometric or geometric:noff.
     #[arg(long, default_value = "cascade")]
     pub controller: String,
     /// Randomised worlds per mission (the robust training's ranges) besides the sweep's cells.
@@ -18,7 +19,8 @@ pub struct Args {
     pub seed: u64,
     #[arg(long, default_value_t = 12)]
     pub generations: usize,
-    /// Candidates per generation (0: CMA-ES's default, 10 for the 8 tuned coordinates).
+    /// Candidates per generation (0: CMA-ES's default, 4 + 3 ln n: 10 for the cascade's 8 tuned
+    /// coordinates and the geometric controller's 10).
     #[arg(long, default_value_t = 0)]
     pub population: usize,
     /// Initial CMA-ES step in the tuned coordinates (logit of each pole, log of the slew).

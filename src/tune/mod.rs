@@ -7,8 +7,8 @@
 pub mod cmaes;
 pub mod objective;
 
+use crate::catalog::Gains;
 use anyhow::{bail, Context, Result};
-use ccdrl_sitl::cascade::CascadeGains;
 use cmaes::{CmaEs, CmaState};
 use nalgebra::DVector;
 use objective::{decode, encode, TuneSet};
@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 /// What to tune and with what budget (the state file records it; a resume must match).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TuneSpec {
-    /// `cascade` or `cascade:noff`.
+    /// `cascade`, `geometric` or their `:noff`.
     pub controller: String,
     /// The tuning set's sweep file.
     pub set: PathBuf,
@@ -47,7 +47,7 @@ struct TuneState {
 /// The result of a run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Tuned {
-    pub gains: CascadeGains,
+    pub gains: Gains,
     /// Mean reward of the tuned and of the starting gains on the set.
     pub reward: f64,
     pub start_reward: f64,
@@ -71,11 +71,13 @@ pub fn run(
     state_file: Option<&Path>,
     mut progress: impl FnMut(&str),
 ) -> Result<Tuned> {
-    if spec.controller != "cascade" && spec.controller != "cascade:noff" {
-        bail!("ccdrl tune: controller `{}`: only cascade and cascade:noff have tunable gains", spec.controller);
-    }
+    let Some(base) = Gains::built_in(&spec.controller) else {
+        bail!(
+            "ccdrl tune: controller `{}`: only cascade, geometric and their :noff have tunable gains",
+            spec.controller
+        );
+    };
     let set = TuneSet::load(&spec.set, params, spec.randomised, opts)?;
-    let base = CascadeGains::default();
     let mut st = match state_file.filter(|f| f.exists()) {
         Some(f) => {
             let text = std::fs::read_to_string(f).with_context(|| format!("reading {}", f.display()))?;
@@ -88,13 +90,13 @@ pub fn run(
         }
         None => {
             let x0 = encode(&base);
-            let r0 = set.score(&spec.controller, &base)?;
+            let r0 = set.score(&spec.controller, base)?;
             progress(&format!("hand-placed gains: mean reward {r0:.4} over {} flights", set.flights.len()));
             let cma = CmaEs::new(&x0, spec.sigma0, spec.population, spec.seed).state();
             TuneState {
                 spec: spec.clone(),
                 cma,
-                best_x: x0.map(f64::to_bits).to_vec(),
+                best_x: x0.iter().map(|v| v.to_bits()).collect(),
                 best_reward: r0.to_bits(),
                 start_reward: r0.to_bits(),
             }
@@ -105,7 +107,7 @@ pub fn run(
         let xs = es.ask();
         let mut costs = Vec::with_capacity(xs.len());
         for x in &xs {
-            let r = set.score(&spec.controller, &decode(x.as_slice(), &base))?;
+            let r = set.score(&spec.controller, decode(x.as_slice(), &base))?;
             if r > f64::from_bits(st.best_reward) {
                 st.best_reward = r.to_bits();
                 st.best_x = x.iter().map(|v| v.to_bits()).collect();
@@ -150,7 +152,7 @@ fn save(f: &Path, st: &TuneState) -> Result<()> {
 /// # Errors
 /// The gains do not serialise (never for finite values).
 pub fn gains_file(command: &str, t: &Tuned) -> Result<String> {
-    let body = toml::to_string(&t.gains).context("serialising the gains")?;
+    let body = t.gains.to_toml()?;
     Ok(format!(
         "# Written by `ccdrl tune` (eq. 20b mean episode reward over {} flights per candidate):\n#   {command}\n# tuned {:.4}, hand-placed (built-in) {:.4}\n{body}",
         t.flights_per_candidate, t.reward, t.start_reward

@@ -3,12 +3,13 @@
 //! (`config/scenarios/tune.toml`) and `randomised` worlds per mission drawn from the robust
 //! training's ranges (`ccdrl_sitl::randomise::Randomise::default()`, every kind on with
 //! probability 1/2), flown in process in parallel (rayon), as the scenario runner flies them.
-use crate::catalog::ControllerOpts;
+use crate::catalog::{ControllerOpts, Gains};
 use crate::flight::{fly, FlyOptions};
 use crate::scenarios::expand::derive_seed;
 use crate::scenarios::spec::Sweep;
 use anyhow::{Context, Result};
 use ccdrl_sitl::cascade::CascadeGains;
+use ccdrl_sitl::geometric::GeometricGains;
 use ccdrl_sitl::randomise::Randomise;
 use ccdrl_sitl::scenario::Scenario;
 use rand::SeedableRng;
@@ -57,14 +58,15 @@ impl TuneSet {
 
     /// Mean reward of `spec` with `gains` over the set (a crash scores its crash reward).
     /// Deterministic: the sum runs in flight order whatever the thread count.
-    pub fn score(&self, spec: &str, gains: &CascadeGains) -> Result<f64> {
+    pub fn score(&self, spec: &str, gains: impl Into<Gains>) -> Result<f64> {
+        let gains: Gains = gains.into();
         let rewards: Vec<Result<f64>> = self
             .flights
             .par_iter()
             .map(|(m, sc)| {
                 let sm = &self.sweep.missions[*m];
                 let opts = self.sweep.controller_opts.told(&sc.sensor);
-                let c = crate::catalog::build_cascade(spec, &self.sweep.params, &opts, *gains)?;
+                let c = crate::catalog::build_tuned(spec, &self.sweep.params, &opts, &gains)?;
                 let o = FlyOptions { quantise: false, scenario: *sc, tunables: self.sweep.tunables };
                 Ok(fly(&sm.mission, &self.sweep.params, &sm.plan, c, &o).report.reward)
             })
@@ -77,8 +79,9 @@ impl TuneSet {
     }
 }
 
-/// The tuned coordinates: the six translational poles and the attitude pole through a logistic
-/// (any real maps into (0, 1)), the hover-thrust slew through exp.
+/// The cascade's tuned coordinates: the six translational poles and the attitude pole through a
+/// logistic (any real maps into (0, 1)), the hover-thrust slew through exp. The geometric
+/// controller's: the six translational and three attitude poles, then the slew.
 pub const DIM: usize = 8;
 
 fn logit(z: f64) -> f64 {
@@ -87,20 +90,41 @@ fn logit(z: f64) -> f64 {
 fn logistic(x: f64) -> f64 {
     1.0 / (1.0 + (-x).exp())
 }
-
-/// `gains` as coordinates.
-pub fn encode(g: &CascadeGains) -> [f64; DIM] {
-    let (a, b) = (g.xy_poles, g.z_poles);
-    [logit(a[0]), logit(a[1]), logit(a[2]), logit(b[0]), logit(b[1]), logit(b[2]), logit(g.att_pole), g.ht_slew.ln()]
+fn logistic3(x: &[f64]) -> [f64; 3] {
+    [logistic(x[0]), logistic(x[1]), logistic(x[2])]
 }
 
-/// Coordinates as gains, the other keys from `base`.
-pub fn decode(x: &[f64], base: &CascadeGains) -> CascadeGains {
-    CascadeGains {
-        xy_poles: [logistic(x[0]), logistic(x[1]), logistic(x[2])],
-        z_poles: [logistic(x[3]), logistic(x[4]), logistic(x[5])],
-        att_pole: logistic(x[6]),
-        ht_slew: x[7].exp(),
-        ..*base
+/// `gains` as coordinates.
+pub fn encode(g: &Gains) -> Vec<f64> {
+    match g {
+        Gains::Cascade(g) => {
+            let (a, b) = (g.xy_poles, g.z_poles);
+            let x = [a[0], a[1], a[2], b[0], b[1], b[2], g.att_pole].map(logit);
+            x.iter().copied().chain([g.ht_slew.ln()]).collect()
+        }
+        Gains::Geometric(g) => {
+            let poles = g.xy_poles.iter().chain(&g.z_poles).chain(&g.att_poles);
+            poles.map(|&z| logit(z)).chain([g.ht_slew.ln()]).collect()
+        }
+    }
+}
+
+/// Coordinates as gains, the other keys from `base` (whose family they are).
+pub fn decode(x: &[f64], base: &Gains) -> Gains {
+    match base {
+        Gains::Cascade(b) => Gains::Cascade(CascadeGains {
+            xy_poles: logistic3(&x[0..3]),
+            z_poles: logistic3(&x[3..6]),
+            att_pole: logistic(x[6]),
+            ht_slew: x[7].exp(),
+            ..*b
+        }),
+        Gains::Geometric(b) => Gains::Geometric(GeometricGains {
+            xy_poles: logistic3(&x[0..3]),
+            z_poles: logistic3(&x[3..6]),
+            att_poles: logistic3(&x[6..9]),
+            ht_slew: x[9].exp(),
+            ..*b
+        }),
     }
 }

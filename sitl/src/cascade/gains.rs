@@ -1,6 +1,7 @@
 //! The cascade's tuning ([`CascadeGains`], one typed struct with its units and defaults) and the
 //! three-pole placement of a PID under zero-order hold ([`zoh3_gains`]).
 use crate::error::{read_toml, ConfigError};
+use crate::hover_thrust::{ThrustEffectiveness, ThrustScale};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -93,15 +94,14 @@ impl CascadeGains {
         Ok(g)
     }
 
+    /// The hover-thrust estimator these gains set, for updates `dt` apart.
+    pub fn thrust_scale(&self, dt: f64) -> ThrustScale {
+        let eff = ThrustEffectiveness::new(self.ht_acc_sigma, self.ht_process_sigma, self.ht_gate, dt);
+        ThrustScale::new(eff, self.ht_slew)
+    }
+
     /// Checks every value's range: `Err((key, reason))`.
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        let pole = |key: &'static str, z: f64| {
-            if z.is_finite() && z > 0.0 && z < 1.0 {
-                Ok(())
-            } else {
-                Err((key, format!("a pole must be in (0, 1), got {z}")))
-            }
-        };
         for z in self.xy_poles {
             pole("xy_poles", z)?;
         }
@@ -109,13 +109,6 @@ impl CascadeGains {
             pole("z_poles", z)?;
         }
         pole("att_pole", self.att_pole)?;
-        let range = |key: &'static str, v: f64, lo: f64, hi: f64| {
-            if v.is_finite() && v >= lo && v <= hi {
-                Ok(())
-            } else {
-                Err((key, format!("must be in [{lo}, {hi}], got {v}")))
-            }
-        };
         range("i_limit", self.i_limit, 0.0, 9.81)?;
         range("yaw_weight", self.yaw_weight, 0.0, 1.0)?;
         range("max_tilt", self.max_tilt, 0.05, 1.4)?;
@@ -126,6 +119,24 @@ impl CascadeGains {
         range("ht_gate", self.ht_gate, 0.5, 100.0)?;
         range("ht_slew", self.ht_slew, 0.0, 100.0)?;
         Ok(())
+    }
+}
+
+/// A gains file's pole `key` must be in (0, 1): `Err((key, reason))` otherwise.
+pub fn pole(key: &'static str, z: f64) -> Result<(), (&'static str, String)> {
+    if z.is_finite() && z > 0.0 && z < 1.0 {
+        Ok(())
+    } else {
+        Err((key, format!("a pole must be in (0, 1), got {z}")))
+    }
+}
+
+/// A gains file's value `key` must be in [lo, hi]: `Err((key, reason))` otherwise.
+pub fn range(key: &'static str, v: f64, lo: f64, hi: f64) -> Result<(), (&'static str, String)> {
+    if v.is_finite() && v >= lo && v <= hi {
+        Ok(())
+    } else {
+        Err((key, format!("must be in [{lo}, {hi}], got {v}")))
     }
 }
 

@@ -16,7 +16,6 @@ pub mod gains;
 pub mod position;
 
 use crate::controller::{Controller, Measurement};
-use crate::hover_thrust::ThrustEffectiveness;
 use crate::mass::{hub_inertia, mass_props};
 use crate::mixer::Mixer;
 use crate::params::VehicleParams;
@@ -24,18 +23,7 @@ use crate::pid::zoh_gains;
 use crate::trajectory::RefPoint;
 pub use gains::CascadeGains;
 use nalgebra::{Matrix3, Vector3};
-use position::{AxisGains, Limits, Translation};
-
-/// What the cascade remembers of the last tick for the estimator.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Last {
-    /// Measured vertical velocity, m/s.
-    vz: f64,
-    /// Vertical component of the body z axis.
-    b3z: f64,
-    /// Collective thrust the commanded speeds make on the nominal profile, N.
-    thrust: f64,
-}
+use position::{ForceLoop, Translation};
 
 /// The PX4-grade cascade (see the module docs).
 #[derive(Debug, Clone)]
@@ -44,13 +32,8 @@ pub struct Cascade {
     j_hub: Matrix3<f64>,
     gains: CascadeGains,
     feedforward: bool,
-    axes: [AxisGains; 3],
     att: (f64, f64),
-    trans: Translation,
-    eff: ThrustEffectiveness,
-    /// The effectiveness the thrust divides by: follows the estimate at most `ht_slew` per s.
-    eta: f64,
-    last: Option<Last>,
+    outer: ForceLoop,
     /// Desired yaw, rad (ENU; 0 = body x along East).
     pub yaw: f64,
 }
@@ -59,65 +42,41 @@ impl Cascade {
     /// The cascade for `params` with `gains`; `feedforward` false is `cascade:noff`.
     pub fn new(params: VehicleParams, gains: CascadeGains, feedforward: bool) -> Self {
         let t = params.control_dt;
-        let axis = |z: [f64; 3]| {
-            let (kp, kd, ki) = gains::zoh3_gains(z, t);
-            AxisGains { kp, kd, ki }
-        };
-        let xy = axis(gains.xy_poles);
+        let g = gains;
         Cascade {
             j_hub: hub_inertia(&params),
-            axes: [xy, xy, axis(gains.z_poles)],
+            outer: ForceLoop::new(
+                g.xy_poles,
+                g.z_poles,
+                t,
+                g.thrust_scale(t),
+                g.max_tilt,
+                (g.thrust_min, g.thrust_max),
+                g.i_limit,
+            ),
             att: zoh_gains(gains.att_pole, gains.att_pole, t),
-            eff: ThrustEffectiveness::new(gains.ht_acc_sigma, gains.ht_process_sigma, gains.ht_gate, t),
             params,
             gains,
             feedforward,
-            trans: Translation::default(),
-            eta: 1.0,
-            last: None,
             yaw: 0.0,
         }
     }
 
     /// The estimated thrust effectiveness (1 = the nominal profile's thrust per command).
     pub fn effectiveness(&self) -> f64 {
-        self.eff.eta
+        self.outer.ht.eff.eta
     }
 
     /// The translational loop's memory (integral and frozen axes), for tests and logs.
     pub fn translation(&self) -> &Translation {
-        &self.trans
-    }
-
-    /// Steps the estimator on the interval that just ended and moves the thrust's effectiveness.
-    fn estimate(&mut self, m: &Measurement) {
-        let (p, s) = (&self.params, &m.state);
-        let b3z = (s.q * Vector3::z()).z;
-        if let Some(l) = self.last {
-            let y = (s.v.z - l.vz) / p.control_dt + p.gravity;
-            self.eff.update(y, 0.5 * (b3z + l.b3z) * l.thrust / p.mass);
-        }
-        let step = self.gains.ht_slew * p.control_dt;
-        self.eta = self.eff.eta.clamp(self.eta - step, self.eta + step).clamp(0.3, 3.0);
+        &self.outer.trans
     }
 
     /// Collective thrust (N, nominal profile) and body torque (N m) for this tick.
     pub fn wrench(&mut self, m: &Measurement, r: &RefPoint) -> (f64, Vector3<f64>) {
-        self.estimate(m);
         let (p, s, gn) = (self.params, &m.state, self.gains);
-        let g = p.gravity;
-        let f_cap = 4.0 * p.k_f * p.n_max * p.n_max * self.eta / p.mass; // specific force at full thrust
-        let lim = Limits {
-            g,
-            dt: p.control_dt,
-            max_tilt: gn.max_tilt,
-            vert_min: gn.thrust_min * f_cap,
-            vert_max: gn.thrust_max * f_cap,
-            i_limit: gn.i_limit,
-        };
         let a_ff = if self.feedforward { r.a } else { Vector3::zeros() };
-        let acc = self.trans.demand(&self.axes, &lim, &(r.p - s.p), &(r.v - s.v), &a_ff);
-        let f = (acc + Vector3::new(0.0, 0.0, g)) * (p.mass / self.eta);
+        let f = self.outer.force(&p, s, r, &a_ff);
         let qd = attitude::thrust_attitude(&f, self.yaw);
         let w_ff =
             if self.feedforward { attitude::rate_feedforward(&qd, &f, &(r.j * p.mass)) } else { Vector3::zeros() };
@@ -136,10 +95,7 @@ impl Controller for Cascade {
     }
 
     fn reset(&mut self) {
-        self.trans = Translation::default();
-        self.eff.reset();
-        self.eta = 1.0;
-        self.last = None;
+        self.outer.reset();
     }
 
     fn update(&mut self, m: &Measurement, r: &RefPoint) -> [f64; 4] {
@@ -150,8 +106,7 @@ impl Controller for Cascade {
         let p = &self.params;
         let props = mass_props(p, &self.j_hub, &m.arms);
         let out = desaturate::mix(&Mixer::new(p, &props), p.k_f, p.n_max, thrust, &tau);
-        let thrust = out.speeds.iter().map(|n| p.k_f * n * n).sum();
-        self.last = Some(Last { vz: m.state.v.z, b3z: (m.state.q * Vector3::z()).z, thrust });
+        self.outer.record(p, &m.state, &out.speeds);
         out.speeds
     }
 }

@@ -4,6 +4,10 @@
 //! (conditional integration; PX4 `PositionControl::_velocityControl` freezes the vertical
 //! integral the same way and back-calculates the horizontal one), then the tilt limit and the
 //! thrust clip (PX4 `PositionControl::_accelerationControl`, `ControlMath::limitTilt`).
+use crate::hover_thrust::ThrustScale;
+use crate::params::VehicleParams;
+use crate::state::State;
+use crate::trajectory::RefPoint;
 use nalgebra::Vector3;
 
 /// The three PID gains of one axis (kp 1/s^2, kd 1/s, ki 1/s^3).
@@ -29,6 +33,23 @@ pub struct Limits {
     pub vert_max: f64,
     /// Bound on each axis's integral term, m/s^2.
     pub i_limit: f64,
+}
+
+impl Limits {
+    /// The limits for vehicle `p` with thrust effectiveness `eta`: tilt `max_tilt` (rad), the
+    /// collective within [`thrust_min`, `thrust_max`] of the largest (4 k_f n_max^2, times eta),
+    /// each integral term within `i_limit` (m/s^2).
+    pub fn new(p: &VehicleParams, eta: f64, max_tilt: f64, thrust: (f64, f64), i_limit: f64) -> Self {
+        let f_cap = 4.0 * p.k_f * p.n_max * p.n_max * eta / p.mass; // specific force at full thrust
+        Limits {
+            g: p.gravity,
+            dt: p.control_dt,
+            max_tilt,
+            vert_min: thrust.0 * f_cap,
+            vert_max: thrust.1 * f_cap,
+            i_limit,
+        }
+    }
 }
 
 /// The translational PID's memory: the integral of the position error per axis, m s.
@@ -76,6 +97,66 @@ impl Translation {
             }
         }
         acc
+    }
+}
+
+/// The translational half `cascade` and `geometric` share: the thrust-effectiveness estimate, the
+/// per-axis PID with its limits and conditional integration, and the demanded force
+/// f = m (a + g e3) / eta (world, N, on the nominal profile).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ForceLoop {
+    /// The per-axis PID gains (x, y, z).
+    pub axes: [AxisGains; 3],
+    /// The PID's memory.
+    pub trans: Translation,
+    /// The thrust-effectiveness estimate.
+    pub ht: ThrustScale,
+    /// Largest tilt (rad), the collective's bounds as fractions of the largest, the integral
+    /// term's bound (m/s^2): see [`Limits::new`].
+    pub max_tilt: f64,
+    pub thrust: (f64, f64),
+    pub i_limit: f64,
+}
+
+impl ForceLoop {
+    /// The loop with the horizontal and vertical PIDs' poles placed at `xy_poles` and `z_poles`
+    /// under ZOH at interval `dt` ([`super::gains::zoh3_gains`]); the other fields as documented.
+    pub fn new(
+        xy_poles: [f64; 3],
+        z_poles: [f64; 3],
+        dt: f64,
+        ht: ThrustScale,
+        max_tilt: f64,
+        thrust: (f64, f64),
+        i_limit: f64,
+    ) -> Self {
+        let axis = |z: [f64; 3]| {
+            let (kp, kd, ki) = super::gains::zoh3_gains(z, dt);
+            AxisGains { kp, kd, ki }
+        };
+        let xy = axis(xy_poles);
+        ForceLoop { axes: [xy, xy, axis(z_poles)], trans: Translation::default(), ht, max_tilt, thrust, i_limit }
+    }
+
+    /// Forgets the integral and the estimate (at take-off).
+    pub fn reset(&mut self) {
+        self.trans = Translation::default();
+        self.ht.reset();
+    }
+
+    /// The demanded force (world, N) toward `r` from state `s` after the estimator's step; `a_ff`
+    /// is the acceleration feedforward (the reference's, or zero).
+    pub fn force(&mut self, p: &VehicleParams, s: &State, r: &RefPoint, a_ff: &Vector3<f64>) -> Vector3<f64> {
+        self.ht.estimate(p, s.v.z, (s.q * Vector3::z()).z);
+        let eta = self.ht.eta;
+        let lim = Limits::new(p, eta, self.max_tilt, self.thrust, self.i_limit);
+        let acc = self.trans.demand(&self.axes, &lim, &(r.p - s.p), &(r.v - s.v), a_ff);
+        (acc + Vector3::new(0.0, 0.0, p.gravity)) * (p.mass / eta)
+    }
+
+    /// Records the rotor speeds flown this tick from state `s` (for the estimator).
+    pub fn record(&mut self, p: &VehicleParams, s: &State, speeds: &[f64; 4]) {
+        self.ht.record(p, s.v.z, (s.q * Vector3::z()).z, speeds);
     }
 }
 
