@@ -78,17 +78,18 @@ impl Default for ControllerOpts {
     }
 }
 
-/// The shipped tuned cascades (`config/gains/`, written by `ccdrl tune`; the file headers have the
+/// The shipped tuned cascades and geometric controllers (`config/gains/`, written by `ccdrl tune`; the file headers have the
 /// commands), relative to the repository root.
-pub const TUNED: [&str; 3] = [
+pub const TUNED: [&str; 4] = [
     "cascade@config/gains/cascade.toml",
     "cascade:noff@config/gains/cascade_noff.toml",
     "geometric@config/gains/geometric.toml",
+    "geometric:noff@config/gains/geometric_noff.toml",
 ];
 
 /// The controller names `--compare` flies, in table order.
 pub fn compare_names() -> Vec<String> {
-    let mut v = ["ccdrl", "single:1", "pid", "cascade", "cascade:noff", TUNED[0], TUNED[1], TUNED[2]]
+    let mut v = ["ccdrl", "single:1", "pid", "cascade", "cascade:noff", TUNED[0], TUNED[1], TUNED[2], TUNED[3]]
         .map(String::from)
         .to_vec();
     v.extend(BlendMethod::ALL.iter().map(|m| m.name().to_string()));
