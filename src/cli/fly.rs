@@ -16,7 +16,8 @@ pub struct Args {
     pub mission: PathBuf,
     #[command(flatten)]
     pub ctl: ControllerArgs,
-    /// Fly every controller (ccdrl, single:1, pid and each blend method) on the same mission.
+    /// Fly every controller (ccdrl, single:1, pid, cascade and geometric with their shipped tuned
+    /// gains, and each blend method) on the same mission.
     #[arg(long)]
     pub compare: bool,
     /// Output folder for the per-step CSVs and the plots.
