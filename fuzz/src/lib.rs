@@ -9,7 +9,6 @@ use std::sync::OnceLock;
 
 use ccdrl_mav::codec::{self, Signature, MAX_FRAME};
 use ccdrl_mav::mission_protocol::{kind, Download, MissionServer, Proto};
-use mavlink::dialects::common::MavMessage;
 use mavlink::MavHeader;
 
 /// The repository's `config/` (from the fuzz crate or from the root crate's tests).
@@ -114,21 +113,28 @@ pub fn state_assembler(data: &[u8]) {
     let _ = ap.finish();
 }
 
-/// PARAM_* and COMMAND_LONG frames through the companion's parameter table and command
-/// decision, as the ops task handles them.
+/// PARAM_*, COMMAND_LONG and COMMAND_INT frames through the companion's ops machine
+/// (`service::commands::on_frame`: parameter table and command decisions), as the ops task
+/// hands them in.
 pub fn params_commands(data: &[u8]) {
     use ccdrl::autopilot::limits::Param;
+    use ccdrl::service::commands::{on_frame, ControlStatus, Ctx, FlightMode, Intervals};
     let mut table = ccdrl_mav::param_protocol::ParamTable::<Param>::new();
+    let intervals = Intervals::new();
+    let status = ControlStatus { mode: FlightMode::Idle, fault: false, t: 0.0, commands: 0 };
     codec::decode_datagram(data, None, |f| {
-        let Ok(msg) = &f.msg else { return };
-        let _ = table.handle(msg, (1, 191));
-        if let MavMessage::COMMAND_LONG(c) = msg {
-            let p = [c.param1, c.param2, c.param3, c.param4, c.param5, c.param6, c.param7];
-            let _ = ccdrl::service::commands::decide(c.command as u16, p);
-        }
-        if let MavMessage::COMMAND_INT(c) = msg {
-            let p = [c.param1, c.param2, c.param3, c.param4, c.x as f32, c.y as f32, c.z];
-            let _ = ccdrl::service::commands::decide(c.command as u16, p);
+        let mut raw = codec::FrameBuf { bytes: [0; MAX_FRAME], len: f.raw.len() };
+        raw.bytes[..f.raw.len()].copy_from_slice(f.raw);
+        let rx = ccdrl_mav::link::RxFrame {
+            header: f.header,
+            msg_id: f.msg_id,
+            msg: f.msg.map_err(|e| e.to_string()),
+            raw,
+            signature: f.signature,
+        };
+        for from_vehicle in [false, true] {
+            let cx = Ctx { status, intervals: &intervals, fence_busy: from_vehicle, from_vehicle };
+            let _ = on_frame(&mut table, &cx, &rx);
         }
     });
     // Whatever was set, every value stays in its range and the tunables can be built.

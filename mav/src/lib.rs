@@ -5,6 +5,8 @@
 //!   datagram's bytes, plus the counters of what it rejected), encoding and signing.
 //! - [`link`]: a UDP endpoint with counters and a .tlog tap.
 //! - [`param_protocol`]: a typed parameter table and the parameter protocol.
+//! - [`ops_machine`]: a command read once ([`ops_machine::Command`]) and the command rules the
+//!   vehicle and the companion share, as a pure decision.
 //! - [`messages`], [`telemetry`]: message builders; state messages <-> `ccdrl_sitl::wire`.
 //! - [`vehicle`]: the simulated vehicle on MAVLink (`run_sitl`): a thin async shell around the
 //!   pure `ccdrl_sitl::node::VehicleNode`; [`vehicle_gcs`]: its ground-station side.
@@ -21,6 +23,7 @@ pub mod link;
 pub mod messages;
 pub mod mission_protocol;
 pub mod mission_wire;
+pub mod ops_machine;
 pub mod param_protocol;
 pub mod streams;
 pub mod telemetry;

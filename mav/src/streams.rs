@@ -35,8 +35,9 @@ pub fn rate_of_param(interval_us: f32) -> Option<Rate> {
     }
 }
 
-/// Message ids.
+/// Message ids (the dialect's: a test checks each against `MavMessage::message_id`).
 pub mod id {
+    pub const HEARTBEAT: u32 = 0;
     pub const SYS_STATUS: u32 = 1;
     pub const GPS_RAW_INT: u32 = 24;
     pub const ATTITUDE: u32 = 30;
@@ -44,7 +45,9 @@ pub mod id {
     pub const LOCAL_POSITION_NED: u32 = 32;
     pub const GLOBAL_POSITION_INT: u32 = 33;
     pub const VFR_HUD: u32 = 74;
+    pub const AUTOPILOT_VERSION: u32 = 148;
     pub const HOME_POSITION: u32 = 242;
+    pub const MESSAGE_INTERVAL: u32 = 244;
     pub const EXTENDED_SYS_STATE: u32 = 245;
     pub const ODOMETRY: u32 = 331;
     pub const ACTUATOR_OUTPUT_STATUS: u32 = 375;

@@ -17,7 +17,6 @@ use ccdrl_sitl::node::{Phase, VehicleNode};
 use ccdrl_sitl::wire::{self, WireState};
 use ccdrl_sitl::world::Channel;
 use mavlink::dialects::common::*;
-use mavlink::Message;
 
 use crate::fence;
 use crate::gcs_telemetry as gt;
@@ -25,7 +24,44 @@ use crate::geo::Origin;
 use crate::link::RxFrame;
 use crate::messages::{self, command_ack_id, command_ack_to};
 use crate::mission_protocol::{kind, result, MissionServer, Proto, Reply};
-use crate::streams::{id, rate_of_param, BootClock, StreamSet, FORWARDED_STATE_SET, VEHICLE_GCS_SET};
+use crate::ops_machine::{self, Command, Decision, Offers};
+use crate::streams::{id, BootClock, StreamSet, VEHICLE_GCS_SET};
+
+/// What the vehicle answers to the shared commands: REQUEST_MESSAGE for AUTOPILOT_VERSION
+/// and the messages [`GcsSide::message_now`] builds; SET_MESSAGE_INTERVAL for its ground-station
+/// set and the state messages the companion forwards; GET_MESSAGE_INTERVAL for its set.
+pub const VEHICLE_OFFERS: Offers<'static> = Offers {
+    messages: &[
+        id::AUTOPILOT_VERSION,
+        id::HOME_POSITION,
+        id::ATTITUDE,
+        id::GLOBAL_POSITION_INT,
+        id::GPS_RAW_INT,
+        id::VFR_HUD,
+    ],
+    rates: &[
+        id::ATTITUDE,
+        id::GLOBAL_POSITION_INT,
+        id::VFR_HUD,
+        id::GPS_RAW_INT,
+        id::SYS_STATUS,
+        id::EXTENDED_SYS_STATE,
+        id::HOME_POSITION,
+        id::ATTITUDE_QUATERNION,
+        id::LOCAL_POSITION_NED,
+        id::ODOMETRY,
+        id::ACTUATOR_OUTPUT_STATUS,
+    ],
+    intervals: Some(&[
+        id::ATTITUDE,
+        id::GLOBAL_POSITION_INT,
+        id::VFR_HUD,
+        id::GPS_RAW_INT,
+        id::SYS_STATUS,
+        id::EXTENDED_SYS_STATE,
+        id::HOME_POSITION,
+    ]),
+};
 
 /// The companion's component id.
 const COMPANION: (u8, u8) = (1, 191);
@@ -64,9 +100,9 @@ struct Delegated {
 }
 
 /// COMMAND_ACK for `to`.
-fn ack(command: MavCmd, result: MavResult, to: (u8, u8)) -> Act {
+fn ack(command: u16, result: MavResult, to: (u8, u8)) -> Act {
     let (id, crc) = command_ack_id();
-    Act::Raw(id, crc, command_ack_to(command as u16, result, to).to_vec())
+    Act::Raw(id, crc, command_ack_to(command, result, to).to_vec())
 }
 
 /// The ground-station side of the SITL shell.
@@ -153,21 +189,16 @@ impl GcsSide {
                 _ => Vec::new(),
             };
         }
+        if let Some(c) = Command::of_frame(f) {
+            return if c.target == (1, 1) { self.command(&c, node, now) } else { Vec::new() };
+        }
         let Ok(msg) = &f.msg else { return Vec::new() };
         match msg {
-            MavMessage::COMMAND_LONG(c) if (c.target_system, c.target_component) == (1, 1) => {
-                let p = [c.param1, c.param2, c.param3, c.param4, c.param5, c.param6, c.param7];
-                self.command(from, c.command, p, node, now)
-            }
-            MavMessage::COMMAND_INT(c) if (c.target_system, c.target_component) == (1, 1) => {
-                let p = [c.param1, c.param2, c.param3, c.param4, c.x as f32, c.y as f32, c.z];
-                self.command(from, c.command, p, node, now)
-            }
             MavMessage::COMMAND_ACK(a) if from == COMPANION => match &self.delegated {
                 Some(d) if d.command == a.command => {
                     let to = d.from;
                     self.delegated = None;
-                    vec![ack(a.command, a.result, to)]
+                    vec![ack(a.command as u16, a.result, to)]
                 }
                 _ => Vec::new(),
             },
@@ -188,14 +219,14 @@ impl GcsSide {
         }
         if self.delegated.as_ref().is_some_and(|d| now > d.deadline) {
             let d = self.delegated.take().expect("delegated");
-            out.push(ack(d.command, MavResult::MAV_RESULT_FAILED, d.from));
+            out.push(ack(d.command as u16, MavResult::MAV_RESULT_FAILED, d.from));
             out.push(Act::Say(MavSeverity::MAV_SEVERITY_WARNING, "the companion (1/191) did not answer".into()));
         }
         out
     }
 
     fn message_now(&mut self, mid: u32, node: &VehicleNode, now: f64) -> Option<MavMessage> {
-        if mid == 148 {
+        if mid == id::AUTOPILOT_VERSION {
             return Some(messages::autopilot_version_with(0x5349_544c, messages::vehicle_capabilities()));
         }
         let w = wire::encode_state(&node.measurement());
@@ -210,51 +241,40 @@ impl GcsSide {
         })
     }
 
-    #[allow(deprecated)] // REQUEST_AUTOPILOT_CAPABILITIES and GET_MESSAGE_INTERVAL: older clients
-    fn command(&mut self, from: (u8, u8), cmd: MavCmd, p: [f32; 7], node: &VehicleNode, now: f64) -> Vec<Act> {
+    /// A command for the vehicle: the shared rules ([`ops_machine::decide`]) with the vehicle's
+    /// [`VEHICLE_OFFERS`]; MISSION_START and NAV_LAND handed to the companion; the rest
+    /// UNSUPPORTED.
+    fn command(&mut self, c: &Command, node: &VehicleNode, now: f64) -> Vec<Act> {
         use MavResult::*;
-        let ack = |r| ack(cmd, r, from);
-        let whole = |v: f32| (v.is_finite() && v >= 0.0 && v.fract() == 0.0).then_some(v as u32);
-        match cmd {
-            MavCmd::MAV_CMD_REQUEST_MESSAGE | MavCmd::MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES => {
-                let mid = if cmd == MavCmd::MAV_CMD_REQUEST_MESSAGE { whole(p[0]) } else { Some(148) };
-                match mid.and_then(|m| self.message_now(m, node, now)) {
-                    Some(m) => vec![Act::Msg(m), ack(MAV_RESULT_ACCEPTED)],
-                    None => vec![ack(MAV_RESULT_UNSUPPORTED)],
-                }
-            }
-            MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL => {
-                let (Some(mid), Some(rate)) = (whole(p[0]), rate_of_param(p[1])) else {
-                    return vec![ack(MAV_RESULT_DENIED)];
-                };
+        let ack = |r| ack(c.id, r, c.from);
+        match ops_machine::decide(c, &VEHICLE_OFFERS) {
+            Decision::Ack(r) => vec![ack(r)],
+            Decision::Send(mid) => match self.message_now(mid, node, now) {
+                Some(m) => vec![Act::Msg(m), ack(MAV_RESULT_ACCEPTED)],
+                None => vec![ack(MAV_RESULT_UNSUPPORTED)],
+            },
+            Decision::Interval(m) => match self.streams.interval_us(m) {
+                Some(iv) => vec![
+                    Act::Msg(MavMessage::MESSAGE_INTERVAL(MESSAGE_INTERVAL_DATA {
+                        interval_us: iv,
+                        message_id: m as u16,
+                    })),
+                    ack(MAV_RESULT_ACCEPTED),
+                ],
+                None => vec![ack(MAV_RESULT_UNSUPPORTED)],
+            },
+            Decision::SetRate(mid, rate) => {
                 // The state messages' ground-station rates are the companion's, which forwards
                 // them (it applies the same command); the controller's stream stays whole.
-                let forwarded = FORWARDED_STATE_SET.iter().any(|(i, _)| *i == mid);
-                if self.streams.set(mid, rate) || forwarded {
-                    vec![ack(MAV_RESULT_ACCEPTED)]
-                } else if MavMessage::default_message_from_id(mid).is_some() {
-                    vec![ack(MAV_RESULT_UNSUPPORTED)]
-                } else {
-                    vec![ack(MAV_RESULT_DENIED)]
-                }
+                self.streams.set(mid, rate);
+                vec![ack(MAV_RESULT_ACCEPTED)]
             }
-            MavCmd::MAV_CMD_GET_MESSAGE_INTERVAL => {
-                match whole(p[0]).and_then(|m| self.streams.interval_us(m).map(|iv| (m, iv))) {
-                    Some((m, iv)) => vec![
-                        Act::Msg(MavMessage::MESSAGE_INTERVAL(MESSAGE_INTERVAL_DATA {
-                            interval_us: iv,
-                            message_id: m as u16,
-                        })),
-                        ack(MAV_RESULT_ACCEPTED),
-                    ],
-                    None => vec![ack(MAV_RESULT_UNSUPPORTED)],
-                }
-            }
-            MavCmd::MAV_CMD_MISSION_START | MavCmd::MAV_CMD_NAV_LAND => {
+            Decision::Own(cmd @ (MavCmd::MAV_CMD_MISSION_START | MavCmd::MAV_CMD_NAV_LAND)) => {
                 if self.delegated.is_some() {
                     return vec![ack(MAV_RESULT_TEMPORARILY_REJECTED)];
                 }
-                self.delegated = Some(Delegated { command: cmd, from, deadline: now + 3.0 });
+                self.delegated = Some(Delegated { command: cmd, from: c.from, deadline: now + 3.0 });
+                let p = c.p;
                 vec![Act::Msg(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
                     param1: p[0],
                     param2: p[1],
@@ -269,7 +289,7 @@ impl GcsSide {
                     confirmation: 0,
                 }))]
             }
-            _ => vec![ack(MAV_RESULT_UNSUPPORTED)],
+            Decision::Own(_) => vec![ack(MAV_RESULT_UNSUPPORTED)],
         }
     }
 

@@ -163,14 +163,9 @@ impl Autopilot {
         }
     }
 
-    /// The companion HEARTBEAT's (armed, system status, custom_mode).
+    /// The companion HEARTBEAT's (armed, system status, custom_mode): [`ControlStatus::heartbeat`].
     pub fn heartbeat(&self) -> (bool, Status, u32) {
-        let st = match (self.mode, self.fault()) {
-            (_, true) => Status::Critical,
-            (FlightMode::Idle, _) => Status::Standby,
-            _ => Status::Active,
-        };
-        (self.mode != FlightMode::Idle, st, self.mode as u32)
+        self.status().heartbeat()
     }
 
     /// The current mission's per-tick log so far (cleared at each mission start); the last

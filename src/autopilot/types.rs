@@ -109,3 +109,16 @@ pub struct ControlStatus {
     /// Commands sent.
     pub commands: u64,
 }
+
+impl ControlStatus {
+    /// The companion HEARTBEAT's (armed, system status, custom_mode): Critical on a fault,
+    /// Standby when idle, Active otherwise.
+    pub fn heartbeat(&self) -> (bool, Status, u32) {
+        let st = match (self.mode, self.fault) {
+            (_, true) => Status::Critical,
+            (FlightMode::Idle, _) => Status::Standby,
+            _ => Status::Active,
+        };
+        (self.mode != FlightMode::Idle, st, self.mode as u32)
+    }
+}

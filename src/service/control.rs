@@ -7,7 +7,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use ccdrl_mav::link::Link;
-use ccdrl_mav::messages::{heartbeat, mav_severity, statustext};
+use ccdrl_mav::messages::{mav_severity, statustext};
 use ccdrl_mav::telemetry;
 use ccdrl_sitl::wire::{self, WireState};
 use mavlink::dialects::common::MavState;
@@ -233,8 +233,7 @@ impl Control {
     }
 
     async fn heartbeat(&mut self) {
-        let (armed, st, custom) = self.ap.heartbeat();
-        let hb = heartbeat(false, armed, mav_state(st), custom);
+        let hb = super::commands::companion_heartbeat(&self.ap.status());
         self.vehicle.send(&hb).await;
         self.gcs.send(&hb).await;
         let _ = self.status.send(self.ap.status());

@@ -8,7 +8,6 @@
 //! SET_MESSAGE_INTERVAL chose), counted on a [`LinkClock`]: simulated time in lockstep, so a
 //! lockstep flight does not flood the ground station. Forwarded telemetry is packed several
 //! frames to a datagram ([`Link::send_frames`]); anything else goes out alone, in order.
-use std::collections::HashMap;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -16,32 +15,22 @@ use ccdrl_mav::codec::{FrameBuf, Signature};
 use ccdrl_mav::link::{Link, RxFrame, BATCH_BYTES, MAX_DATAGRAM};
 use ccdrl_mav::messages::{command_ack_id, command_ack_payload, statustext};
 use ccdrl_mav::mission_protocol;
-use ccdrl_mav::streams::{LinkClock, Rate, StreamSet, FORWARDED_STATE_SET, VEHICLE_GCS_SET};
+use ccdrl_mav::ops_machine::{frame_target, Command};
+use ccdrl_mav::streams::{LinkClock, StreamSet, FORWARDED_STATE_SET, VEHICLE_GCS_SET};
 use ccdrl_mav::telemetry::StateAssembler;
 use mavlink::dialects::common::{MavMessage, MavResult, MavSeverity};
 use tokio::sync::{broadcast, mpsc, watch};
 use tokio::time::Instant;
 
-use super::commands::Interval;
 use super::control::{StateIn, VehicleReport};
 use super::router::{route, route_id, Source};
 use super::COMPANION;
 
-/// Message rates chosen by SET_MESSAGE_INTERVAL, by message id.
-pub type Intervals = HashMap<u32, Interval>;
+pub use super::commands::Intervals;
 
 /// A copy of a received frame (for a second consumer).
 pub fn copy(f: &RxFrame) -> RxFrame {
     RxFrame { header: f.header, msg_id: f.msg_id, msg: f.msg.clone(), raw: f.raw, signature: f.signature }
-}
-
-/// The rate setting of a SET_MESSAGE_INTERVAL decision.
-pub fn rate_of(iv: Interval) -> Rate {
-    match iv {
-        Interval::Default => Rate::Default,
-        Interval::Off => Rate::Off,
-        Interval::Every(us) => Rate::Every(us as u64),
-    }
 }
 
 /// Frames of the vehicle the ops task wants: commands, acks and the mission protocol addressed
@@ -129,7 +118,7 @@ pub async fn vehicle_rx(io: VehicleRx, mut shutdown: broadcast::Receiver<()>) {
         let wall = at.duration_since(epoch).as_secs_f64();
         if intervals.has_changed().unwrap_or(false) {
             for (&id, &iv) in intervals.borrow_and_update().iter() {
-                rates.set(id, rate_of(iv));
+                rates.set(id, iv);
             }
         }
         for f in frames.drain(..) {
@@ -144,7 +133,7 @@ pub async fn vehicle_rx(io: VehicleRx, mut shutdown: broadcast::Receiver<()>) {
             }
             let r = match &f.msg {
                 // COMMAND_ACK's target is an extension the dialect leaves out: read it raw.
-                _ if f.msg_id == 77 => route_id(Source::Vehicle, 77, raw_target(&f), COMPANION),
+                _ if f.msg_id == 77 => route_id(Source::Vehicle, 77, frame_target(&f), COMPANION),
                 Ok(m) => route(Source::Vehicle, m, COMPANION),
                 Err(_) => route_id(Source::Vehicle, f.msg_id, None, COMPANION),
             };
@@ -226,8 +215,7 @@ pub async fn gcs_rx(
                         // mode a signed ground station must not get another sender's refusal).
                         if f.msg_id == 76 && gcs.peer() == Some(from) {
                             // Say why, so the operator is not left waiting for a timeout.
-                            let p = f.payload();
-                            let cmd = if p.len() >= 30 { u16::from_le_bytes([p[28], p[29]]) } else { 0 };
+                            let cmd = Command::of_frame(&f).map_or(0, |c| c.id);
                             let (id, crc) = command_ack_id();
                             gcs.send_payload(id, crc, &command_ack_payload(cmd, MavResult::MAV_RESULT_DENIED)).await;
                         }
@@ -242,7 +230,7 @@ pub async fn gcs_rx(
             }
             let r = match &f.msg {
                 Ok(m) => route(Source::Gcs, m, COMPANION),
-                Err(_) => route_id(Source::Gcs, f.msg_id, raw_target(&f), COMPANION),
+                Err(_) => route_id(Source::Gcs, f.msg_id, frame_target(&f), COMPANION),
             };
             if r.forward {
                 let _ = vehicle.send_frame(&f.raw).await;
@@ -257,21 +245,4 @@ pub async fn gcs_rx(
             }
         }
     }
-}
-
-/// The target of an undecodable COMMAND_LONG / COMMAND_INT (bytes 30-31 / 32-33), or of a
-/// COMMAND_ACK (extension bytes 8-9; None when absent: a broadcast).
-pub fn raw_target(f: &RxFrame) -> Option<(u8, u8)> {
-    let p = f.payload();
-    let at = match f.msg_id {
-        76 => 30,
-        75 => 32,
-        77 => 8,
-        _ => return None,
-    };
-    let mut full = [0u8; 64];
-    let n = p.len().min(64);
-    full[..n].copy_from_slice(&p[..n]); // MAVLink 2 trims trailing zeros
-    let t = (full[at], full[at + 1]);
-    (f.msg_id != 77 || t.0 != 0).then_some(t)
 }

@@ -1,6 +1,7 @@
-//! The ops task: owns the parameter table and answers the parameter protocol and
-//! COMMAND_LONG (decisions in [`super::commands`]); mode changes go to the control task and
-//! are acknowledged with its answer. It also sends SYS_STATUS.
+//! The ops task: owns the parameter table and carries out what the pure ops machine
+//! ([`super::commands::on_frame`]) decides for the parameter protocol and the commands: a thin
+//! loop (receive, call the machine, send what it returned). Mode changes go to the control task
+//! and are acknowledged with its answer. It also sends SYS_STATUS.
 //!
 //! Commands come from the ground station, or from the vehicle, which hands the companion the
 //! MISSION_START and NAV_LAND a ground station sent it (the ack goes back the way it came).
@@ -13,20 +14,16 @@ use std::time::Duration;
 
 use ccdrl_mav::fence::FenceSync;
 use ccdrl_mav::link::{Link, RxFrame};
-use ccdrl_mav::messages::{
-    autopilot_version, command_ack_id, command_ack_payload, ftp_nak, heartbeat, statustext, sys_status, VehicleSensors,
-};
-use ccdrl_mav::param_protocol::{ParamReply, ParamTable};
-use ccdrl_mav::streams::FORWARDED_STATE_SET;
+use ccdrl_mav::messages::{command_ack_id, command_ack_payload, statustext, sys_status, VehicleSensors};
+use ccdrl_mav::param_protocol::ParamTable;
 use ccdrl_sitl::world::Channel;
-use mavlink::dialects::common::{MavMessage, MavResult, MavSeverity, MavState, MESSAGE_INTERVAL_DATA};
+use mavlink::dialects::common::{MavResult, MavSeverity};
 use tokio::sync::{broadcast, mpsc, oneshot, watch};
 use tokio::time::Instant;
 
-use super::commands::{decide, id as cmd_id, result, Decision, Interval, Requested};
+use super::commands::{self, mode_answer, Ctx, FlightMode, OpsOut};
 use super::control::{ControlStatus, ModeRequest, VehicleReport};
-use super::links::{raw_target, Intervals};
-use super::COMPANION;
+use super::links::Intervals;
 use crate::autopilot::limits::Param;
 use crate::autopilot::Tunables;
 
@@ -111,7 +108,7 @@ impl SysMeter {
 /// .tlog). A long-running service keeps only the latest [`REPORT_KEPT`] of each.
 #[derive(Debug, Clone, Default)]
 pub struct OpsReport {
-    /// COMMAND_ACKs sent: (command id, result).
+    /// COMMAND_ACKs sent: (command id, MAV_RESULT).
     pub acks: Vec<(u16, u8)>,
     /// Parameter changes applied: (id, value).
     pub param_changes: Vec<(String, f32)>,
@@ -119,6 +116,32 @@ pub struct OpsReport {
 
 /// Entries of each [`OpsReport`] list kept.
 pub const REPORT_KEPT: usize = 1000;
+
+/// SYS_STATUS's timer: its period, or off.
+pub(super) struct SysTimer {
+    every: tokio::time::Interval,
+    off: bool,
+}
+
+impl SysTimer {
+    fn new(period: Duration) -> Self {
+        SysTimer { every: tokio::time::interval(period), off: false }
+    }
+
+    fn set(&mut self, period: Option<Duration>) {
+        self.off = period.is_none();
+        if let Some(p) = period {
+            self.every = tokio::time::interval(p);
+        }
+    }
+
+    async fn tick(&mut self) {
+        if self.off {
+            std::future::pending::<()>().await;
+        }
+        self.every.tick().await;
+    }
+}
 
 impl Ops {
     /// Runs until shutdown.
@@ -130,8 +153,7 @@ impl Ops {
         mut shutdown: broadcast::Receiver<()>,
     ) -> OpsReport {
         let mut rep = OpsReport::default();
-        let mut sys = tokio::time::interval(Duration::from_secs_f32(1.0 / self.params.get(Param::SysRate)));
-        let mut sys_off = false;
+        let mut sys = SysTimer::new(Duration::from_secs_f32(1.0 / self.params.get(Param::SysRate)));
         let mut retry = tokio::time::interval(Duration::from_millis(100));
         let epoch = Instant::now();
         loop {
@@ -140,13 +162,13 @@ impl Ops {
                 _ = shutdown.recv() => break,
                 Some(f) = vinbox.recv() => {
                     let now = epoch.elapsed().as_secs_f64();
-                    self.on_vehicle(f, now, &mut rep, &mut sys, &mut sys_off).await;
+                    self.on_vehicle(f, now, &mut rep, &mut sys).await;
                 }
-                Some(f) = inbox.recv() => self.on_frame(f, false, &mut rep, &mut sys, &mut sys_off).await,
-                _ = sys.tick(), if !sys_off => self.sys_status().await,
+                Some(f) = inbox.recv() => self.on_frame(f, false, &mut rep, &mut sys).await,
+                _ = sys.tick() => self.sys_status().await,
                 _ = retry.tick() => {
                     let outs = self.fence.tick(epoch.elapsed().as_secs_f64(), &self.channels);
-                    self.fence_outs(outs, &mut rep, &mut sys, &mut sys_off).await;
+                    self.fence_outs(outs, &mut rep, &mut sys).await;
                 }
             }
         }
@@ -162,198 +184,73 @@ impl Ops {
         self.gcs.send(&sys_status(errors, load, drop_rate, healthy, self.vehicle_sensors)).await;
     }
 
-    async fn ack(&self, rep: &mut OpsReport, cmd: u16, res: u8) {
-        self.ack_to(rep, cmd, res, false).await;
-    }
-
     /// The ack of a command from the ground station, or from the vehicle (`to_vehicle`).
-    async fn ack_to(&self, rep: &mut OpsReport, cmd: u16, res: u8, to_vehicle: bool) {
+    async fn ack_to(&self, rep: &mut OpsReport, cmd: u16, res: MavResult, to_vehicle: bool) {
         let (id, crc) = command_ack_id();
-        let r = match res {
-            result::ACCEPTED => MavResult::MAV_RESULT_ACCEPTED,
-            result::TEMPORARILY_REJECTED => MavResult::MAV_RESULT_TEMPORARILY_REJECTED,
-            result::DENIED => MavResult::MAV_RESULT_DENIED,
-            _ => MavResult::MAV_RESULT_UNSUPPORTED,
-        };
         let link = if to_vehicle { &self.vehicle } else { &self.gcs };
-        link.send_payload(id, crc, &command_ack_payload(cmd, r)).await;
-        crate::keep_latest(&mut rep.acks, (cmd, res), REPORT_KEPT);
+        link.send_payload(id, crc, &command_ack_payload(cmd, res)).await;
+        crate::keep_latest(&mut rep.acks, (cmd, res as u8), REPORT_KEPT);
     }
 
-    pub(super) async fn on_frame(
-        &mut self,
-        f: RxFrame,
-        from_vehicle: bool,
-        rep: &mut OpsReport,
-        sys: &mut tokio::time::Interval,
-        sys_off: &mut bool,
-    ) {
-        if let Ok(MavMessage::COMMAND_LONG(c)) = &f.msg {
-            if (c.target_system, c.target_component) == (1, 1) {
-                // A ground station's SET_MESSAGE_INTERVAL to the vehicle (forwarded to it, and
-                // answered by it): the forwarded state messages' rates are this link's.
-                if let Decision::SetInterval(id, iv) =
-                    decide(c.command as u16, [c.param1, c.param2, 0., 0., 0., 0., 0.])
-                {
-                    if c.command as u16 == cmd_id::SET_MESSAGE_INTERVAL && FORWARDED_STATE_SET.iter().any(|s| s.0 == id)
-                    {
-                        self.intervals.send_modify(|m| {
-                            m.insert(id, iv);
-                        });
-                    }
-                }
-                return;
-            }
-            if c.command as u16 == cmd_id::MISSION_START && self.fence.busy() {
-                self.deferred.push((f, from_vehicle));
-                return;
-            }
-        }
-        if let Ok(MavMessage::FILE_TRANSFER_PROTOCOL(t)) = &f.msg {
-            if (t.target_system, t.target_component) == COMPANION {
-                let to = (f.header.system_id as u8, f.header.component_id);
-                self.gcs.send(&ftp_nak(to, &t.payload)).await;
-            }
+    /// A frame for the ops task (`from_vehicle`: handed over by the vehicle): the machine's
+    /// decisions carried out.
+    pub(super) async fn on_frame(&mut self, f: RxFrame, from_vehicle: bool, rep: &mut OpsReport, sys: &mut SysTimer) {
+        let outs = {
+            let intervals = self.intervals.borrow();
+            let status = *self.status.borrow();
+            let cx = Ctx { status, intervals: &intervals, fence_busy: self.fence.busy(), from_vehicle };
+            commands::on_frame(&mut self.params, &cx, &f)
+        };
+        if outs.contains(&OpsOut::Defer) {
+            self.deferred.push((f, from_vehicle));
             return;
         }
-        let msg = match f.msg {
-            Ok(m) => m,
-            Err(_) if f.msg_id == 76 || f.msg_id == 75 => {
-                // A command id the dialect does not know: UNSUPPORTED, if it is for us.
-                let t = raw_target(&f).unwrap_or((0, 0));
-                if (t.0 == COMPANION.0 || t.0 == 0) && (t.1 == COMPANION.1 || t.1 == 0) {
-                    let p = f.payload();
-                    let at = if f.msg_id == 76 { 28 } else { 30 };
-                    let cmd = if p.len() >= at + 2 { u16::from_le_bytes([p[at], p[at + 1]]) } else { 0 };
-                    self.ack(rep, cmd, result::UNSUPPORTED).await;
-                }
-                return;
-            }
-            Err(_) => return,
-        };
-        match &msg {
-            MavMessage::PARAM_REQUEST_LIST(_) | MavMessage::PARAM_REQUEST_READ(_) | MavMessage::PARAM_SET(_) => {
-                match self.params.handle(&msg, COMPANION) {
-                    ParamReply::None => {}
-                    ParamReply::All => {
-                        for i in 0..self.params.len() {
-                            self.gcs.send(&self.params.value_msg(i)).await;
-                        }
-                    }
-                    ParamReply::One(i) => {
-                        self.gcs.send(&self.params.value_msg(i)).await;
-                    }
-                    ParamReply::Changed(i) => {
-                        let d = self.params.defs()[i];
-                        let v = self.params.get(Param::ALL[i]);
-                        crate::keep_latest(&mut rep.param_changes, (d.id.to_string(), v), REPORT_KEPT);
-                        let _ = self.tunables.send(Tunables::from_values(|p| self.params.get(p)));
-                        if Param::ALL[i] == Param::SysRate {
-                            *sys = tokio::time::interval(Duration::from_secs_f32(1.0 / v));
-                        }
-                        self.gcs.send(&self.params.value_msg(i)).await;
-                    }
-                    ParamReply::Refused { index, error } => {
-                        if let Some(i) = index {
-                            self.gcs.send(&self.params.value_msg(i)).await;
-                        }
-                        let text = error.to_string();
-                        tracing::warn!("{text}");
-                        self.gcs.send(&statustext(MavSeverity::MAV_SEVERITY_WARNING, &text)).await;
+        for o in outs {
+            match o {
+                OpsOut::Mode { mode, cmd, to_vehicle } => {
+                    let answer = self.ask_mode(mode).await;
+                    for a in mode_answer(cmd, to_vehicle, answer) {
+                        self.carry_out(a, rep, sys).await;
                     }
                 }
+                o => self.carry_out(o, rep, sys).await,
             }
-            MavMessage::COMMAND_LONG(c) => {
-                let for_us = (c.target_system == COMPANION.0 || c.target_system == 0)
-                    && (c.target_component == COMPANION.1 || c.target_component == 0);
-                if !for_us {
-                    return;
-                }
-                let cmd = c.command as u16;
-                let p = [c.param1, c.param2, c.param3, c.param4, c.param5, c.param6, c.param7];
-                let v = from_vehicle;
-                match decide(cmd, p) {
-                    Decision::Ack(r) => self.ack_to(rep, cmd, r, v).await,
-                    Decision::Mode(mode) => {
-                        let (tx, rx) = oneshot::channel();
-                        let answer = match self.modes.send(ModeRequest { mode, reply: tx }).await {
-                            Ok(()) => rx.await.unwrap_or_else(|_| Err("control task stopped".into())),
-                            Err(_) => Err("control task stopped".into()),
-                        };
-                        match answer {
-                            Ok(()) => self.ack_to(rep, cmd, result::ACCEPTED, v).await,
-                            Err(why) => {
-                                self.ack_to(rep, cmd, result::TEMPORARILY_REJECTED, v).await;
-                                self.gcs
-                                    .send(&statustext(
-                                        MavSeverity::MAV_SEVERITY_WARNING,
-                                        &format!("cmd {cmd} rejected: {why}"),
-                                    ))
-                                    .await;
-                            }
-                        }
-                    }
-                    Decision::Request(what) => {
-                        match what {
-                            Requested::AutopilotVersion => {
-                                self.gcs.send(&autopilot_version(0xCCD5_0191)).await;
-                            }
-                            Requested::Heartbeat => {
-                                let s = *self.status.borrow();
-                                let st =
-                                    if s.fault { MavState::MAV_STATE_CRITICAL } else { MavState::MAV_STATE_ACTIVE };
-                                self.gcs.send(&heartbeat(false, s.mode as u32 != 0, st, s.mode as u32)).await;
-                            }
-                            Requested::SysStatus => self.sys_status().await,
-                            Requested::MessageInterval(id) => {
-                                let iv = self.intervals.borrow().get(&id).copied().unwrap_or(Interval::Default);
-                                let interval_us = match (id, iv) {
-                                    (_, Interval::Off) => -1,
-                                    (_, Interval::Every(us)) => us as i32,
-                                    (1, Interval::Default) => (1e6 / self.params.get(Param::SysRate)) as i32,
-                                    (0, _) => 1_000_000,
-                                    (_, Interval::Default) => FORWARDED_STATE_SET
-                                        .iter()
-                                        .find(|s| s.0 == id)
-                                        .map_or(0, |s| (1e6 / s.1).round() as i32),
-                                };
-                                self.gcs
-                                    .send(&MavMessage::MESSAGE_INTERVAL(MESSAGE_INTERVAL_DATA {
-                                        interval_us,
-                                        message_id: id as u16,
-                                    }))
-                                    .await;
-                            }
-                        }
-                        self.ack(rep, cmd, result::ACCEPTED).await;
-                    }
-                    Decision::SetInterval(id, iv) => {
-                        if id == 1 {
-                            match iv {
-                                Interval::Off => *sys_off = true,
-                                Interval::Default => {
-                                    *sys_off = false;
-                                    *sys = tokio::time::interval(Duration::from_secs_f32(
-                                        1.0 / self.params.get(Param::SysRate),
-                                    ));
-                                }
-                                Interval::Every(us) => {
-                                    *sys_off = false;
-                                    *sys = tokio::time::interval(Duration::from_micros(us as u64));
-                                }
-                            }
-                        }
-                        self.intervals.send_modify(|m| {
-                            m.insert(id, iv);
-                        });
-                        self.ack(rep, cmd, result::ACCEPTED).await;
-                    }
-                }
+        }
+    }
+
+    /// The control task's answer to a mode request.
+    async fn ask_mode(&self, mode: FlightMode) -> Result<(), String> {
+        let (tx, rx) = oneshot::channel();
+        match self.modes.send(ModeRequest { mode, reply: tx }).await {
+            Ok(()) => rx.await.unwrap_or_else(|_| Err("control task stopped".into())),
+            Err(_) => Err("control task stopped".into()),
+        }
+    }
+
+    /// One of the machine's decisions (all but [`OpsOut::Mode`] and [`OpsOut::Defer`]).
+    async fn carry_out(&mut self, o: OpsOut, rep: &mut OpsReport, sys: &mut SysTimer) {
+        match o {
+            OpsOut::Gcs(m) => {
+                self.gcs.send(&m).await;
             }
-            MavMessage::COMMAND_INT(c) if c.target_component == COMPANION.1 => {
-                self.ack(rep, c.command as u16, result::UNSUPPORTED).await;
+            OpsOut::Ack { cmd, result, to_vehicle } => self.ack_to(rep, cmd, result, to_vehicle).await,
+            OpsOut::SysStatus => self.sys_status().await,
+            OpsOut::SysPeriod(p) => sys.set(p),
+            OpsOut::SetInterval(id, rate) => {
+                self.intervals.send_modify(|m| {
+                    m.insert(id, rate);
+                });
             }
-            _ => {}
+            OpsOut::ParamChanged(p, v) => {
+                let d = ccdrl_sitl::param_def::ParamId::def(p);
+                crate::keep_latest(&mut rep.param_changes, (d.id.to_string(), v), REPORT_KEPT);
+                let _ = self.tunables.send(Tunables::from_values(|p| self.params.get(p)));
+            }
+            OpsOut::Warn(text) => {
+                tracing::warn!("{text}");
+                self.gcs.send(&statustext(MavSeverity::MAV_SEVERITY_WARNING, &text)).await;
+            }
+            OpsOut::Mode { .. } | OpsOut::Defer => {}
         }
     }
 }

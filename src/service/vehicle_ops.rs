@@ -8,29 +8,24 @@ use ccdrl_mav::gcs_telemetry::origin_of_home;
 use ccdrl_mav::link::RxFrame;
 use ccdrl_mav::messages::{statustext, VehicleSensors};
 use ccdrl_mav::mission_protocol::Proto;
+use ccdrl_mav::ops_machine::COMMAND_LONG_ID;
+use ccdrl_mav::streams::id;
 use ccdrl_sitl::world::Channel;
 use mavlink::dialects::common::{MavCmd, MavMessage, MavSeverity, COMMAND_LONG_DATA};
 use tokio::sync::oneshot;
 
 use super::control::VehicleReport;
-use super::ops::{Ops, OpsReport};
+use super::ops::{Ops, OpsReport, SysTimer};
 use super::COMPANION;
 
 impl Ops {
     /// A frame from the vehicle (see `links::for_ops`).
-    pub(super) async fn on_vehicle(
-        &mut self,
-        f: RxFrame,
-        now: f64,
-        rep: &mut OpsReport,
-        sys: &mut tokio::time::Interval,
-        sys_off: &mut bool,
-    ) {
+    pub(super) async fn on_vehicle(&mut self, f: RxFrame, now: f64, rep: &mut OpsReport, sys: &mut SysTimer) {
         let outs = match (f.msg_id, &f.msg) {
-            (242, Ok(MavMessage::HOME_POSITION(h))) if f.header.component_id == 1 => {
+            (id::HOME_POSITION, Ok(MavMessage::HOME_POSITION(h))) if f.header.component_id == 1 => {
                 self.fence.on_home(origin_of_home(h), now)
             }
-            (1, Ok(MavMessage::SYS_STATUS(v))) if f.header.component_id == 1 => {
+            (id::SYS_STATUS, Ok(MavMessage::SYS_STATUS(v))) if f.header.component_id == 1 => {
                 self.vehicle_sensors = Some(VehicleSensors {
                     present: v.onboard_control_sensors_present,
                     enabled: v.onboard_control_sensors_enabled,
@@ -38,24 +33,18 @@ impl Ops {
                 });
                 return;
             }
-            (0, _) if f.header.component_id == 1 => self.fence.on_heard(now),
-            (76, _) => return self.on_frame(f, true, rep, sys, sys_off).await,
-            (id, _) if ccdrl_mav::mission_protocol::IDS.contains(&id) => match Proto::parse(id, f.payload()) {
+            (id::HEARTBEAT, _) if f.header.component_id == 1 => self.fence.on_heard(now),
+            (COMMAND_LONG_ID, _) => return self.on_frame(f, true, rep, sys).await,
+            (mid, _) if ccdrl_mav::mission_protocol::IDS.contains(&mid) => match Proto::parse(mid, f.payload()) {
                 Some((p, to)) => self.fence.on_proto(&p, to == COMPANION, now, &self.channels),
                 None => return,
             },
             _ => return,
         };
-        self.fence_outs(outs, rep, sys, sys_off).await;
+        self.fence_outs(outs, rep, sys).await;
     }
 
-    pub(super) async fn fence_outs(
-        &mut self,
-        outs: Vec<SyncOut>,
-        rep: &mut OpsReport,
-        sys: &mut tokio::time::Interval,
-        sys_off: &mut bool,
-    ) {
+    pub(super) async fn fence_outs(&mut self, outs: Vec<SyncOut>, rep: &mut OpsReport, sys: &mut SysTimer) {
         if outs.is_empty() {
             return;
         }
@@ -67,7 +56,7 @@ impl Ops {
                 }
                 SyncOut::RequestHome => {
                     let req = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-                        param1: 242.0,
+                        param1: id::HOME_POSITION as f32,
                         command: MavCmd::MAV_CMD_REQUEST_MESSAGE,
                         target_system: 1,
                         target_component: 1,
@@ -86,7 +75,7 @@ impl Ops {
         }
         if !self.fence.busy() {
             for (f, v) in std::mem::take(&mut self.deferred) {
-                Box::pin(self.on_frame(f, v, rep, sys, sys_off)).await;
+                Box::pin(self.on_frame(f, v, rep, sys)).await;
             }
         }
     }
