@@ -1,6 +1,9 @@
-//! The shared command rules, as sentences. Each was seen to fail: the DENIED/UNSUPPORTED split by
-//! swapping the two results in `unoffered`; the raw parse by reading the command at bytes 30-31
-//! (the old COMMAND_INT offset); the offers' ids by dropping ODOMETRY from `VEHICLE_OFFERS.rates`.
+//! The shared command rules, as sentences. Each test was seen to fail with the rules broken
+//! (`cargo test --release --workspace --lib`), by: swapping DENIED and UNSUPPORTED in
+//! `unoffered` (REQUEST_MESSAGE, SET_MESSAGE_INTERVAL, GET_MESSAGE_INTERVAL); reading the command
+//! at bytes 30-31 (both byte tests); GET_MESSAGE_INTERVAL offered all of `SETTABLE` (the offers);
+//! a dialect-less command DENIED; `Own` replaced by UNSUPPORTED; accepting any param1 for
+//! REQUEST_AUTOPILOT_CAPABILITIES; MESSAGE_INTERVAL's id as 245; no system broadcast in `is_for`.
 use mavlink::dialects::common::*;
 use mavlink::{MavHeader, Message};
 

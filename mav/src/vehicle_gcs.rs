@@ -25,7 +25,7 @@ use crate::link::RxFrame;
 use crate::messages::{self, command_ack_id, command_ack_to};
 use crate::mission_protocol::{kind, result, MissionServer, Proto, Reply};
 use crate::ops_machine::{self, Command, Decision, Offers};
-use crate::streams::{id, BootClock, StreamSet, VEHICLE_GCS_SET};
+use crate::streams::{id, BootClock, StreamSet, FORWARDED_STATE_SET, VEHICLE_GCS_SET};
 
 /// What the vehicle answers to the shared commands: REQUEST_MESSAGE for AUTOPILOT_VERSION
 /// and the messages [`GcsSide::message_now`] builds; SET_MESSAGE_INTERVAL for its ground-station
@@ -39,28 +39,20 @@ pub const VEHICLE_OFFERS: Offers<'static> = Offers {
         id::GPS_RAW_INT,
         id::VFR_HUD,
     ],
-    rates: &[
-        id::ATTITUDE,
-        id::GLOBAL_POSITION_INT,
-        id::VFR_HUD,
-        id::GPS_RAW_INT,
-        id::SYS_STATUS,
-        id::EXTENDED_SYS_STATE,
-        id::HOME_POSITION,
-        id::ATTITUDE_QUATERNION,
-        id::LOCAL_POSITION_NED,
-        id::ODOMETRY,
-        id::ACTUATOR_OUTPUT_STATUS,
-    ],
-    intervals: Some(&[
-        id::ATTITUDE,
-        id::GLOBAL_POSITION_INT,
-        id::VFR_HUD,
-        id::GPS_RAW_INT,
-        id::SYS_STATUS,
-        id::EXTENDED_SYS_STATE,
-        id::HOME_POSITION,
-    ]),
+    rates: &SETTABLE,
+    intervals: Some(SETTABLE.split_at(VEHICLE_GCS_SET.len()).0),
+};
+
+/// The ids of [`VEHICLE_GCS_SET`], then of [`FORWARDED_STATE_SET`].
+const SETTABLE: [u32; VEHICLE_GCS_SET.len() + FORWARDED_STATE_SET.len()] = {
+    let mut out = [0; VEHICLE_GCS_SET.len() + FORWARDED_STATE_SET.len()];
+    let mut i = 0;
+    while i < out.len() {
+        let n = VEHICLE_GCS_SET.len();
+        out[i] = if i < n { VEHICLE_GCS_SET[i].0 } else { FORWARDED_STATE_SET[i - n].0 };
+        i += 1;
+    }
+    out
 };
 
 /// The companion's component id.

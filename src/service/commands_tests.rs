@@ -1,9 +1,12 @@
-//! The companion's ops machine, as sentences. Each was seen to fail by breaking the machine:
-//! - param set/get/refusal: by dropping the `Gcs(value_msg)` after a refusal in `on_param`;
-//! - unknown commands: by answering `Own(_)` with DENIED in `own_mode`;
-//! - SET_MESSAGE_INTERVAL: by leaving out the `SysPeriod` for SYS_STATUS in `on_command`;
-//! - REQUEST_MESSAGE HEARTBEAT: by building it with MAV_STATE_ACTIVE (the old reply);
-//! - mode changes: by swapping NAV_LAND to `FlightMode::Hold` in `own_mode`.
+//! The companion's ops machine, as sentences. Each test was seen to fail with the machine
+//! broken (`cargo test --release --workspace --lib`), by:
+//! - set in range: reporting `v + 1` in `ParamChanged`; out of range: dropping the refusal's
+//!   `PARAM_VALUE`; TEL_SYS_HZ: a Default period of `2 / hz`;
+//! - unknown command: answering the companion's unknown `Own` commands DENIED;
+//! - SET_MESSAGE_INTERVAL: no `SysPeriod` for SYS_STATUS; MESSAGE_INTERVAL: 0 for an Off rate;
+//! - AUTOPILOT_VERSION: uid 0; HEARTBEAT: built with MAV_STATE_ACTIVE (the old reply);
+//! - modes: NAV_LAND as Hold; the refused mode: ACCEPTED; the deferral: never deferring;
+//! - the rate set on the vehicle: letting SYS_STATUS (1) through as if forwarded.
 use ccdrl_mav::codec::{self, Signature};
 use mavlink::dialects::common::*;
 use mavlink::{MavHeader, Message};
