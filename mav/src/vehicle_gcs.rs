@@ -28,7 +28,7 @@ use crate::ops_machine::{self, Command, Decision, Offers};
 use crate::streams::{id, BootClock, StreamSet, FORWARDED_STATE_SET, VEHICLE_GCS_SET};
 
 /// What the vehicle answers to the shared commands: REQUEST_MESSAGE for AUTOPILOT_VERSION
-/// and the messages [`GcsSide::message_now`] builds; SET_MESSAGE_INTERVAL for its ground-station
+/// and the messages `GcsSide::message_now` builds; SET_MESSAGE_INTERVAL for its ground-station
 /// set and the state messages the companion forwards; GET_MESSAGE_INTERVAL for its set.
 pub const VEHICLE_OFFERS: Offers<'static> = Offers {
     messages: &[
