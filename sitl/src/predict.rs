@@ -111,6 +111,18 @@ pub fn predict_state(params: &VehicleParams, m: &Measurement, to: f64, h: &Histo
     predict(params, m, to, h, tau).state
 }
 
+/// The measurement `m` seen at time `at` on its clock (the time its command will act, MAVLINK.md
+/// "Time"): its signals keep their time stamps (`m.t - age`), so each age grows by `at - m.t`
+/// (never below 0). [`predict`] then carries the state to `at`.
+pub fn restamped(m: &Measurement, at: f64) -> Measurement {
+    let age = |a: f64| (at - (m.t - a)).max(0.0);
+    Measurement {
+        t: at,
+        ages: crate::controller::Ages { state: age(m.ages.state), feedback: age(m.ages.feedback) },
+        ..*m
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -105,6 +105,89 @@ impl ClockOffset {
     }
 }
 
+/// A sample this far (ns) from the estimate is inconsistent for [`VehicleClock`]: a clock
+/// that stands still while the vehicle is idle (the bundled SITL's) or has just started moves
+/// each 0.1 s sample by 0.1 s; a running clock read at 10 ms resolution over a loaded
+/// localhost moves it by at most about 15 ms.
+pub const CONSISTENT_NS: f64 = 20e6;
+/// Consecutive consistent samples after which the offset counts as converged.
+pub const CONVERGED_AFTER: u32 = 5;
+/// Consecutive inconsistent samples that restart the estimate.
+pub const RESTART_AFTER: u32 = 5;
+
+/// The companion's view of the vehicle's clock: a [`ClockOffset`] plus when to trust it. The
+/// offset is converged after [`CONVERGED_AFTER`] consecutive answers within [`CONSISTENT_NS`]
+/// of the estimate; [`RESTART_AFTER`] consecutive answers outside it (a clock that stood still
+/// and now runs, or jumped by less than PX4's 100 ms outlier gate) restart the estimate.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct VehicleClock {
+    offset: ClockOffset,
+    consistent: u32,
+    inconsistent: u32,
+}
+
+impl VehicleClock {
+    /// Nothing known yet.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The answer (`tc1`, `ts1`) to one of our requests, back at local time `now` (ns).
+    pub fn on_answer(&mut self, tc1: i64, ts1: i64, now: i64) -> Sample {
+        let before = self.offset.offset_ns();
+        let s = self.offset.on_answer(tc1, ts1, now);
+        match (s, before) {
+            (Sample::Used { offset, .. }, Some(est)) if (offset - est).abs() > CONSISTENT_NS => {
+                self.consistent = 0;
+                self.inconsistent += 1;
+                if self.inconsistent >= RESTART_AFTER {
+                    *self = VehicleClock::new();
+                    return Sample::Reset;
+                }
+            }
+            (Sample::Used { .. }, _) => {
+                self.inconsistent = 0;
+                self.consistent = self.consistent.saturating_add(1);
+            }
+            (Sample::Outlier | Sample::Reset, _) => {
+                self.consistent = 0;
+                self.inconsistent = 0;
+            }
+            (Sample::Dropped, _) => {}
+        }
+        s
+    }
+
+    /// The map from the local clock onto the vehicle's, once converged.
+    pub fn map(&self) -> Option<ClockMap> {
+        let offset = self.offset.offset_ns()?;
+        (self.consistent >= CONVERGED_AFTER)
+            .then(|| ClockMap { offset_s: offset * 1e-9, one_way_s: self.offset.rtt_ns() as f64 * 0.5e-9 })
+    }
+
+    /// The estimate itself (converged or not).
+    pub fn estimate(&self) -> &ClockOffset {
+        &self.offset
+    }
+}
+
+/// The local clock mapped onto the vehicle's (from a converged [`VehicleClock`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClockMap {
+    /// Vehicle clock - local clock, s.
+    pub offset_s: f64,
+    /// The one-way link time, half the last round trip, s.
+    pub one_way_s: f64,
+}
+
+impl ClockMap {
+    /// When a command sent after `processing_s` of work from local time `local_s` acts on the
+    /// vehicle, on the vehicle's clock, s: local + processing + one-way link time + offset.
+    pub fn actuation_time(&self, local_s: f64, processing_s: f64) -> f64 {
+        local_s + processing_s + self.one_way_s + self.offset_s
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -150,5 +233,33 @@ mod tests {
         assert_eq!(c.on_answer(10_000_000_000, 3_000_000, 3_000_200), Sample::Reset);
         c.on_answer(10_000_000_000, 4_000_000, 4_000_200);
         assert!((c.offset_ns().unwrap() - (10_000_000_000.0 - 4_000_100.0)).abs() < 1.0);
+    }
+
+    /// A vehicle clock that stands still (idle) and then runs `offset` ns ahead of ours: the map
+    /// is not given while it stands, and converges to the offset once it runs.
+    /// Broken by treating every used sample as consistent: the map is given while the clock
+    /// stands still (the first assertion fails).
+    #[test]
+    fn the_vehicle_clock_converges_only_once_it_runs_and_then_to_its_offset() {
+        let offset = 7_000_000_000i64;
+        let mut c = VehicleClock::new();
+        let leg = 200_000;
+        for k in 0..30 {
+            let ts1 = 1_000_000_000 + k * 100_000_000;
+            c.on_answer(offset, ts1, ts1 + 2 * leg); // the vehicle clock stands at `offset`
+            assert_eq!(c.map(), None, "sample {k}: a clock standing still is not converged");
+        }
+        let mut converged_after = None;
+        for k in 30..60 {
+            let ts1 = 1_000_000_000 + k * 100_000_000;
+            c.on_answer(ts1 + leg + offset, ts1, ts1 + 2 * leg);
+            if converged_after.is_none() && c.map().is_some() {
+                converged_after = Some((k - 30) as u32);
+            }
+        }
+        let m = c.map().expect("converged");
+        assert!((m.offset_s - offset as f64 * 1e-9).abs() < 1e-6, "{m:?}");
+        assert!((m.one_way_s - leg as f64 * 1e-9).abs() < 1e-9, "{m:?}");
+        assert!(converged_after.unwrap() <= RESTART_AFTER + CONVERGED_AFTER, "{converged_after:?}");
     }
 }

@@ -28,11 +28,13 @@ pub enum Param {
     MaxRate,
     /// TEL_SYS_HZ: SYS_STATUS rate, Hz.
     SysRate,
+    /// FS_STATE_AGE: oldest state flown on, ms.
+    StateAge,
 }
 
 impl Param {
     /// Every parameter, in table order.
-    pub const ALL: [Param; 9] = [
+    pub const ALL: [Param; 10] = [
         Param::CtrlKind,
         Param::Blend,
         Param::ArmRate,
@@ -42,6 +44,7 @@ impl Param {
         Param::MaxTilt,
         Param::MaxRate,
         Param::SysRate,
+        Param::StateAge,
     ];
 }
 
@@ -63,7 +66,7 @@ const fn keyed(d: ParamDef, key: &'static str) -> ParamDef {
 }
 
 /// The declarations (MAVLINK.md "Parameters"), in [`Param`] order.
-pub static PARAMS: [ParamDef; 9] = [
+pub static PARAMS: [ParamDef; 10] = [
     ParamDef {
         integer: true,
         ..def("CC_CTRL", 0.0, (0.0, 1.0), "", "controller at the next MISSION_START: 0 = configured controller.kind, 1 = PID baseline")
@@ -79,6 +82,7 @@ pub static PARAMS: [ParamDef; 9] = [
     keyed(def("FS_MAX_TILT", 45.0, (5.0, 180.0), "deg", "tilt beyond this during a mission: abort to the recovery controller"), "max_tilt_deg"),
     keyed(def("FS_MAX_RATE", 4.0, (0.5, 50.0), "rad/s", "any body rate beyond this during a mission: abort to the recovery controller"), "max_rate"),
     def("TEL_SYS_HZ", 1.0, (0.1, 10.0), "Hz", "SYS_STATUS rate"),
+    keyed(def("FS_STATE_AGE", 250.0, (20.0, 2000.0), "ms", "a state older than this (its age at actuation) is not flown on; after 3 such ticks: stop commanding"), "state_age_ms"),
 ];
 
 /// A `[failsafe]` key or value refused.
@@ -136,6 +140,8 @@ pub struct Tunables {
     pub max_tilt: f64,
     /// FS_MAX_RATE, rad/s.
     pub max_rate: f64,
+    /// FS_STATE_AGE, s.
+    pub max_state_age: f64,
 }
 
 impl Default for Tunables {
@@ -161,6 +167,7 @@ impl Tunables {
             crash_distance: 0.0,
             max_tilt: 0.0,
             max_rate: 0.0,
+            max_state_age: 0.0,
         };
         for p in Param::ALL {
             t.set(p, get(p) as f64);
@@ -180,6 +187,7 @@ impl Tunables {
             Param::MaxTilt => self.max_tilt = v.to_radians(),
             Param::MaxRate => self.max_rate = v,
             Param::SysRate => {}
+            Param::StateAge => self.max_state_age = v * 1e-3,
         }
     }
 
@@ -195,6 +203,7 @@ impl Tunables {
             Param::MaxTilt => self.max_tilt.to_degrees(),
             Param::MaxRate => self.max_rate,
             Param::SysRate => return None,
+            Param::StateAge => self.max_state_age * 1e3,
         })
     }
 }
@@ -215,6 +224,7 @@ mod tests {
             "FS_MAX_TILT",
             "FS_MAX_RATE",
             "TEL_SYS_HZ",
+            "FS_STATE_AGE",
         ];
         assert_eq!(Param::ALL.len(), PARAMS.len());
         for (p, id) in Param::ALL.into_iter().zip(ids) {

@@ -26,6 +26,10 @@ pub struct LogRow {
     pub arm_sp: [f64; 4],
     /// Reward of this step (eq. 20b).
     pub reward: f64,
+    /// The state's age when flown on, s (0 in the in-process flight's true-state log).
+    pub state_age: f64,
+    /// The TIMESYNC clock offset (vehicle - companion), s; NaN when not known.
+    pub clock_offset: f64,
 }
 
 impl LogRow {
@@ -44,6 +48,13 @@ impl LogRow {
             arms,
             arm_sp: cmd.arm_setpoints,
             reward,
+            state_age: 0.0,
+            clock_offset: f64::NAN,
         }
+    }
+
+    /// The row with the state's age `age` (s) and the clock offset (s, if known).
+    pub fn timed(self, age: f64, offset: Option<f64>) -> Self {
+        LogRow { state_age: age, clock_offset: offset.unwrap_or(f64::NAN), ..self }
     }
 }

@@ -15,6 +15,7 @@
 //! on divergence (tilt or a body rate beyond FS_MAX_TILT / FS_MAX_RATE) and on a controller fault
 //! (a non-finite or out-of-range output, withheld and reported); Land descends at
 //! [`LAND_RATE`] until the vehicle reports the flight over (touchdown).
+pub mod age;
 mod arms;
 pub mod limits;
 mod log_row;
@@ -83,6 +84,8 @@ pub struct Autopilot {
     sent_for: Option<(u64, Out)>,
     arms: ArmAnnouncer,
     stale: bool,
+    /// The state's age: the TIMESYNC map, FS_STATE_AGE, what was said ([`age`]).
+    age: age::AgeWatch,
     report: ControlReport,
     out: Vec<Out>,
     /// The controller the next mission start flies: handed in by the shell
@@ -108,11 +111,18 @@ impl Autopilot {
             sent_for: None,
             arms: ArmAnnouncer::default(),
             stale: false,
+            age: age::AgeWatch::default(),
             report: ControlReport::default(),
             out: Vec::new(),
             next: None,
             replanned: None,
         }
+    }
+
+    /// Real time: the converged TIMESYNC map from the companion's clock (the `now` of
+    /// [`Autopilot::on_timer`]) onto the vehicle's, or `None` ([`age`]).
+    pub fn set_clock(&mut self, clock: Option<ccdrl_sitl::timesync::ClockMap>) {
+        self.age.set_clock(clock);
     }
 
     /// An autopilot that flies `controller` from the first mission start.
@@ -150,7 +160,7 @@ impl Autopilot {
 
     /// True while a failsafe holds the commands back.
     pub fn fault(&self) -> bool {
-        self.stale || self.monitor.fault().is_some()
+        self.stale || self.age.tripped() || self.monitor.fault().is_some()
     }
 
     /// The status other tasks read; `commands` as counted by the shell.
@@ -266,7 +276,8 @@ impl Autopilot {
         if !self.setup.lockstep && !self.stale {
             if let Some(l) = self.latest {
                 if now - l.at <= tun.state_timeout {
-                    self.tick(l, tun);
+                    let m = self.age.at_actuation(&l.m, now);
+                    self.gated_tick(Latest { m, ..l }, tun);
                 }
             }
         }
@@ -302,7 +313,7 @@ impl Autopilot {
                 return;
             }
         }
-        self.tick(l, tun);
+        self.gated_tick(l, tun);
     }
 
     fn request_mode(&mut self, mode: FlightMode, tun: &Tunables) -> Result<(), String> {
@@ -365,6 +376,7 @@ impl Autopilot {
         self.mode = FlightMode::Mission;
         self.arms = ArmAnnouncer::default();
         self.report.log.clear();
+        self.age.mission_started();
         let text = format!("mission {} started: {name}, {:.1}s", self.setup.mission.name, self.setup.mission.duration);
         self.say(Severity::Info, text);
         Ok(())

@@ -8,6 +8,7 @@ use ccdrl_sitl::trajectory::RefPoint;
 use ccdrl_sitl::{wire, Command};
 use nalgebra::Vector3;
 
+use super::age::Gate;
 use super::pilot::check_output;
 use super::{Active, Autopilot, FlightMode, Latest, LogRow, Out, Tunables, LAND_RATE};
 
@@ -28,6 +29,28 @@ fn divergence(m: &Measurement, err: f64, tun: &Tunables) -> Option<String> {
 }
 
 impl Autopilot {
+    /// One control interval on the latest state, if it is not too old (FS_STATE_AGE, [`super::age`]).
+    pub(super) fn gated_tick(&mut self, l: Latest, tun: &Tunables) {
+        if self.mode == FlightMode::Idle || self.stale || self.monitor.fault().is_some() {
+            return;
+        }
+        match self.age.gate(l.m.ages.state, tun.max_state_age) {
+            Gate::Fly => {}
+            Gate::Skip => return,
+            Gate::Trip(text) => {
+                self.say(Severity::Critical, text);
+                return;
+            }
+            Gate::Resume(text) => self.say(Severity::Notice, text),
+        }
+        if matches!(self.active, Active::Mission { .. }) {
+            if let Some(text) = self.age.news(l.m.ages.state) {
+                self.say(Severity::Info, text);
+            }
+        }
+        self.tick(l, tun);
+    }
+
     /// One control interval on the latest state.
     pub(super) fn tick(&mut self, l: Latest, tun: &Tunables) {
         if self.mode == FlightMode::Idle || self.stale || self.monitor.fault().is_some() {
@@ -106,7 +129,8 @@ impl Autopilot {
         };
         let mut cmd = tick.cmd;
         self.arms.limit(&mut cmd.arm_setpoints, tun.arm_rate, p.control_dt);
-        self.report.log.push(LogRow::new(tm, &m.state, &tick.reference, &cmd, m.arms, f64::NAN));
+        let row = LogRow::new(tm, &m.state, &tick.reference, &cmd, m.arms, f64::NAN);
+        self.report.log.push(row.timed(m.ages.state, self.age.offset()));
         if let Some(text) = self.arms.sent(&cmd.arm_setpoints, tm, &self.setup.mission) {
             self.say(Severity::Info, text);
         }

@@ -329,6 +329,8 @@ fn truth_rows(mission: &Mission, sim: &SitlReport) -> Vec<LogRow> {
                 arms: s.arms,
                 arm_sp: s.cmd.arm_setpoints,
                 reward: s.reward,
+                state_age: 0.0,
+                clock_offset: f64::NAN,
             }
         })
         .collect()

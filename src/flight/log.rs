@@ -5,7 +5,7 @@ use std::path::Path;
 pub use crate::autopilot::LogRow;
 
 /// The CSV header matching [`LogRow`].
-pub const CSV_HEADER: &str = "t,x,y,z,vx,vy,vz,roll,pitch,yaw,p,q,r,x_ref,y_ref,z_ref,vx_ref,vy_ref,vz_ref,n1,n2,n3,n4,l1,l2,l3,l4,l1_sp,l2_sp,l3_sp,l4_sp,reward";
+pub const CSV_HEADER: &str = "t,x,y,z,vx,vy,vz,roll,pitch,yaw,p,q,r,x_ref,y_ref,z_ref,vx_ref,vy_ref,vz_ref,n1,n2,n3,n4,l1,l2,l3,l4,l1_sp,l2_sp,l3_sp,l4_sp,reward,state_age_ms,clock_offset_ms";
 
 /// Writes `rows` to `path` as CSV with a header row.
 pub fn write_csv(path: &Path, rows: &[LogRow]) -> std::io::Result<()> {
@@ -33,7 +33,7 @@ pub fn csv_line(r: &LogRow) -> String {
     {
         line.push_str(&format!(",{v:.9}"));
     }
-    line.push_str(&format!(",{:.9}", r.reward));
+    line.push_str(&format!(",{:.9},{:.3},{:.3}", r.reward, r.state_age * 1e3, r.clock_offset * 1e3));
     line
 }
 

@@ -19,6 +19,8 @@ fn row(t: f64) -> LogRow {
         arms: [0.15; 4],
         arm_sp: [0.2; 4],
         reward: 1.5,
+        state_age: 0.0,
+        clock_offset: f64::NAN,
     }
 }
 

@@ -9,6 +9,7 @@ use std::time::Duration;
 use ccdrl_mav::link::Link;
 use ccdrl_mav::messages::{heartbeat, mav_severity, statustext};
 use ccdrl_mav::telemetry;
+use ccdrl_sitl::timesync::ClockMap;
 use ccdrl_sitl::wire::{self, WireState};
 use mavlink::dialects::common::MavState;
 use tokio::sync::{broadcast, mpsc, oneshot, watch};
@@ -74,6 +75,8 @@ pub struct Control {
     status: watch::Sender<ControlStatus>,
     epoch: Instant,
     rows: Option<(RowSink, usize)>,
+    /// The converged TIMESYNC map from the vehicle link (real time), for the time `epoch` starts.
+    clock: Option<watch::Receiver<Option<ClockMap>>>,
 }
 
 impl Control {
@@ -88,7 +91,18 @@ impl Control {
     ) -> Self {
         let cache = Some(ControllerCache::new(choice.clone(), setup.params));
         let ap = Autopilot::new(setup);
-        Control { ap, cache, choice, vehicle, gcs, tun, status, epoch: Instant::now(), rows: None }
+        Control { ap, cache, choice, vehicle, gcs, tun, status, epoch: Instant::now(), rows: None, clock: None }
+    }
+
+    /// Flies on the vehicle clock `clock` gives (the companion's TIMESYNC; MAVLINK.md "Time").
+    pub fn with_clock(mut self, clock: watch::Receiver<Option<ClockMap>>) -> Self {
+        self.clock = Some(clock);
+        self
+    }
+
+    /// The companion clock's zero (TIMESYNC's local time counts from it).
+    pub fn epoch(&self) -> Instant {
+        self.epoch
     }
 
     /// Hands the autopilot the controller a mission start under `tun` flies, built on the
@@ -193,7 +207,12 @@ impl Control {
                     Vec::new()
                 }
                 now = watch.tick() => self.ap.on_watch(self.secs(now), &tun),
-                now = ctl.tick(), if !lockstep => self.ap.on_timer(self.secs(now), &tun),
+                now = ctl.tick(), if !lockstep => {
+                    if let Some(c) = self.clock.as_mut().filter(|c| c.has_changed().unwrap_or(false)) {
+                        self.ap.set_clock(*c.borrow_and_update());
+                    }
+                    self.ap.on_timer(self.secs(now), &tun)
+                }
             };
             self.carry_out(outs).await;
             self.forward_rows();

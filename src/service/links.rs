@@ -18,7 +18,8 @@ use ccdrl_mav::messages::{command_ack_id, command_ack_payload, statustext};
 use ccdrl_mav::mission_protocol;
 use ccdrl_mav::streams::{LinkClock, Rate, StreamSet, FORWARDED_STATE_SET, VEHICLE_GCS_SET};
 use ccdrl_mav::telemetry::StateAssembler;
-use mavlink::dialects::common::{MavMessage, MavResult, MavSeverity};
+use ccdrl_sitl::timesync::{ClockMap, Sample, VehicleClock};
+use mavlink::dialects::common::{MavMessage, MavResult, MavSeverity, TIMESYNC_DATA};
 use tokio::sync::{broadcast, mpsc, watch};
 use tokio::time::Instant;
 
@@ -85,6 +86,40 @@ pub struct VehicleRx {
     pub intervals: watch::Receiver<Intervals>,
     /// Frames for the ops task.
     pub ops: mpsc::Sender<RxFrame>,
+    /// Lockstep: no TIMESYNC of our own (the clocks are simulated time; MAVLINK.md "Time").
+    pub lockstep: bool,
+    /// The companion's clock (the control task's epoch): TIMESYNC's local time is time since it.
+    pub epoch: Instant,
+    /// The converged TIMESYNC map to the control task.
+    pub clock: watch::Sender<Option<ClockMap>>,
+}
+
+/// How often the companion sends its TIMESYNC request in real time (PX4 and MAVROS: 10 Hz).
+pub const TIMESYNC_PERIOD: Duration = Duration::from_millis(100);
+
+/// The companion's clock at `at`, ns since `epoch` (never 0: tc1 = 0 marks a request).
+fn local_ns(epoch: Instant, at: Instant) -> i64 {
+    (at.saturating_duration_since(epoch).as_nanos() as i64).max(1)
+}
+
+/// The companion's TIMESYNC (MAVLINK.md "Time"): the vehicle's answer to one of our requests
+/// feeds the clock estimate, and the control task gets the map when it changes.
+fn on_timesync(t: &TIMESYNC_DATA, at: Instant, io: (&mut VehicleClock, Instant, &watch::Sender<Option<ClockMap>>)) {
+    let (vc, epoch, tx) = io;
+    if t.tc1 == 0 {
+        return; // the vehicle's own request: the state assembler's
+    }
+    let s = vc.on_answer(t.tc1, t.ts1, local_ns(epoch, at));
+    if matches!(s, Sample::Reset) {
+        tracing::info!(target: "service", "timesync: the vehicle clock moved; estimate restarted");
+    }
+    let map = vc.map();
+    if map != *tx.borrow() {
+        if map.is_some() != tx.borrow().is_some() {
+            tracing::info!(target: "service", ?map, "timesync: converged = {}", map.is_some());
+        }
+        let _ = tx.send(map);
+    }
 }
 
 struct Batch {
@@ -105,7 +140,10 @@ impl Batch {
 
 /// Runs the vehicle link until shutdown.
 pub async fn vehicle_rx(io: VehicleRx, mut shutdown: broadcast::Receiver<()>) {
-    let VehicleRx { vehicle, gcs, states, reports, mut intervals, ops } = io;
+    let VehicleRx { vehicle, gcs, states, reports, mut intervals, ops, lockstep, epoch: t0, clock: clock_tx } = io;
+    let mut vclock = VehicleClock::new();
+    let mut sync = tokio::time::interval(TIMESYNC_PERIOD);
+    sync.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let mut over = false;
     let mut buf = Box::new([0u8; MAX_DATAGRAM]);
     let mut frames = Vec::with_capacity(8);
@@ -120,6 +158,10 @@ pub async fn vehicle_rx(io: VehicleRx, mut shutdown: broadcast::Receiver<()>) {
             biased;
             _ = shutdown.recv() => break,
             _ = vehicle.recv(&mut buf, &mut frames) => {}
+            at = sync.tick(), if !lockstep => {
+                vehicle.send(&timesync_request_ns(local_ns(t0, at))).await;
+                continue;
+            }
             _ = tokio::time::sleep_until(flush_at), if !batch.frames.is_empty() => {
                 batch.flush(&gcs).await;
                 continue;
@@ -148,6 +190,9 @@ pub async fn vehicle_rx(io: VehicleRx, mut shutdown: broadcast::Receiver<()>) {
                 Ok(m) => route(Source::Vehicle, m, COMPANION),
                 Err(_) => route_id(Source::Vehicle, f.msg_id, None, COMPANION),
             };
+            if let (Ok(MavMessage::TIMESYNC(t)), false) = (&f.msg, lockstep) {
+                on_timesync(t, at, (&mut vclock, t0, &clock_tx));
+            }
             if r.local {
                 if let Ok(m) = &f.msg {
                     if let Some(wire) = asm.feed(m) {
@@ -188,6 +233,11 @@ pub async fn vehicle_rx(io: VehicleRx, mut shutdown: broadcast::Receiver<()>) {
         }
     }
     batch.flush(&gcs).await;
+}
+
+/// The companion's TIMESYNC request: tc1 = 0, ts1 = its clock `now_ns`.
+fn timesync_request_ns(now_ns: i64) -> MavMessage {
+    MavMessage::TIMESYNC(TIMESYNC_DATA { tc1: 0, ts1: now_ns })
 }
 
 /// Ids accepted unsigned even with signing on (the MAVLink guide's RADIO_STATUS exception).

@@ -225,7 +225,10 @@ pub async fn run_service(
 
     let setup = plan.flight.clone();
     let channels = setup.mission.channels.clone();
-    let mut control = Control::new(setup, plan.controller.clone(), vehicle.clone(), gcs.clone(), tun_rx, status_tx);
+    let (clock_tx, clock_rx) = watch::channel(None);
+    let mut control = Control::new(setup, plan.controller.clone(), vehicle.clone(), gcs.clone(), tun_rx, status_tx)
+        .with_clock(clock_rx);
+    let clock_epoch = control.epoch();
     if let (Some(ev), true) = (&events, rows_wanted) {
         let ev = ev.clone();
         control = control.with_rows(Box::new(move |r| {
@@ -259,6 +262,9 @@ pub async fn run_service(
         reports: report_tx,
         intervals: iv_rx,
         ops: vops_tx,
+        lockstep: plan.flight.lockstep,
+        epoch: clock_epoch,
+        clock: clock_tx,
     };
     let vrx = tokio::spawn(links::vehicle_rx(vio, stop.subscribe()));
     let grx = tokio::spawn(links::gcs_rx(gcs.clone(), vehicle.clone(), ops_tx, stop.subscribe()));
