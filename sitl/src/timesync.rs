@@ -117,13 +117,15 @@ pub const RESTART_AFTER: u32 = 5;
 
 /// The companion's view of the vehicle's clock: a [`ClockOffset`] plus when to trust it. The
 /// offset is converged after [`CONVERGED_AFTER`] consecutive answers within [`CONSISTENT_NS`]
-/// of the estimate; [`RESTART_AFTER`] consecutive answers outside it (a clock that stood still
-/// and now runs, or jumped by less than PX4's 100 ms outlier gate) restart the estimate.
+/// of the estimate, and stays so until the estimate restarts: [`RESTART_AFTER`] consecutive
+/// answers outside it (a clock that stood still and now runs, or jumped by less than PX4's
+/// 100 ms outlier gate), or PX4's restart after its outliers.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct VehicleClock {
     offset: ClockOffset,
     consistent: u32,
     inconsistent: u32,
+    converged: bool,
 }
 
 impl VehicleClock {
@@ -148,11 +150,10 @@ impl VehicleClock {
             (Sample::Used { .. }, _) => {
                 self.inconsistent = 0;
                 self.consistent = self.consistent.saturating_add(1);
+                self.converged |= self.consistent >= CONVERGED_AFTER;
             }
-            (Sample::Outlier | Sample::Reset, _) => {
-                self.consistent = 0;
-                self.inconsistent = 0;
-            }
+            (Sample::Reset, _) => *self = VehicleClock::new(),
+            (Sample::Outlier, _) => self.consistent = 0,
             (Sample::Dropped, _) => {}
         }
         s
@@ -161,8 +162,7 @@ impl VehicleClock {
     /// The map from the local clock onto the vehicle's, once converged.
     pub fn map(&self) -> Option<ClockMap> {
         let offset = self.offset.offset_ns()?;
-        (self.consistent >= CONVERGED_AFTER)
-            .then(|| ClockMap { offset_s: offset * 1e-9, one_way_s: self.offset.rtt_ns() as f64 * 0.5e-9 })
+        self.converged.then(|| ClockMap { offset_s: offset * 1e-9, one_way_s: self.offset.rtt_ns() as f64 * 0.5e-9 })
     }
 
     /// The estimate itself (converged or not).
