@@ -31,7 +31,8 @@ fn parse(text: &str) -> Option<(f64, f64)> {
 /// the companion's TIMESYNC converged it says the state's age, which is 30 ms plus the time to
 /// actuation. The bound, 25 to 500 ms, holds on a loaded machine (its late ticks only add to
 /// the age) and fails by seconds if the offset is wrong.
-/// Broken by leaving the offset out of `ClockMap::actuation_time`: the age said is -4970 ms.
+/// Broken by leaving the offset out of `ClockMap::actuation_time`: the age said is 0 ms (the
+/// stamps are ahead of the actuation time; `restamped` clamps the age at 0).
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn in_real_time_the_state_age_is_right_through_the_vehicle_clocks_offset() {
     let p = VehicleParams::paper();

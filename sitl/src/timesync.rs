@@ -235,31 +235,34 @@ mod tests {
         assert!((c.offset_ns().unwrap() - (10_000_000_000.0 - 4_000_100.0)).abs() < 1.0);
     }
 
-    /// A vehicle clock that stands still (idle) and then runs `offset` ns ahead of ours: the map
-    /// is not given while it stands, and converges to the offset once it runs.
-    /// Broken by treating every used sample as consistent: the map is given while the clock
-    /// stands still (the first assertion fails).
+    /// A vehicle clock that stands still (idle), then runs `offset` ns ahead of ours, then
+    /// falls 50 ms behind (a stalled SITL; less than PX4's 100 ms outlier gate): the map is not
+    /// given while it stands, converges to the offset once it runs, and to the new offset
+    /// within [`RESTART_AFTER`] + [`CONVERGED_AFTER`] answers of the fall.
+    /// Broken by treating every used answer as consistent (`CONSISTENT_NS * 1e9` in
+    /// `on_answer`): after the fall the map is 31 ms off (the last assertion).
     #[test]
-    fn the_vehicle_clock_converges_only_once_it_runs_and_then_to_its_offset() {
+    fn the_vehicle_clock_converges_once_it_runs_and_again_after_it_falls_behind() {
         let offset = 7_000_000_000i64;
+        let fall = 50_000_000i64;
         let mut c = VehicleClock::new();
         let leg = 200_000;
+        let ts = |k: i64| 1_000_000_000 + k * 100_000_000;
         for k in 0..30 {
-            let ts1 = 1_000_000_000 + k * 100_000_000;
-            c.on_answer(offset, ts1, ts1 + 2 * leg); // the vehicle clock stands at `offset`
+            c.on_answer(offset, ts(k), ts(k) + 2 * leg); // the vehicle clock stands at `offset`
             assert_eq!(c.map(), None, "sample {k}: a clock standing still is not converged");
         }
-        let mut converged_after = None;
         for k in 30..60 {
-            let ts1 = 1_000_000_000 + k * 100_000_000;
-            c.on_answer(ts1 + leg + offset, ts1, ts1 + 2 * leg);
-            if converged_after.is_none() && c.map().is_some() {
-                converged_after = Some((k - 30) as u32);
-            }
+            c.on_answer(ts(k) + leg + offset, ts(k), ts(k) + 2 * leg);
         }
         let m = c.map().expect("converged");
         assert!((m.offset_s - offset as f64 * 1e-9).abs() < 1e-6, "{m:?}");
         assert!((m.one_way_s - leg as f64 * 1e-9).abs() < 1e-9, "{m:?}");
-        assert!(converged_after.unwrap() <= RESTART_AFTER + CONVERGED_AFTER, "{converged_after:?}");
+        let n = (RESTART_AFTER + CONVERGED_AFTER) as i64;
+        for k in 60..60 + n {
+            c.on_answer(ts(k) + leg + offset - fall, ts(k), ts(k) + 2 * leg);
+        }
+        let m = c.map().expect("converged again");
+        assert!((m.offset_s - (offset - fall) as f64 * 1e-9).abs() < 1e-3, "{m:?}");
     }
 }
