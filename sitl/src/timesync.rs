@@ -105,6 +105,89 @@ impl ClockOffset {
     }
 }
 
+/// A sample this far (ns) from the estimate is inconsistent for [`VehicleClock`]: a clock
+/// that stands still while the vehicle is idle (the bundled SITL's) or has just started moves
+/// each 0.1 s sample by 0.1 s; a running clock read at 10 ms resolution over a loaded
+/// localhost moves it by at most about 15 ms.
+pub const CONSISTENT_NS: f64 = 20e6;
+/// Consecutive consistent samples after which the offset counts as converged.
+pub const CONVERGED_AFTER: u32 = 5;
+/// Consecutive inconsistent samples that restart the estimate.
+pub const RESTART_AFTER: u32 = 5;
+
+/// The companion's view of the vehicle's clock: a [`ClockOffset`] plus when to trust it. The
+/// offset is converged after [`CONVERGED_AFTER`] consecutive answers within [`CONSISTENT_NS`]
+/// of the estimate, and stays so until the estimate restarts: [`RESTART_AFTER`] consecutive
+/// answers outside it (a clock that stood still and now runs, or jumped by less than PX4's
+/// 100 ms outlier gate), or PX4's restart after its outliers.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct VehicleClock {
+    offset: ClockOffset,
+    consistent: u32,
+    inconsistent: u32,
+    converged: bool,
+}
+
+impl VehicleClock {
+    /// Nothing known yet.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The answer (`tc1`, `ts1`) to one of our requests, back at local time `now` (ns).
+    pub fn on_answer(&mut self, tc1: i64, ts1: i64, now: i64) -> Sample {
+        let before = self.offset.offset_ns();
+        let s = self.offset.on_answer(tc1, ts1, now);
+        match (s, before) {
+            (Sample::Used { offset, .. }, Some(est)) if (offset - est).abs() > CONSISTENT_NS => {
+                self.consistent = 0;
+                self.inconsistent += 1;
+                if self.inconsistent >= RESTART_AFTER {
+                    *self = VehicleClock::new();
+                    return Sample::Reset;
+                }
+            }
+            (Sample::Used { .. }, _) => {
+                self.inconsistent = 0;
+                self.consistent = self.consistent.saturating_add(1);
+                self.converged |= self.consistent >= CONVERGED_AFTER;
+            }
+            (Sample::Reset, _) => *self = VehicleClock::new(),
+            (Sample::Outlier, _) => self.consistent = 0,
+            (Sample::Dropped, _) => {}
+        }
+        s
+    }
+
+    /// The map from the local clock onto the vehicle's, once converged.
+    pub fn map(&self) -> Option<ClockMap> {
+        let offset = self.offset.offset_ns()?;
+        self.converged.then(|| ClockMap { offset_s: offset * 1e-9, one_way_s: self.offset.rtt_ns() as f64 * 0.5e-9 })
+    }
+
+    /// The estimate itself (converged or not).
+    pub fn estimate(&self) -> &ClockOffset {
+        &self.offset
+    }
+}
+
+/// The local clock mapped onto the vehicle's (from a converged [`VehicleClock`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClockMap {
+    /// Vehicle clock - local clock, s.
+    pub offset_s: f64,
+    /// The one-way link time, half the last round trip, s.
+    pub one_way_s: f64,
+}
+
+impl ClockMap {
+    /// When a command sent after `processing_s` of work from local time `local_s` acts on the
+    /// vehicle, on the vehicle's clock, s: local + processing + one-way link time + offset.
+    pub fn actuation_time(&self, local_s: f64, processing_s: f64) -> f64 {
+        local_s + processing_s + self.one_way_s + self.offset_s
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -150,5 +233,36 @@ mod tests {
         assert_eq!(c.on_answer(10_000_000_000, 3_000_000, 3_000_200), Sample::Reset);
         c.on_answer(10_000_000_000, 4_000_000, 4_000_200);
         assert!((c.offset_ns().unwrap() - (10_000_000_000.0 - 4_000_100.0)).abs() < 1.0);
+    }
+
+    /// A vehicle clock that stands still (idle), then runs `offset` ns ahead of ours, then
+    /// falls 50 ms behind (a stalled SITL; less than PX4's 100 ms outlier gate): the map is not
+    /// given while it stands, converges to the offset once it runs, and to the new offset
+    /// within [`RESTART_AFTER`] + [`CONVERGED_AFTER`] answers of the fall.
+    /// Broken by treating every used answer as consistent (`CONSISTENT_NS * 1e9` in
+    /// `on_answer`): after the fall the map is 31 ms off (the last assertion).
+    #[test]
+    fn the_vehicle_clock_converges_once_it_runs_and_again_after_it_falls_behind() {
+        let offset = 7_000_000_000i64;
+        let fall = 50_000_000i64;
+        let mut c = VehicleClock::new();
+        let leg = 200_000;
+        let ts = |k: i64| 1_000_000_000 + k * 100_000_000;
+        for k in 0..30 {
+            c.on_answer(offset, ts(k), ts(k) + 2 * leg); // the vehicle clock stands at `offset`
+            assert_eq!(c.map(), None, "sample {k}: a clock standing still is not converged");
+        }
+        for k in 30..60 {
+            c.on_answer(ts(k) + leg + offset, ts(k), ts(k) + 2 * leg);
+        }
+        let m = c.map().expect("converged");
+        assert!((m.offset_s - offset as f64 * 1e-9).abs() < 1e-6, "{m:?}");
+        assert!((m.one_way_s - leg as f64 * 1e-9).abs() < 1e-9, "{m:?}");
+        let n = (RESTART_AFTER + CONVERGED_AFTER) as i64;
+        for k in 60..60 + n {
+            c.on_answer(ts(k) + leg + offset - fall, ts(k), ts(k) + 2 * leg);
+        }
+        let m = c.map().expect("converged again");
+        assert!((m.offset_s - (offset - fall) as f64 * 1e-9).abs() < 1e-3, "{m:?}");
     }
 }
