@@ -156,19 +156,25 @@ def compensation():
 
 
 def learned_vs_classical():
-    """Per robustness cell (both missions, all seeds): cc-DRL against the tuned cascade."""
+    """Per robustness cell (both missions, all seeds): cc-DRL against the tuned classical
+    controllers (the cascade and the geometric one), and against the better of the two."""
     ls = flights("robustness")
-    a, b = "ccdrl", "cascade@config/gains/cascade.toml"
+    a = "ccdrl"
+    rivals = ["cascade@config/gains/cascade.toml", "geometric@config/gains/geometric.toml"]
     cells = list(dict.fromkeys(l["cell"] for l in ls))
-    lines = [f"| cell | `{a}`: mean reward, contacts | `{b}`: mean reward, contacts | cc-DRL minus cascade |",
-             "|---|---|---|---|"]
+    head = " | ".join(f"`{b}`" for b in rivals)
+    lines = [f"| cell | `{a}` | {head} | cc-DRL minus the better classical |",
+             "|---|---|" + "---|" * len(rivals) + "---|"]
     for c in cells:
-        ra = [l["report"] for l in ls if l["cell"] == c and l["controller"] == a]
-        rb = [l["report"] for l in ls if l["cell"] == c and l["controller"] == b]
-        ma, mb = (sum(r["reward"] for r in x) / len(x) for x in (ra, rb))
-        ca, cb = (sum(r["collisions"] for r in x) for x in (ra, rb))
-        verdict = "cc-DRL wins" if ma > mb else "cc-DRL loses"
-        lines.append(f"| {c} | {ma:.2f}, {ca} | {mb:.2f}, {cb} | {ma - mb:+.2f} ({verdict}) |")
+        def fig(name):
+            rs = [l["report"] for l in ls if l["cell"] == c and l["controller"] == name]
+            return sum(r["reward"] for r in rs) / len(rs), sum(r["collisions"] for r in rs)
+        ma, ca = fig(a)
+        figs = [fig(b) for b in rivals]
+        best = max(m for m, _ in figs)
+        verdict = "cc-DRL wins" if ma > best else "cc-DRL loses"
+        cols = " | ".join(f"{m:.2f}, {k}" for m, k in figs)
+        lines.append(f"| {c} | {ma:.2f}, {ca} | {cols} | {ma - best:+.2f} ({verdict}) |")
     return "\n".join(lines)
 
 
