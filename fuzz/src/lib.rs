@@ -199,7 +199,7 @@ pub fn toml_configs(data: &[u8]) {
         let _ = c.log.policy();
     }
     let _ = ccdrl::service::ServiceConfig::load(&file);
-    let _ = ccdrl::ppo::config::PpoConfig::from_toml(text, "fuzz.toml");
+    let _ = ccdrl::ppo::config::PpoConfig::from_toml(text, std::path::Path::new("fuzz.toml"));
     let _ = ccdrl_sitl::scenario::Scenario::load(&file);
     let opts = ccdrl::catalog::ControllerOpts { policies: config_dir().join("policies"), ..Default::default() };
     let _ = ccdrl::scenarios::Sweep::load(&file, &fx.params, &opts);

@@ -9,8 +9,9 @@
 //! heights, so each channel keeps the vertical extent (centre height, wall height) of the
 //! nearest current channel, or [`DEFAULT_VERTICAL`] without one; a channel within the protocol's
 //! resolution ([`SNAP`]) of a current one is that channel, exactly.
-use ccdrl_sitl::world::Channel;
+use ccdrl_sitl::world::{airframe_spheres, Channel, Footprint};
 use ccdrl_sitl::VehicleParams;
+use nalgebra::{UnitQuaternion, Vector3};
 
 use crate::geo::Origin;
 use crate::mission_protocol::{global_frame, kind, result, Download, Item, Proto, Step};
@@ -185,8 +186,8 @@ pub fn from_fence(items: &[Item], origin: &Origin, current: &[Channel]) -> Resul
 pub fn retracted_half_width(p: &VehicleParams) -> f64 {
     let j = ccdrl_sitl::mass::hub_inertia(p);
     let props = ccdrl_sitl::mass::mass_props(p, &j, &[p.l_min; 4]);
-    let rotor = props.levers.iter().map(|l| l.y.abs()).fold(0.0, f64::max) + p.r_prop;
-    rotor.max(p.hub_radius + props.com.y.abs())
+    let (rotors, hub) = airframe_spheres(&props, &Vector3::zeros(), &UnitQuaternion::identity());
+    Footprint::of(p).half_width(&rotors, &hub)
 }
 
 /// The vehicle's own check of a fence's channels (what a SITL without the companion's

@@ -1,4 +1,5 @@
-//! The one error type of the simulator crate: configuration and input files.
+//! The one error type of the simulator crate: configuration and input files (loaded by
+//! [`crate::config_file`]).
 use std::path::PathBuf;
 
 /// Anything that can go wrong while reading a vehicle profile or a mission.
@@ -42,10 +43,4 @@ pub fn check_nonneg(file: &std::path::Path, key: &str, v: f64) -> Result<(), Con
     } else {
         Err(ConfigError::invalid(file, key, format!("must be a finite number >= 0, got {v}")))
     }
-}
-
-/// Reads and parses a TOML file into `T`, naming the file in every error.
-pub fn read_toml<T: serde::de::DeserializeOwned>(file: &std::path::Path) -> Result<T, ConfigError> {
-    let text = std::fs::read_to_string(file).map_err(|source| ConfigError::Io { file: file.to_path_buf(), source })?;
-    toml::from_str(&text).map_err(|e| ConfigError::Parse { file: file.to_path_buf(), message: e.to_string() })
 }

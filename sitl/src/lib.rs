@@ -22,7 +22,8 @@
 //!   vehicle clock from TIMESYNC, the rotor-lag fit for noisy telemetry (issue 20)
 //! - [`node`]: the SITL vehicle as a pure state machine (`VehicleNode`) under `ccdrl-sitl`'s shell
 //! - [`wire`]: f32 quantisation exactly as on MAVLink
-//! - [`error`]: the crate's one error type (configuration and input files)
+//! - [`config_file`], [`error`]: the one config loader (`load::<T>`: read, parse, validate,
+//!   resolve relative paths) and the crate's one error type (configuration and input files)
 //! - [`lag_estimate`]: the online estimate of the rotors' time constant; [`recovery_rotors`]: the
 //!   recovery controller's rotor side (torque-first mix, lead state); [`state_filter`]: the
 //!   observer for a noisy sensor
@@ -33,6 +34,7 @@
 pub mod batch;
 pub mod cascade;
 pub mod compensate;
+pub mod config_file;
 pub mod controller;
 pub mod dynamics;
 pub mod env;

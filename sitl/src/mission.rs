@@ -1,5 +1,6 @@
 //! Missions in TOML (`config/missions/*.toml`): reference, duration, channels and the arm plan.
-use crate::error::{read_toml, ConfigError};
+use crate::config_file::{load_with, ConfigFile};
+use crate::error::ConfigError;
 use crate::params::VehicleParams;
 use crate::trajectory::Reference;
 use crate::world::{Channel, World};
@@ -229,15 +230,21 @@ pub struct Mission {
     pub arms: ArmPlan,
 }
 
+/// Missions load through the one loader, checked against the vehicle's arm limits.
+impl ConfigFile for Mission {
+    type Context = VehicleParams;
+    fn validate(&self, file: &Path, p: &VehicleParams) -> Result<(), ConfigError> {
+        Mission::validate(self, file, p)
+    }
+}
+
 impl Mission {
     /// Reads and validates a mission file against the vehicle's limits.
     ///
     /// # Errors
     /// Unreadable file, bad TOML, unknown keys, or out-of-range values (named in the error).
     pub fn load(file: &Path, p: &VehicleParams) -> Result<Mission, ConfigError> {
-        let m: Mission = read_toml(file)?;
-        m.validate(file, p)?;
-        Ok(m)
+        load_with(file, p)
     }
 
     /// Checks the mission against the vehicle; `file` labels errors.

@@ -1,5 +1,6 @@
 //! Vehicle parameters (MODEL.md "Vehicle", the paper's Table I) and profile loading.
-use crate::error::{read_toml, ConfigError};
+use crate::config_file::{from_toml, read_text};
+use crate::error::ConfigError;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -168,7 +169,8 @@ struct ProfileFile {
 /// Unreadable file, bad TOML, an unknown key, a missing profile or an out-of-range value; the
 /// error names the file, the key and the reason.
 pub fn load_profile(file: &Path, name: Option<&str>) -> Result<VehicleParams, ConfigError> {
-    let pf: ProfileFile = read_toml(file)?;
+    // Each profile is checked when chosen (below), so a file's other profiles may be drafts.
+    let pf: ProfileFile = from_toml(&read_text(file)?, file)?;
     let name = name.unwrap_or(&pf.default);
     let p = pf.profiles.get(name).copied().ok_or_else(|| {
         ConfigError::invalid(

@@ -2,7 +2,8 @@
 //! differs from the nominal profile the controller believes, sensor noise and latency, wind with
 //! gusts, the initial condition and the ground. One [`Scenario`] is one seeded set of these; the
 //! in-process flight and `ccdrl-sitl` read the same TOML (`--scenario FILE`).
-use crate::error::{check_nonneg, check_positive, read_toml, ConfigError};
+use crate::config_file::{load, ConfigFile};
+use crate::error::{check_nonneg, check_positive, ConfigError};
 use crate::params::VehicleParams;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -163,15 +164,21 @@ pub struct Scenario {
     pub ground: GroundSpec,
 }
 
+/// Scenarios load through the one loader.
+impl ConfigFile for Scenario {
+    type Context = ();
+    fn validate(&self, file: &Path, _: &()) -> Result<(), ConfigError> {
+        Scenario::validate(self, file)
+    }
+}
+
 impl Scenario {
     /// Reads and validates a scenario file.
     ///
     /// # Errors
     /// Unreadable file, bad TOML, unknown keys or out-of-range values (named in the error).
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let s: Scenario = read_toml(path)?;
-        s.validate(path)?;
-        Ok(s)
+        load(path)
     }
 
     /// Checks every value; `file` names the source in the error.

@@ -125,7 +125,7 @@ pub struct Stepper {
 impl Stepper {
     /// A flight of `vehicle` along `course` in `wind`.
     pub fn new(vehicle: Vehicle, course: Course, wind: Wind) -> Self {
-        let fp = Footprint { r_prop: vehicle.params.r_prop, hub_radius: vehicle.params.hub_radius };
+        let fp = Footprint::of(&vehicle.params);
         let mut rec = MetricsRecorder::new(course.reward, course.world.clone(), fp, vehicle.t);
         rec.start_at(&vehicle);
         Stepper { vehicle, course, rec, wind, k: 0, resting: false, history: VecDeque::new(), history_len: 0 }

@@ -127,10 +127,7 @@ impl Vehicle {
     /// Rotor centres and the hub centre in the world frame (for collisions): hub = p - R c,
     /// rotor i = p + R (r_i - c).
     pub fn geometry_world(&self) -> ([Vector3<f64>; 4], Vector3<f64>) {
-        let props = self.cache_props();
-        let rot = self.state.q;
-        let rotors = std::array::from_fn(|i| self.state.p + rot * props.levers[i]);
-        (rotors, self.state.p - rot * props.com)
+        crate::world::airframe_spheres(&self.cache_props(), &self.state.p, &self.state.q)
     }
 
     fn cache_props(&self) -> MassProps {

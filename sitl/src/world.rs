@@ -1,6 +1,8 @@
 //! The mission world (MODEL.md "Mission world"): channels are slots in walls across the path,
 //! checked against the rotor disks and the hub.
-use nalgebra::Vector3;
+use crate::mass::MassProps;
+use crate::params::VehicleParams;
+use nalgebra::{UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// A slot of clear width `width` (along y) in a wall of thickness `length` (along x) and
@@ -69,18 +71,46 @@ pub struct Footprint {
     pub hub_radius: f64,
 }
 
+/// The airframe's collision sphere centres in the world frame with the CoM at `p` and attitude
+/// `q` (MODEL.md collision geometry): rotor i = p + R (r_i - c), hub = p - R c.
+pub fn airframe_spheres(
+    props: &MassProps,
+    p: &Vector3<f64>,
+    q: &UnitQuaternion<f64>,
+) -> ([Vector3<f64>; 4], Vector3<f64>) {
+    (std::array::from_fn(|i| p + q * props.levers[i]), p - q * props.com)
+}
+
+impl Footprint {
+    /// The vehicle's rotor-disk and hub radii.
+    pub fn of(p: &VehicleParams) -> Self {
+        Footprint { r_prop: p.r_prop, hub_radius: p.hub_radius }
+    }
+
+    /// Clearance (m) of the rotor spheres at `rotors` and the hub sphere at `hub` to `c`'s walls;
+    /// negative means a collision. THE airframe-to-wall clearance: the flight's collision check,
+    /// the scheduler's prediction and the fence's slot check use it.
+    pub fn clearance(&self, c: &Channel, rotors: &[Vector3<f64>; 4], hub: &Vector3<f64>) -> f64 {
+        let mut best = f64::INFINITY;
+        for r in rotors {
+            best = best.min(c.wall_distance(r) - self.r_prop);
+        }
+        best.min(c.wall_distance(hub) - self.hub_radius)
+    }
+
+    /// The spheres' lateral reach (m) from the CoM along body y: the half-width of the vehicle
+    /// seen from ahead, level, with the spheres at `rotors` and `hub` relative to the CoM.
+    pub fn half_width(&self, rotors: &[Vector3<f64>; 4], hub: &Vector3<f64>) -> f64 {
+        let rotor = rotors.iter().map(|l| l.y.abs()).fold(0.0, f64::max) + self.r_prop;
+        rotor.max(self.hub_radius + hub.y.abs())
+    }
+}
+
 impl World {
     /// Minimum clearance (m) of the rotor spheres and hub sphere to any wall; negative means a
     /// collision; +inf with no channels.
     pub fn clearance(&self, rotors: &[Vector3<f64>; 4], hub: &Vector3<f64>, fp: &Footprint) -> f64 {
-        let mut best = f64::INFINITY;
-        for c in &self.channels {
-            for r in rotors {
-                best = best.min(c.wall_distance(r) - fp.r_prop);
-            }
-            best = best.min(c.wall_distance(hub) - fp.hub_radius);
-        }
-        best
+        self.channels.iter().map(|c| fp.clearance(c, rotors, hub)).fold(f64::INFINITY, f64::min)
     }
 }
 

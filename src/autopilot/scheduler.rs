@@ -7,7 +7,7 @@
 //! zero yaw (what a tracking controller converges to). `margin` absorbs the tracking error.
 use ccdrl_sitl::mass::{hub_inertia, mass_props};
 use ccdrl_sitl::mission::{ArmEvent, ArmPlan, Mission, ScheduleSpec};
-use ccdrl_sitl::world::Channel;
+use ccdrl_sitl::world::{airframe_spheres, Channel, Footprint};
 use ccdrl_sitl::VehicleParams;
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
@@ -104,19 +104,16 @@ pub fn footprint_clearance(
     q: &UnitQuaternion<f64>,
     arms: &[f64; 4],
 ) -> f64 {
-    let props = mass_props(prm, j_hub, arms);
-    let hub = p - q * props.com;
-    let mut best = c.wall_distance(&hub) - prm.hub_radius;
-    for lever in &props.levers {
-        best = best.min(c.wall_distance(&(p + q * lever)) - prm.r_prop);
-    }
-    best
+    let (rotors, hub) = airframe_spheres(&mass_props(prm, j_hub, arms), p, q);
+    Footprint::of(prm).clearance(c, &rotors, &hub)
 }
 
+/// The predicted flight of a scheduled mission: what every step of [`plan`] asks of it.
 struct Predictor<'a> {
     prm: &'a VehicleParams,
     j_hub: Matrix3<f64>,
     mission: &'a Mission,
+    spec: &'a ScheduleSpec,
 }
 
 impl Predictor<'_> {
@@ -133,58 +130,16 @@ impl Predictor<'_> {
 /// A slot too narrow even retracted, too little time to retract, or a plan that fails its own
 /// clearance check; each names the channel and the reason.
 pub fn plan(mission: &Mission, spec: &ScheduleSpec, prm: &VehicleParams) -> Result<Schedule, ScheduleError> {
-    let pred = Predictor { prm, j_hub: hub_inertia(prm), mission };
+    let pred = Predictor { prm, j_hub: hub_inertia(prm), mission, spec };
     let n = (mission.duration / SAMPLE_DT).round() as usize;
     let times: Vec<f64> = (0..=n).map(|j| j as f64 * SAMPLE_DT).collect();
-    let cruise = [spec.cruise; 4];
-    let short = [spec.retract_to; 4];
-
     // 1. Windows where the cruise footprint violates the margin, per channel, and the
     //    retracted footprint's fit inside them.
-    let mut raw: Vec<Window> = vec![];
-    for ch in 0..mission.channels.len() {
-        let mut start: Option<usize> = None;
-        for (j, &t) in times.iter().enumerate() {
-            let bad = pred.clearance(ch, t, &cruise) < spec.margin;
-            match (bad, start) {
-                (true, None) => start = Some(j),
-                (false, Some(s)) => {
-                    raw.push(Window { channels: vec![ch], t_in: times[s], t_out: times[j - 1] });
-                    start = None;
-                }
-                _ => {}
-            }
-        }
-        if let Some(s) = start {
-            raw.push(Window { channels: vec![ch], t_in: times[s], t_out: mission.duration });
-        }
-    }
-    for w in &raw {
-        let ch = w.channels[0];
-        let (mut worst, mut at) = (f64::INFINITY, w.t_in);
-        for &t in times.iter().filter(|t| **t >= w.t_in && **t <= w.t_out) {
-            let c = pred.clearance(ch, t, &short);
-            if c < worst {
-                (worst, at) = (c, t);
-            }
-        }
-        if worst < spec.margin {
-            return Err(ScheduleError::TooNarrow {
-                channel: ch + 1,
-                length: spec.retract_to,
-                clearance: worst,
-                margin: spec.margin,
-                t: at,
-                width: mission.channels[ch].width,
-            });
-        }
-    }
+    let mut raw = pred.windows(&times);
+    pred.check_retracted(&times, &raw)?;
     raw.sort_by(|a, b| a.t_in.total_cmp(&b.t_in));
-
     // 2. Merge windows too close to expand and retract in between.
-    let rate = prm.arm_rate;
-    let move_time = |from: f64, to: f64| (from - to).abs() / rate + 3.0 * spec.stagger;
-    let cycle = move_time(spec.retract_to, spec.cruise) * 2.0 + 2.0 * spec.lead;
+    let cycle = pred.move_time(spec.retract_to, spec.cruise) * 2.0 + 2.0 * spec.lead;
     let mut windows: Vec<Window> = vec![];
     for w in raw {
         match windows.last_mut() {
@@ -197,104 +152,172 @@ pub fn plan(mission: &Mission, spec: &ScheduleSpec, prm: &VehicleParams) -> Resu
             _ => windows.push(w),
         }
     }
+    // 3. Events, 4. the plan's own check.
+    let (plan, notes) = pred.events(&windows)?;
+    let checks = pred.check_plan(&times, &plan, &windows)?;
+    Ok(Schedule { plan, windows, checks, notes })
+}
 
-    // 3. Events: stagger the arms in `order`; every arm is at retract_to by t_in - lead and
-    //    starts expanding at t_out + lead.
-    let mut events: Vec<ArmEvent> = vec![];
-    let mut notes: Vec<Note> = vec![];
-    let names = |w: &Window| w.channels.iter().map(|c| (c + 1).to_string()).collect::<Vec<_>>().join(" and ");
-    let mut length = spec.takeoff;
-    let mut free_from = 0.0;
-    let push_move = |events: &mut Vec<ArmEvent>, t0: f64, to: f64| {
-        for (j, arm) in spec.order.iter().enumerate() {
-            events.push(ArmEvent { t: round_ms(t0 + spec.stagger * j as f64), arm: *arm, to });
-        }
-    };
-    for w in &windows {
-        let ch = w.channels[0];
-        // Expand first, as far as there is time to expand and still retract before this window
-        // (fully to cruise when the gap allows, else partly; not at all for less than 1 cm).
-        if length < spec.cruise {
-            let room = w.t_in - spec.lead - free_from;
-            let target = (spec.retract_to + rate * (room / 2.0 - 3.0 * spec.stagger)).min(spec.cruise);
-            if target >= length + 0.01 && room >= move_time(length, target) + move_time(target, spec.retract_to) - 1e-9
-            {
-                push_move(&mut events, free_from, target);
-                notes.push(Note { t: free_from, text: format!("arms expanding to {target:.3} m") });
-                length = target;
+impl Predictor<'_> {
+    /// Time to move every arm from `from` to `to` at the rate limit, staggered, s.
+    fn move_time(&self, from: f64, to: f64) -> f64 {
+        (from - to).abs() / self.prm.arm_rate + 3.0 * self.spec.stagger
+    }
+
+    /// Step 1: per channel, the spans in which the cruise footprint comes closer than the margin.
+    fn windows(&self, times: &[f64]) -> Vec<Window> {
+        let cruise = [self.spec.cruise; 4];
+        let mut raw: Vec<Window> = vec![];
+        for ch in 0..self.mission.channels.len() {
+            let mut start: Option<usize> = None;
+            for (j, &t) in times.iter().enumerate() {
+                let bad = self.clearance(ch, t, &cruise) < self.spec.margin;
+                match (bad, start) {
+                    (true, None) => start = Some(j),
+                    (false, Some(s)) => {
+                        raw.push(Window { channels: vec![ch], t_in: times[s], t_out: times[j - 1] });
+                        start = None;
+                    }
+                    _ => {}
+                }
+            }
+            if let Some(s) = start {
+                raw.push(Window { channels: vec![ch], t_in: times[s], t_out: self.mission.duration });
             }
         }
-        if length > spec.retract_to {
-            let needed = move_time(length, spec.retract_to) + spec.lead;
-            let start = w.t_in - needed;
-            if start < free_from - 1e-9 {
-                return Err(ScheduleError::NoTimeToRetract {
+        raw
+    }
+
+    /// Step 1's second half: the retracted footprint clears the margin inside every window.
+    fn check_retracted(&self, times: &[f64], raw: &[Window]) -> Result<(), ScheduleError> {
+        let (spec, short) = (self.spec, [self.spec.retract_to; 4]);
+        for w in raw {
+            let ch = w.channels[0];
+            let (mut worst, mut at) = (f64::INFINITY, w.t_in);
+            for &t in times.iter().filter(|t| **t >= w.t_in && **t <= w.t_out) {
+                let c = self.clearance(ch, t, &short);
+                if c < worst {
+                    (worst, at) = (c, t);
+                }
+            }
+            if worst < spec.margin {
+                return Err(ScheduleError::TooNarrow {
                     channel: ch + 1,
-                    t_in: w.t_in,
-                    from: length,
-                    to: spec.retract_to,
-                    needed,
-                    available: (w.t_in - free_from).max(0.0),
+                    length: spec.retract_to,
+                    clearance: worst,
+                    margin: spec.margin,
+                    t: at,
+                    width: self.mission.channels[ch].width,
                 });
             }
-            push_move(&mut events, start, spec.retract_to);
-            notes.push(Note { t: start, text: format!("arms retracting for channel {}", names(w)) });
-            length = spec.retract_to;
         }
-        free_from = w.t_out + spec.lead;
-        if free_from < mission.duration {
-            push_move(&mut events, free_from, spec.cruise);
-            notes.push(Note { t: free_from, text: format!("channel {} passed, arms expanding", names(w)) });
-            length = spec.cruise;
-            free_from += move_time(spec.retract_to, spec.cruise);
-        }
+        Ok(())
     }
-    if windows.is_empty() && length < spec.cruise {
-        push_move(&mut events, 0.0, spec.cruise);
-        notes.push(Note { t: 0.0, text: "arms expanding for flight".into() });
-    }
-    events.retain(|e| e.t < mission.duration);
-    notes.retain(|n| n.t < mission.duration);
-    events.sort_by(|a, b| a.t.total_cmp(&b.t));
-    let plan = ArmPlan::Timeline { initial: [spec.takeoff; 4], events };
 
-    // 4. Check the plan: follow the setpoints under the rate limit and require the predicted
-    //    footprint to clear every wall by the margin at every sample, entries and exits included.
-    let mut arms = [spec.takeoff; 4];
-    let mut checks: Vec<PassCheck> = vec![];
-    let mut clear_log: Vec<Vec<f64>> = vec![vec![]; mission.channels.len()];
-    for &t in &times {
-        for (ch, log) in clear_log.iter_mut().enumerate() {
-            let c = pred.clearance(ch, t, &arms);
-            log.push(c);
-            if c < spec.margin {
-                return Err(ScheduleError::CheckFailed { channel: ch + 1, t, clearance: c, margin: spec.margin });
+    /// Step 3: stagger the arms in `order`; every arm is at retract_to by t_in - lead and starts
+    /// expanding at t_out + lead.
+    fn events(&self, windows: &[Window]) -> Result<(ArmPlan, Vec<Note>), ScheduleError> {
+        let (spec, rate, duration) = (self.spec, self.prm.arm_rate, self.mission.duration);
+        let mut events: Vec<ArmEvent> = vec![];
+        let mut notes: Vec<Note> = vec![];
+        let names = |w: &Window| w.channels.iter().map(|c| (c + 1).to_string()).collect::<Vec<_>>().join(" and ");
+        let mut length = spec.takeoff;
+        let mut free_from = 0.0;
+        let push_move = |events: &mut Vec<ArmEvent>, t0: f64, to: f64| {
+            for (j, arm) in spec.order.iter().enumerate() {
+                events.push(ArmEvent { t: round_ms(t0 + spec.stagger * j as f64), arm: *arm, to });
+            }
+        };
+        for w in windows {
+            let ch = w.channels[0];
+            // Expand first, as far as there is time to expand and still retract before this
+            // window (fully to cruise when the gap allows, else partly; not at all for < 1 cm).
+            if length < spec.cruise {
+                let room = w.t_in - spec.lead - free_from;
+                let target = (spec.retract_to + rate * (room / 2.0 - 3.0 * spec.stagger)).min(spec.cruise);
+                if target >= length + 0.01
+                    && room >= self.move_time(length, target) + self.move_time(target, spec.retract_to) - 1e-9
+                {
+                    push_move(&mut events, free_from, target);
+                    notes.push(Note { t: free_from, text: format!("arms expanding to {target:.3} m") });
+                    length = target;
+                }
+            }
+            if length > spec.retract_to {
+                let needed = self.move_time(length, spec.retract_to) + spec.lead;
+                let start = w.t_in - needed;
+                if start < free_from - 1e-9 {
+                    return Err(ScheduleError::NoTimeToRetract {
+                        channel: ch + 1,
+                        t_in: w.t_in,
+                        from: length,
+                        to: spec.retract_to,
+                        needed,
+                        available: (w.t_in - free_from).max(0.0),
+                    });
+                }
+                push_move(&mut events, start, spec.retract_to);
+                notes.push(Note { t: start, text: format!("arms retracting for channel {}", names(w)) });
+                length = spec.retract_to;
+            }
+            free_from = w.t_out + spec.lead;
+            if free_from < duration {
+                push_move(&mut events, free_from, spec.cruise);
+                notes.push(Note { t: free_from, text: format!("channel {} passed, arms expanding", names(w)) });
+                length = spec.cruise;
+                free_from += self.move_time(spec.retract_to, spec.cruise);
             }
         }
-        // The pilot reads the setpoints at control ticks and holds them for the interval.
-        let tick = (t / prm.control_dt + 1e-9).floor() * prm.control_dt;
-        let sp = plan.setpoints(tick, prm.l_min);
-        for i in 0..4 {
-            let step = rate * SAMPLE_DT;
-            arms[i] += (sp[i] - arms[i]).clamp(-step, step);
+        if windows.is_empty() && length < spec.cruise {
+            push_move(&mut events, 0.0, spec.cruise);
+            notes.push(Note { t: 0.0, text: "arms expanding for flight".into() });
         }
+        events.retain(|e| e.t < duration);
+        notes.retain(|n| n.t < duration);
+        events.sort_by(|a, b| a.t.total_cmp(&b.t));
+        Ok((ArmPlan::Timeline { initial: [spec.takeoff; 4], events }, notes))
     }
-    for w in &windows {
-        for &ch in &w.channels {
-            let (a, b) = ((w.t_in / SAMPLE_DT).round() as usize, (w.t_out / SAMPLE_DT).round() as usize);
-            let log = &clear_log[ch];
-            let b = b.min(log.len() - 1);
-            checks.push(PassCheck {
-                channel: ch,
-                t_entry: w.t_in,
-                t_exit: w.t_out,
-                clearance_entry: log[a],
-                clearance_exit: log[b],
-                min_clearance: log[a..=b].iter().copied().fold(f64::INFINITY, f64::min),
-            });
+
+    /// Step 4: follow the setpoints under the rate limit and require the predicted footprint to
+    /// clear every wall by the margin at every sample, entries and exits included.
+    fn check_plan(&self, times: &[f64], plan: &ArmPlan, windows: &[Window]) -> Result<Vec<PassCheck>, ScheduleError> {
+        let (spec, prm) = (self.spec, self.prm);
+        let mut arms = [spec.takeoff; 4];
+        let mut checks: Vec<PassCheck> = vec![];
+        let mut clear_log: Vec<Vec<f64>> = vec![vec![]; self.mission.channels.len()];
+        for &t in times {
+            for (ch, log) in clear_log.iter_mut().enumerate() {
+                let c = self.clearance(ch, t, &arms);
+                log.push(c);
+                if c < spec.margin {
+                    return Err(ScheduleError::CheckFailed { channel: ch + 1, t, clearance: c, margin: spec.margin });
+                }
+            }
+            // The pilot reads the setpoints at control ticks and holds them for the interval.
+            let tick = (t / prm.control_dt + 1e-9).floor() * prm.control_dt;
+            let sp = plan.setpoints(tick, prm.l_min);
+            for i in 0..4 {
+                let step = prm.arm_rate * SAMPLE_DT;
+                arms[i] += (sp[i] - arms[i]).clamp(-step, step);
+            }
         }
+        for w in windows {
+            for &ch in &w.channels {
+                let (a, b) = ((w.t_in / SAMPLE_DT).round() as usize, (w.t_out / SAMPLE_DT).round() as usize);
+                let log = &clear_log[ch];
+                let b = b.min(log.len() - 1);
+                checks.push(PassCheck {
+                    channel: ch,
+                    t_entry: w.t_in,
+                    t_exit: w.t_out,
+                    clearance_entry: log[a],
+                    clearance_exit: log[b],
+                    min_clearance: log[a..=b].iter().copied().fold(f64::INFINITY, f64::min),
+                });
+            }
+        }
+        Ok(checks)
     }
-    Ok(Schedule { plan, windows, checks, notes })
 }
 
 fn round_ms(t: f64) -> f64 {

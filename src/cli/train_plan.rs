@@ -340,7 +340,7 @@ pub struct PlanArgs {
 /// `ccdrl train --plan FILE` with the command's arguments; `plot` draws the curves of a
 /// complete plan.
 pub fn run_args(a: &PlanArgs, plan_file: &Path, plot: &dyn Fn(&Path) -> anyhow::Result<()>) -> anyhow::Result<()> {
-    let plan = crate::ppo::plan::Plan::load(plan_file).map_err(anyhow::Error::msg)?;
+    let plan = crate::ppo::plan::Plan::load(plan_file)?;
     let shard = shard_of(a.shard.as_deref())?;
     let params = a.params;
     let plan_run = PlanRun {

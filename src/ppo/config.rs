@@ -1,39 +1,23 @@
 //! PPO hyperparameters (the paper's Table III plus the documented changes), parsed from `config/ppo.toml`.
 
+use ccdrl_sitl::config_file::{load, parse_with, ConfigFile};
+use ccdrl_sitl::error::ConfigError;
 use ccdrl_sitl::observation::ObsVariant;
 use ccdrl_sitl::randomise::Randomise;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-/// Errors of the PPO trainer area.
+/// Errors of the PPO trainer area: its config files, loaded by [`ccdrl_sitl::config_file`].
 #[derive(Debug, thiserror::Error)]
 pub enum PpoError {
-    /// The config file could not be read.
-    #[error("cannot read PPO config {path}: {source}")]
-    Read {
-        /// File.
-        path: String,
-        /// Cause.
-        source: std::io::Error,
-    },
-    /// The config file is not valid TOML for [`PpoConfig`] (unknown key, wrong type, ...).
-    #[error("invalid PPO config {path}: {msg}")]
-    Parse {
-        /// File.
-        path: String,
-        /// Parser message (names the key).
-        msg: String,
-    },
-    /// A value is out of its range.
-    #[error("invalid PPO config {path}: key `{key}`: {reason}")]
-    Invalid {
-        /// File (or `<built-in>`).
-        path: String,
-        /// Offending key.
-        key: &'static str,
-        /// Why.
-        reason: String,
-    },
+    /// The PPO config (`ppo.toml`): unreadable, bad TOML or an unknown key, or a value out of
+    /// range; the error names the file and the key.
+    #[error("PPO config {0}")]
+    Config(ConfigError),
+    /// A training plan (`train_plan.toml`): unreadable, bad TOML, or a stage the plan's checks
+    /// ([`crate::ppo::plan::Plan::new`]) refuse, under key `stage`.
+    #[error("plan {0}")]
+    Plan(ConfigError),
 }
 
 /// How the actor head's bias is initialised.
@@ -216,30 +200,30 @@ impl PpoConfig {
     /// Reads and validates a TOML file.
     ///
     /// # Errors
-    /// [`PpoError`] naming the file and the key.
+    /// [`PpoError::Config`] naming the file and the key.
     pub fn load(path: &Path) -> Result<Self, PpoError> {
-        let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| PpoError::Read { path: p.clone(), source })?;
-        Self::from_toml(&text, &p)
+        load(path).map_err(PpoError::Config)
     }
 
     /// Parses and validates TOML text; `path` is used in messages.
     ///
     /// # Errors
-    /// [`PpoError::Parse`] or [`PpoError::Invalid`].
-    pub fn from_toml(text: &str, path: &str) -> Result<Self, PpoError> {
-        let c: Self =
-            toml::from_str(text).map_err(|e| PpoError::Parse { path: path.to_string(), msg: e.to_string() })?;
-        c.validate(path)?;
-        Ok(c)
+    /// [`PpoError::Config`].
+    pub fn from_toml(text: &str, path: &Path) -> Result<Self, PpoError> {
+        parse_with(text, path, &()).map_err(PpoError::Config)
     }
+}
+
+/// `ppo.toml` loads through the one loader.
+impl ConfigFile for PpoConfig {
+    type Context = ();
 
     /// Checks every range.
     ///
     /// # Errors
-    /// [`PpoError::Invalid`] for the first bad key.
-    pub fn validate(&self, path: &str) -> Result<(), PpoError> {
-        let bad = |key: &'static str, reason: String| Err(PpoError::Invalid { path: path.to_string(), key, reason });
+    /// [`ConfigError::Invalid`] for the first bad key.
+    fn validate(&self, file: &Path, _: &()) -> Result<(), ConfigError> {
+        let bad = |key: &str, reason: String| Err(ConfigError::invalid(file, key, reason));
         let pos = |x: f64| x.is_finite() && x > 0.0;
         if self.n_envs == 0 {
             return bad("n_envs", "must be >= 1".into());
@@ -307,11 +291,7 @@ impl PpoConfig {
             if !(0.0..=1.0).contains(&r.curriculum) {
                 return bad("randomise.curriculum", format!("must be in [0, 1], got {}", r.curriculum));
             }
-            r.world.validate().map_err(|reason| PpoError::Invalid {
-                path: path.to_string(),
-                key: "randomise.world",
-                reason,
-            })?;
+            r.world.validate().map_err(|reason| ConfigError::invalid(file, "randomise.world", reason))?;
         }
         Ok(())
     }
@@ -324,20 +304,20 @@ mod tests {
     #[test]
     fn shipped_config_parses_and_equals_the_default() {
         let text = include_str!("../../config/ppo.toml");
-        assert_eq!(PpoConfig::from_toml(text, "config/ppo.toml").unwrap(), PpoConfig::default());
+        assert_eq!(PpoConfig::from_toml(text, Path::new("config/ppo.toml")).unwrap(), PpoConfig::default());
     }
 
     #[test]
     fn unknown_key_is_rejected_with_its_name() {
         let text = format!("{}\nlearning_rate = 1.0\n", include_str!("../../config/ppo.toml"));
-        let e = PpoConfig::from_toml(&text, "x.toml").unwrap_err().to_string();
+        let e = PpoConfig::from_toml(&text, Path::new("x.toml")).unwrap_err().to_string();
         assert!(e.contains("x.toml") && e.contains("learning_rate"), "{e}");
     }
 
     #[test]
     fn minibatch_that_does_not_divide_the_batch_is_rejected() {
         let c = PpoConfig { minibatch: 300, ..PpoConfig::default() };
-        let e = c.validate("y.toml").unwrap_err().to_string();
+        let e = c.validate(Path::new("y.toml"), &()).unwrap_err().to_string();
         assert!(e.contains("minibatch") && e.contains("2048"), "{e}");
     }
 }

@@ -15,7 +15,9 @@
 //! starting once its source is done. Its seed is `plan.seed + 100 * stage index + mode`. With
 //! a fixed seed and one thread per unit the policy files are bit-identical from run to run.
 //! This module is pure: parsing, checking and ordering; `cli::train_plan` runs the units.
-use super::config::PpoConfig;
+use super::config::{PpoConfig, PpoError};
+use ccdrl_sitl::config_file::{load, resolve, ConfigFile};
+use ccdrl_sitl::error::ConfigError;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -93,6 +95,20 @@ pub struct PlanSpec {
     pub stages: Vec<StageSpec>,
 }
 
+/// Plan files load through the one loader; a plan's checks need its PPO config ([`Plan::new`]).
+impl ConfigFile for PlanSpec {
+    type Context = ();
+    fn validate(&self, _: &Path, _: &()) -> Result<(), ConfigError> {
+        Ok(())
+    }
+    fn resolve_paths(&mut self, dir: &Path) {
+        resolve(dir, &mut self.ppo);
+        for st in &mut self.stages {
+            st.select_missions.iter_mut().for_each(|m| resolve(dir, m));
+        }
+    }
+}
+
 /// One mode's training in one stage.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Unit {
@@ -155,20 +171,15 @@ pub fn hamming(a: usize, b: usize) -> u32 {
 }
 
 impl Plan {
-    /// Reads a plan file and the PPO config it names.
+    /// Reads a plan file and the PPO config it names (both paths relative to the plan's folder).
     ///
     /// # Errors
-    /// A message naming the file and the problem.
-    pub fn load(path: &Path) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read plan {}: {e}", path.display()))?;
-        let mut spec: PlanSpec = toml::from_str(&text).map_err(|e| format!("invalid plan {}: {e}", path.display()))?;
-        let base = path.parent().unwrap_or(Path::new("."));
-        for st in &mut spec.stages {
-            st.select_missions = st.select_missions.iter().map(|m| base.join(m)).collect();
-        }
-        let ppo_path = base.join(&spec.ppo);
-        let ppo = PpoConfig::load(&ppo_path).map_err(|e| format!("plan {}: {e}", path.display()))?;
-        Self::new(spec, ppo).map_err(|e| format!("invalid plan {}: {e}", path.display()))
+    /// [`PpoError::Plan`] naming the plan file (and key `stage` for a stage [`Plan::new`]
+    /// refuses), or [`PpoError::Config`] naming the PPO config.
+    pub fn load(path: &Path) -> Result<Self, PpoError> {
+        let spec: PlanSpec = load(path).map_err(PpoError::Plan)?;
+        let ppo = PpoConfig::load(&spec.ppo)?;
+        Self::new(spec, ppo).map_err(|reason| PpoError::Plan(ConfigError::invalid(path, "stage", reason)))
     }
 
     /// Checks a plan and resolves every unit's source.
@@ -179,50 +190,16 @@ impl Plan {
         if spec.stages.is_empty() {
             return Err("a plan needs at least one [[stage]]".into());
         }
-        let mut units: Vec<Unit> = Vec::new();
-        // The latest unit that trained each mode.
-        let mut latest: [Option<usize>; 16] = [None; 16];
+        let mut lay = Layout { units: Vec::new(), latest: [None; 16] };
         let mut names = std::collections::HashSet::new();
         for (si, st) in spec.stages.iter().enumerate() {
             let at = |why: String| format!("stage `{}`: {why}", st.name);
-            if !names.insert(st.name.clone()) || st.name.is_empty() || st.name.contains(['/', '\\']) {
-                return Err(at("stage names must be unique, non-empty and without slashes".into()));
-            }
-            if let Some(c) = st.curriculum.filter(|c| !(0.0..=1.0).contains(c)) {
-                return Err(at(format!("curriculum must be in [0, 1], got {c}")));
-            }
-            if st.steps == 0 {
-                return Err(at("steps must be >= 1".into()));
-            }
-            if let Some(lr) = st.lr.filter(|lr| !(lr.is_finite() && *lr > 0.0)) {
-                return Err(at(format!("lr must be a positive number, got {lr}")));
-            }
-            let modes: Vec<usize> = match &st.modes {
-                ModeSet::List(v) => v.clone(),
-                ModeSet::Named(n) if n == "all" => (1..=16).collect(),
-                ModeSet::Named(n) if n == "rest" => (1..=16).filter(|k| latest[k - 1].is_none()).collect(),
-                ModeSet::Named(n) => return Err(at(format!("modes must be a list, \"all\" or \"rest\", got \"{n}\""))),
-            };
-            if modes.is_empty() {
-                return Err(at("trains no mode".into()));
-            }
-            let mut seen = [false; 16];
-            for &k in &modes {
-                if !(1..=16).contains(&k) || std::mem::replace(&mut seen[k - 1], true) {
-                    return Err(at(format!("mode {k} is out of 1..=16 or listed twice")));
-                }
-            }
-            let explicit: BTreeMap<usize, usize> = st
-                .from
-                .iter()
-                .map(|(k, v)| k.parse::<usize>().map(|k| (k, *v)).map_err(|_| at(format!("from: `{k}` is not a mode"))))
-                .collect::<Result<_, _>>()?;
-            if st.init != StageInit::Neighbour && !explicit.is_empty() {
-                return Err(at("`from` is only for init = \"neighbour\"".into()));
-            }
+            check_stage(st, &mut names).map_err(at)?;
+            let modes = stage_modes(st, &lay.latest).map_err(at)?;
+            let explicit = stage_from(st).map_err(at)?;
             let lr = st.lr.unwrap_or(if st.init == StageInit::Scratch { ppo.lr_actor } else { ppo.warm_start.lr });
             let blend_set =
-                match (st.select_missions.is_empty(), latest.iter().copied().collect::<Option<Vec<usize>>>()) {
+                match (st.select_missions.is_empty(), lay.latest.iter().copied().collect::<Option<Vec<usize>>>()) {
                     (true, _) => None,
                     (false, Some(v)) => Some(std::array::from_fn(|k| v[k])),
                     (false, None) => {
@@ -243,55 +220,18 @@ impl Plan {
                 select_missions: st.select_missions.clone(),
             };
             match st.init {
-                StageInit::Scratch => {
-                    for &k in &modes {
-                        units.push(unit(k, UnitInit::Scratch));
-                        latest[k - 1] = Some(units.len() - 1);
-                    }
-                }
+                StageInit::Scratch => modes.iter().for_each(|&k| lay.push(unit(k, UnitInit::Scratch))),
                 StageInit::Refine => {
                     for &k in &modes {
                         let src =
-                            latest[k - 1].ok_or_else(|| at(format!("mode {k} has no earlier policy to refine")))?;
-                        units.push(unit(k, UnitInit::From { unit: src, mode: k }));
-                        latest[k - 1] = Some(units.len() - 1);
+                            lay.latest[k - 1].ok_or_else(|| at(format!("mode {k} has no earlier policy to refine")))?;
+                        lay.push(unit(k, UnitInit::From { unit: src, mode: k }));
                     }
                 }
-                StageInit::Neighbour => {
-                    // Breadth first: each round takes the pending modes that have a trained
-                    // neighbour now, in mode order, each from its explicit or lowest neighbour.
-                    let mut pending = modes.clone();
-                    pending.sort_unstable();
-                    while !pending.is_empty() {
-                        let ready: Vec<(usize, usize)> = pending
-                            .iter()
-                            .filter_map(|&k| {
-                                let src = match explicit.get(&k) {
-                                    Some(&f) => latest[f.checked_sub(1)?].map(|_| f),
-                                    None => (1..=16).find(|&f| hamming(f, k) == 1 && latest[f - 1].is_some()),
-                                };
-                                src.map(|f| (k, f))
-                            })
-                            .collect();
-                        if ready.is_empty() {
-                            return Err(at(format!("modes {pending:?} have no trained neighbour to start from")));
-                        }
-                        for &(k, f) in &ready {
-                            if let Some(&e) = explicit.get(&k) {
-                                if hamming(e, k) != 1 {
-                                    return Err(at(format!("from: mode {e} is not a neighbour of mode {k}")));
-                                }
-                            }
-                            let src = latest[f - 1].unwrap_or(0);
-                            units.push(unit(k, UnitInit::From { unit: src, mode: f }));
-                            latest[k - 1] = Some(units.len() - 1);
-                        }
-                        pending.retain(|k| !ready.iter().any(|(r, _)| r == k));
-                    }
-                }
+                StageInit::Neighbour => lay.neighbours(&modes, &explicit, &unit).map_err(at)?,
             }
         }
-        Ok(Plan { spec, ppo, units, final_unit: latest })
+        Ok(Plan { spec, ppo, units: lay.units, final_unit: lay.latest })
     }
 
     /// The units of shard `i` of `n` (`--shard I/N`): every n-th unit in plan order, from i.
@@ -308,6 +248,110 @@ impl Plan {
     pub fn total_steps(&self) -> u64 {
         self.units.iter().map(|u| u.steps).sum()
     }
+}
+
+/// A plan's units as [`Plan::new`] lays them out, and per mode the latest unit that trained it.
+struct Layout {
+    units: Vec<Unit>,
+    latest: [Option<usize>; 16],
+}
+
+impl Layout {
+    /// Appends `u`; it is now its mode's latest unit.
+    fn push(&mut self, u: Unit) {
+        let k = u.mode;
+        self.units.push(u);
+        self.latest[k - 1] = Some(self.units.len() - 1);
+    }
+
+    /// A `neighbour` stage's units, breadth first: each round takes the pending modes that have a
+    /// trained neighbour now, in mode order, each from its explicit or lowest neighbour.
+    fn neighbours(
+        &mut self,
+        modes: &[usize],
+        explicit: &BTreeMap<usize, usize>,
+        unit: &dyn Fn(usize, UnitInit) -> Unit,
+    ) -> Result<(), String> {
+        let mut pending = modes.to_vec();
+        pending.sort_unstable();
+        while !pending.is_empty() {
+            let latest = &self.latest;
+            let ready: Vec<(usize, usize)> = pending
+                .iter()
+                .filter_map(|&k| {
+                    let src = match explicit.get(&k) {
+                        Some(&f) => latest[f.checked_sub(1)?].map(|_| f),
+                        None => (1..=16).find(|&f| hamming(f, k) == 1 && latest[f - 1].is_some()),
+                    };
+                    src.map(|f| (k, f))
+                })
+                .collect();
+            if ready.is_empty() {
+                return Err(format!("modes {pending:?} have no trained neighbour to start from"));
+            }
+            for &(k, f) in &ready {
+                if let Some(&e) = explicit.get(&k) {
+                    if hamming(e, k) != 1 {
+                        return Err(format!("from: mode {e} is not a neighbour of mode {k}"));
+                    }
+                }
+                let src = self.latest[f - 1].unwrap_or(0);
+                self.push(unit(k, UnitInit::From { unit: src, mode: f }));
+            }
+            pending.retain(|k| !ready.iter().any(|(r, _)| r == k));
+        }
+        Ok(())
+    }
+}
+
+/// A stage's name (unique, non-empty, no slash), curriculum, steps and learning rate.
+fn check_stage(st: &StageSpec, names: &mut std::collections::HashSet<String>) -> Result<(), String> {
+    if !names.insert(st.name.clone()) || st.name.is_empty() || st.name.contains(['/', '\\']) {
+        return Err("stage names must be unique, non-empty and without slashes".into());
+    }
+    if let Some(c) = st.curriculum.filter(|c| !(0.0..=1.0).contains(c)) {
+        return Err(format!("curriculum must be in [0, 1], got {c}"));
+    }
+    if st.steps == 0 {
+        return Err("steps must be >= 1".into());
+    }
+    if let Some(lr) = st.lr.filter(|lr| !(lr.is_finite() && *lr > 0.0)) {
+        return Err(format!("lr must be a positive number, got {lr}"));
+    }
+    Ok(())
+}
+
+/// The modes a stage trains (`rest`: those no earlier stage trained), each in 1..=16 once.
+fn stage_modes(st: &StageSpec, latest: &[Option<usize>; 16]) -> Result<Vec<usize>, String> {
+    let modes: Vec<usize> = match &st.modes {
+        ModeSet::List(v) => v.clone(),
+        ModeSet::Named(n) if n == "all" => (1..=16).collect(),
+        ModeSet::Named(n) if n == "rest" => (1..=16).filter(|k| latest[k - 1].is_none()).collect(),
+        ModeSet::Named(n) => return Err(format!("modes must be a list, \"all\" or \"rest\", got \"{n}\"")),
+    };
+    if modes.is_empty() {
+        return Err("trains no mode".into());
+    }
+    let mut seen = [false; 16];
+    for &k in &modes {
+        if !(1..=16).contains(&k) || std::mem::replace(&mut seen[k - 1], true) {
+            return Err(format!("mode {k} is out of 1..=16 or listed twice"));
+        }
+    }
+    Ok(modes)
+}
+
+/// A `neighbour` stage's explicit sources (`from`: mode -> neighbour); only that init has them.
+fn stage_from(st: &StageSpec) -> Result<BTreeMap<usize, usize>, String> {
+    let explicit: BTreeMap<usize, usize> = st
+        .from
+        .iter()
+        .map(|(k, v)| k.parse::<usize>().map(|k| (k, *v)).map_err(|_| format!("from: `{k}` is not a mode")))
+        .collect::<Result<_, _>>()?;
+    if st.init != StageInit::Neighbour && !explicit.is_empty() {
+        return Err("`from` is only for init = \"neighbour\"".into());
+    }
+    Ok(explicit)
 }
 
 /// Where a unit's outputs go: `<out>/stages/<stage>/`.

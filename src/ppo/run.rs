@@ -65,6 +65,182 @@ fn as_shipped(ac: &ActorCritic<Real>, cfg: &PpoConfig) -> ActorCritic<Real> {
     out
 }
 
+/// Evaluations between two robustness (and rescore) scorings of a snapshot (~25 ms each).
+const ROBUST_EVERY: usize = 5;
+
+/// The snapshots kept for the final pick (the module doc says how it picks).
+struct Snapshots {
+    /// The TOP_K best snapshots by deterministic nominal reward.
+    best: Vec<(f64, ActorCritic<Real>)>,
+    /// With robust selection, also the TOP_K best by (crashes in the robustness cells, nominal
+    /// reward), scored every ROBUST_EVERY-th evaluation: the snapshots that survive the cells are
+    /// rarely the ones with the best nominal reward, so the nominal top-K alone would hand the
+    /// final pick only policies that crash.
+    robust_best: Vec<((usize, f64), ActorCritic<Real>)>,
+    /// With a rescore, the TOP_K best snapshots by it, scored every ROBUST_EVERY-th evaluation.
+    rescored_best: Vec<(f64, ActorCritic<Real>)>,
+    evals: usize,
+}
+
+/// A candidate's rescore (the job's [`Rescore`], if it has one) from its networks and nominal reward.
+type RescoreFn<'a> = dyn Fn(&ActorCritic<Real>, f64) -> Option<f64> + 'a;
+
+impl Snapshots {
+    fn new() -> Self {
+        let n = TOP_K + 1;
+        Snapshots {
+            best: Vec::with_capacity(n),
+            robust_best: Vec::with_capacity(n),
+            rescored_best: Vec::with_capacity(n),
+            evals: 0,
+        }
+    }
+
+    /// Scores `ac`'s deterministic policy on the nominal episode (and every ROBUST_EVERY-th time
+    /// in the robustness cells and by the rescore) and offers it to each list; returns the
+    /// nominal reward.
+    fn evaluate(&mut self, ac: &ActorCritic<Real>, cfg: &PpoConfig, env_cfg: &EnvConfig, rescore: &RescoreFn) -> f64 {
+        let net = deterministic(ac, cfg);
+        let r = nominal_reward(env_cfg, |o| net.mean_action(o));
+        offer(&mut self.best, r, ac, |a, b| b.total_cmp(a));
+        self.evals += 1;
+        if cfg.selection == Selection::Robust && self.evals.is_multiple_of(ROBUST_EVERY) {
+            let key = (robust_score(env_cfg, ROBUST_SEEDS, |o| net.mean_action(o)).crashes, r);
+            offer(&mut self.robust_best, key, ac, |a, b| a.0.cmp(&b.0).then(b.1.total_cmp(&a.1)));
+        }
+        if self.evals.is_multiple_of(ROBUST_EVERY) {
+            if let Some(x) = rescore(ac, r) {
+                offer(&mut self.rescored_best, x, ac, |a, b| b.total_cmp(a));
+            }
+        }
+        r
+    }
+
+    /// The final networks then every kept snapshot, none of them the existing file.
+    fn candidates(self, last: &ActorCritic<Real>) -> Vec<(ActorCritic<Real>, bool)> {
+        let mut cands = vec![(last.clone(), false)];
+        cands.extend(self.best.into_iter().map(|(_, b)| (b, false)));
+        cands.extend(self.robust_best.into_iter().map(|(_, b)| (b, false)));
+        cands.extend(self.rescored_best.into_iter().map(|(_, b)| (b, false)));
+        cands
+    }
+}
+
+/// The picked candidate: (rank key: lower is better, nominal, random starts, robustness,
+/// (candidate, is the existing file), rescore).
+type Pick = (usize, f64, RandomStarts, RobustScore, (ActorCritic<Real>, bool), Option<f64>);
+
+/// The shipped policy among `cands`, every one scored by the same deterministic episodes.
+fn pick(
+    cands: Vec<(ActorCritic<Real>, bool)>,
+    cfg: &PpoConfig,
+    env_cfg: &EnvConfig,
+    rescore: &RescoreFn,
+) -> Result<Pick, RunError> {
+    let mut pick: Option<Pick> = None;
+    for ac in cands {
+        let net = deterministic(&ac.0, cfg);
+        let nom = nominal_reward(env_cfg, |o| net.mean_action(o));
+        let rs = random_starts(env_cfg, EVAL_STARTS, EVAL_SEED, |o| net.mean_action(o));
+        let rob = robust_score(env_cfg, ROBUST_SEEDS, |o| net.mean_action(o));
+        let key = match cfg.selection {
+            Selection::Nominal => usize::from(rs.crashes > 0),
+            Selection::Robust => rs.crashes + rob.crashes,
+        };
+        let x = rescore(&ac.0, nom);
+        let better = match &pick {
+            None => true,
+            Some((pk, pn, .., px)) => key < *pk || (key == *pk && x.zip(*px).map_or(nom > *pn, |(a, b)| a > b)),
+        };
+        if better {
+            pick = Some((key, nom, rs, rob, ac, x));
+        }
+    }
+    pick.ok_or_else(|| RunError::Output("no candidate policy".into()))
+}
+
+/// The output folders exist, and a warm start does not widen the policy's input.
+fn check_outputs(job: &ModeJob) -> Result<(), RunError> {
+    let out = &job.out_dir;
+    for d in [out.clone(), out.join("curves"), out.join("checkpoints")] {
+        std::fs::create_dir_all(&d).map_err(|e| RunError::Output(format!("cannot create {}: {e}", d.display())))?;
+    }
+    if let Init::WarmStart { from, file } = &job.init {
+        if file.meta.variant.dim() > job.cfg.obs_variant.dim() {
+            return Err(RunError::Output(format!(
+                "mode {}: cannot warm-start a `{}` policy from mode {from}'s `{}` policy (wider input)",
+                job.mode,
+                job.cfg.obs_variant.name(),
+                file.meta.variant.name()
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// The trainer, resumed from the mode's checkpoint with the curve so far (`--resume`), or new:
+/// fresh (biased to `hover`) or warm-started.
+fn start(
+    job: &ModeJob,
+    venv: SitlVecEnv,
+    schedule: LrSchedule,
+    hover: [f64; 4],
+) -> Result<(Trainer<SitlVecEnv>, Vec<CurvePoint>), RunError> {
+    let cfg = &job.cfg;
+    let ckpt = ckpt_path(&job.out_dir, job.mode);
+    if !(job.resume && ckpt.exists()) {
+        let tr = match &job.init {
+            Init::Scratch => {
+                let mut t = Trainer::new(cfg.clone(), venv, job.seed, hover);
+                t.schedule = schedule;
+                t
+            }
+            Init::WarmStart { file, .. } => Trainer::from_agent(cfg.clone(), venv, job.seed, file.ac.clone(), schedule),
+        };
+        return Ok((tr, Vec::new()));
+    }
+    let f = PolicyFile::load(&ckpt)?;
+    if f.meta.variant != cfg.obs_variant {
+        return Err(RunError::Output(format!(
+            "{}: checkpoint observes `{}`, the config `{}`",
+            ckpt.display(),
+            f.meta.variant.name(),
+            cfg.obs_variant.name()
+        )));
+    }
+    let mut tr = Trainer::from_agent(cfg.clone(), venv, job.seed ^ f.meta.steps_trained, f.ac.clone(), schedule);
+    tr.steps_done = f.meta.steps_trained;
+    if let Some(o) = f.opt {
+        tr.adam_actor.m = o.actor_m;
+        tr.adam_actor.v = o.actor_v;
+        tr.adam_critic.m = o.critic_m;
+        tr.adam_critic.v = o.critic_v;
+        tr.adam_actor.t = o.adam_t;
+        tr.adam_critic.t = o.adam_t;
+        tr.ret_rms.mean[0] = o.ret_rms[0];
+        tr.ret_rms.var[0] = o.ret_rms[1];
+        tr.ret_rms.count = o.ret_rms[2];
+    }
+    let mut curve = read_csv(&curve_path(&job.out_dir, job.mode));
+    curve.retain(|p| p.steps <= tr.steps_done);
+    Ok((tr, curve))
+}
+
+/// One curve point after an evaluation.
+fn point(steps: u64, wall_s: f64, last: &UpdateStats, eval_nominal: f64) -> CurvePoint {
+    CurvePoint {
+        steps,
+        wall_s,
+        mean_return: last.mean_return.unwrap_or(f64::NAN),
+        eval_nominal,
+        lr: last.lr_actor,
+        entropy: last.actor.entropy,
+        approx_kl: last.actor.approx_kl,
+        clip_frac: last.actor.clip_frac,
+        value_loss: last.value_loss,
+    }
+}
+
 /// Trains one mode; `progress` is called after every update.
 ///
 /// # Errors
@@ -72,21 +248,9 @@ fn as_shipped(ac: &ActorCritic<Real>, cfg: &PpoConfig) -> ActorCritic<Real> {
 pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result<ModeResult, RunError> {
     let cfg = &job.cfg;
     let out = &job.out_dir;
-    for d in [out.clone(), out.join("curves"), out.join("checkpoints")] {
-        std::fs::create_dir_all(&d).map_err(|e| RunError::Output(format!("cannot create {}: {e}", d.display())))?;
-    }
+    check_outputs(job)?;
     let env_cfg = EnvConfig { variant: cfg.obs_variant, ..EnvConfig::for_mode(job.params, job.mode) };
     let venv = SitlVecEnv::randomised(env_cfg, cfg.n_envs, cfg.n_random_envs(), cfg.randomise, job.seed);
-    if let Init::WarmStart { from, file } = &job.init {
-        if file.meta.variant.dim() > cfg.obs_variant.dim() {
-            return Err(RunError::Output(format!(
-                "mode {}: cannot warm-start a `{}` policy from mode {from}'s `{}` policy (wider input)",
-                job.mode,
-                cfg.obs_variant.name(),
-                file.meta.variant.name()
-            )));
-        }
-    }
     let hover = hover_speeds(&job.params, &env_cfg.arms).map(|n| n / job.params.n_max);
     let warm_from = match &job.init {
         Init::Scratch => None,
@@ -97,43 +261,7 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
         Some(_) => LrSchedule { lr_actor: cfg.warm_start.lr, lr_critic: cfg.warm_start.lr, decay_steps: job.steps },
     };
     let ckpt = ckpt_path(out, job.mode);
-    let mut curve: Vec<CurvePoint> = Vec::new();
-    let mut tr = if job.resume && ckpt.exists() {
-        let f = PolicyFile::load(&ckpt)?;
-        if f.meta.variant != cfg.obs_variant {
-            return Err(RunError::Output(format!(
-                "{}: checkpoint observes `{}`, the config `{}`",
-                ckpt.display(),
-                f.meta.variant.name(),
-                cfg.obs_variant.name()
-            )));
-        }
-        let mut tr = Trainer::from_agent(cfg.clone(), venv, job.seed ^ f.meta.steps_trained, f.ac.clone(), schedule);
-        tr.steps_done = f.meta.steps_trained;
-        if let Some(o) = f.opt {
-            tr.adam_actor.m = o.actor_m;
-            tr.adam_actor.v = o.actor_v;
-            tr.adam_critic.m = o.critic_m;
-            tr.adam_critic.v = o.critic_v;
-            tr.adam_actor.t = o.adam_t;
-            tr.adam_critic.t = o.adam_t;
-            tr.ret_rms.mean[0] = o.ret_rms[0];
-            tr.ret_rms.var[0] = o.ret_rms[1];
-            tr.ret_rms.count = o.ret_rms[2];
-        }
-        curve = read_csv(&curve_path(out, job.mode));
-        curve.retain(|p| p.steps <= tr.steps_done);
-        tr
-    } else {
-        match &job.init {
-            Init::Scratch => {
-                let mut t = Trainer::new(cfg.clone(), venv, job.seed, hover);
-                t.schedule = schedule;
-                t
-            }
-            Init::WarmStart { file, .. } => Trainer::from_agent(cfg.clone(), venv, job.seed, file.ac.clone(), schedule),
-        }
-    };
+    let (mut tr, mut curve) = start(job, venv, schedule, hover)?;
     let meta = |steps: u64, reward: f64| PolicyMeta {
         mode: job.mode,
         arms: env_cfg.arms,
@@ -153,55 +281,22 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
     let t0 = Instant::now();
     let wall0 = curve.last().map(|p| p.wall_s).unwrap_or(0.0);
     let start_steps = tr.steps_done;
-    // The TOP_K best snapshots by deterministic nominal reward.
-    let mut best: Vec<(f64, ActorCritic<Real>)> = Vec::with_capacity(TOP_K + 1);
-    // With robust selection, also the TOP_K best by (crashes in the robustness cells, nominal
-    // reward), scored every ROBUST_EVERY-th evaluation (~25 ms each): the snapshots that survive
-    // the cells are rarely the ones with the best nominal reward, so the nominal top-K alone
-    // would hand the final pick only policies that crash.
-    const ROBUST_EVERY: usize = 5;
-    let mut robust_best: Vec<((usize, f64), ActorCritic<Real>)> = Vec::with_capacity(TOP_K + 1);
-    // With a rescore, the TOP_K best snapshots by it, scored every ROBUST_EVERY-th evaluation.
     let rescore = |ac: &ActorCritic<Real>, nominal: f64| {
         job.rescore.as_ref().map(|f| {
             let file = PolicyFile { meta: meta(0, nominal), ac: as_shipped(ac, cfg), opt: None };
             (f.0)(&file)
         })
     };
-    let mut rescored_best: Vec<(f64, ActorCritic<Real>)> = Vec::with_capacity(TOP_K + 1);
-    let mut evals = 0usize;
+    let mut snaps = Snapshots::new();
     let mut last_eval = None;
     let mut updates = 0usize;
-    let mut last: UpdateStats;
     while tr.steps_done < job.steps {
-        last = tr.update();
+        let last = tr.update();
         updates += 1;
         if updates.is_multiple_of(cfg.eval_every) || tr.steps_done >= job.steps {
-            let net = deterministic(&tr.ac, cfg);
-            let r = nominal_reward(&env_cfg, |o| net.mean_action(o));
+            let r = snaps.evaluate(&tr.ac, cfg, &env_cfg, &rescore);
             last_eval = Some(r);
-            offer(&mut best, r, &tr.ac, |a, b| b.total_cmp(a));
-            evals += 1;
-            if cfg.selection == Selection::Robust && evals.is_multiple_of(ROBUST_EVERY) {
-                let key = (robust_score(&env_cfg, ROBUST_SEEDS, |o| net.mean_action(o)).crashes, r);
-                offer(&mut robust_best, key, &tr.ac, |a, b| a.0.cmp(&b.0).then(b.1.total_cmp(&a.1)));
-            }
-            if evals.is_multiple_of(ROBUST_EVERY) {
-                if let Some(x) = rescore(&tr.ac, r) {
-                    offer(&mut rescored_best, x, &tr.ac, |a, b| b.total_cmp(a));
-                }
-            }
-            curve.push(CurvePoint {
-                steps: tr.steps_done,
-                wall_s: wall0 + t0.elapsed().as_secs_f64(),
-                mean_return: last.mean_return.unwrap_or(f64::NAN),
-                eval_nominal: r,
-                lr: last.lr_actor,
-                entropy: last.actor.entropy,
-                approx_kl: last.actor.approx_kl,
-                clip_frac: last.actor.clip_frac,
-                value_loss: last.value_loss,
-            });
+            curve.push(point(tr.steps_done, wall0 + t0.elapsed().as_secs_f64(), &last, r));
         }
         if updates.is_multiple_of(100) {
             save_checkpoint(&tr, &ckpt, meta(tr.steps_done, last_eval.unwrap_or(f64::NAN)))?;
@@ -219,10 +314,7 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
     }
     save_checkpoint(&tr, &ckpt, meta(tr.steps_done, last_eval.unwrap_or(f64::NAN)))?;
     // Pick the shipped policy.
-    let mut cands = vec![(tr.ac.clone(), false)];
-    cands.extend(best.into_iter().map(|(_, b)| (b, false)));
-    cands.extend(robust_best.into_iter().map(|(_, b)| (b, false)));
-    cands.extend(rescored_best.into_iter().map(|(_, b)| (b, false)));
+    let mut cands = snaps.candidates(&tr.ac);
     if let Init::WarmStart { from, file } = &job.init {
         if *from == job.mode {
             cands.push((file.ac.clone(), false));
@@ -233,30 +325,7 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
     if let Some(f) = &existing {
         cands.push((f.ac.clone(), true));
     }
-    // (rank key: lower is better, nominal, random starts, robustness, (candidate, is the existing
-    // file), rescore)
-    type Pick = (usize, f64, RandomStarts, RobustScore, (ActorCritic<Real>, bool), Option<f64>);
-    let mut pick: Option<Pick> = None;
-    for ac in cands {
-        let net = deterministic(&ac.0, cfg);
-        let nom = nominal_reward(&env_cfg, |o| net.mean_action(o));
-        let rs = random_starts(&env_cfg, EVAL_STARTS, EVAL_SEED, |o| net.mean_action(o));
-        let rob = robust_score(&env_cfg, ROBUST_SEEDS, |o| net.mean_action(o));
-        let key = match cfg.selection {
-            Selection::Nominal => usize::from(rs.crashes > 0),
-            Selection::Robust => rs.crashes + rob.crashes,
-        };
-        let x = rescore(&ac.0, nom);
-        let better = match &pick {
-            None => true,
-            Some((pk, pn, .., px)) => key < *pk || (key == *pk && x.zip(*px).map_or(nom > *pn, |(a, b)| a > b)),
-        };
-        if better {
-            pick = Some((key, nom, rs, rob, ac, x));
-        }
-    }
-    let (_, nominal, random, robust, (ac, kept), rescored) =
-        pick.ok_or_else(|| RunError::Output("no candidate policy".into()))?;
+    let (_, nominal, random, robust, (ac, kept), rescored) = pick(cands, cfg, &env_cfg, &rescore)?;
     let curve_err = |e| RunError::Output(format!("curve of mode {}: {e}", job.mode));
     write_csv(&run_curve, &curve).map_err(curve_err)?;
     let result = |file: PathBuf, warm_start_from| ModeResult {

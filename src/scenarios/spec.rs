@@ -6,7 +6,8 @@ use crate::autopilot::limits::{failsafe_section, LimitError};
 use crate::autopilot::Tunables;
 use crate::catalog::ControllerOpts;
 use anyhow::{Context, Result};
-use ccdrl_sitl::error::{read_toml, ConfigError};
+use ccdrl_sitl::config_file::{load, resolve, ConfigFile};
+use ccdrl_sitl::error::ConfigError;
 use ccdrl_sitl::mission::{ArmPlan, Mission};
 use ccdrl_sitl::scenario::{GroundSpec, InitialSpec, PlantSpec, Scenario, SensorSpec, WindSpec};
 use ccdrl_sitl::VehicleParams;
@@ -200,6 +201,46 @@ pub fn is_random(s: &Scenario) -> bool {
         || s.wind.sigma_g > 0.0
 }
 
+/// Sweep files load through the one loader: the checks that need no vehicle, and `missions`
+/// relative to the file's folder.
+impl ConfigFile for SweepFile {
+    type Context = ();
+    fn validate(&self, file: &Path, _: &()) -> Result<(), ConfigError> {
+        check_name(file, "name", &self.name)?;
+        self.failsafe.validate(file)?;
+        if self.missions.is_empty() {
+            return Err(ConfigError::invalid(file, "missions", "list at least one mission file"));
+        }
+        if self.controllers.is_empty() {
+            return Err(ConfigError::invalid(file, "controllers", "list at least one controller"));
+        }
+        if let Some(c) = duplicate(self.controllers.iter().map(String::as_str)) {
+            return Err(ConfigError::invalid(file, "controllers", format!("`{c}` is listed twice")));
+        }
+        match (&self.monte_carlo, self.seeds) {
+            (Some(_), Some(_)) => {
+                let why = "a Monte Carlo sweep has `monte_carlo.cases`, not `seeds`";
+                return Err(ConfigError::invalid(file, "seeds", why));
+            }
+            (None, Some(0)) => return Err(ConfigError::invalid(file, "seeds", "must be >= 1")),
+            (Some(mc), _) if mc.cases == 0 => {
+                return Err(ConfigError::invalid(file, "monte_carlo.cases", "must be >= 1"))
+            }
+            (Some(mc), _) if !(mc.max_rate.is_finite() && mc.max_rate >= 0.0) => {
+                return Err(ConfigError::invalid(file, "monte_carlo.max_rate", "must be a finite number >= 0"))
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    fn resolve_paths(&mut self, dir: &Path) {
+        for p in &mut self.missions {
+            resolve(dir, p);
+        }
+    }
+}
+
 impl Sweep {
     /// Reads and validates `file`; missions are relative to the file's folder, controllers are
     /// built once here so that a bad name or policy fails before any flight.
@@ -207,40 +248,14 @@ impl Sweep {
     /// # Errors
     /// Unreadable file, bad TOML, unknown keys or out-of-range values, naming the file and key.
     pub fn load(file: &Path, params: &VehicleParams, opts: &ControllerOpts) -> Result<Sweep> {
-        let f: SweepFile = read_toml(file)?;
-        check_name(file, "name", &f.name)?;
-        f.failsafe.validate(file)?;
-        if f.missions.is_empty() {
-            return Err(ConfigError::invalid(file, "missions", "list at least one mission file").into());
-        }
-        if f.controllers.is_empty() {
-            return Err(ConfigError::invalid(file, "controllers", "list at least one controller").into());
-        }
-        if let Some(c) = duplicate(f.controllers.iter().map(String::as_str)) {
-            return Err(ConfigError::invalid(file, "controllers", format!("`{c}` is listed twice")).into());
-        }
+        let f: SweepFile = load(file)?;
         for (i, c) in f.controllers.iter().enumerate() {
             crate::catalog::build(c, params, opts)
                 .map_err(|e| ConfigError::invalid(file, format!("controllers[{i}]"), format!("{e:#}")))?;
         }
-        match (&f.monte_carlo, f.seeds) {
-            (Some(_), Some(_)) => {
-                let why = "a Monte Carlo sweep has `monte_carlo.cases`, not `seeds`";
-                return Err(ConfigError::invalid(file, "seeds", why).into());
-            }
-            (None, Some(0)) => return Err(ConfigError::invalid(file, "seeds", "must be >= 1").into()),
-            (Some(mc), _) if mc.cases == 0 => {
-                return Err(ConfigError::invalid(file, "monte_carlo.cases", "must be >= 1").into())
-            }
-            (Some(mc), _) if !(mc.max_rate.is_finite() && mc.max_rate >= 0.0) => {
-                return Err(ConfigError::invalid(file, "monte_carlo.max_rate", "must be a finite number >= 0").into())
-            }
-            _ => {}
-        }
-        let dir = file.parent().unwrap_or(Path::new("."));
         let mut missions = Vec::new();
-        for p in &f.missions {
-            let path = if p.is_absolute() { p.clone() } else { dir.join(p) };
+        for path in &f.missions {
+            let path = path.clone();
             let mission = crate::mission_setup::load_mission(&path, params)
                 .with_context(|| format!("{}: key `missions`", file.display()))?;
             let plan = crate::mission_setup::plan_arms(&mission, params)?;

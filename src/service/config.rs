@@ -6,29 +6,17 @@ use std::collections::BTreeMap;
 use std::net::SocketAddr;
 
 use crate::autopilot::limits::{failsafe_section, Param};
+use ccdrl_sitl::config_file::{load, parse_with, resolve, ConfigFile};
+use ccdrl_sitl::error::ConfigError;
 use std::path::{Path, PathBuf};
 
 /// Why a service configuration was refused.
 #[derive(Debug, thiserror::Error)]
 pub enum ServiceError {
-    /// Unreadable file, bad TOML or an unknown key.
-    #[error("{file}: {message}")]
-    Parse {
-        /// The file.
-        file: PathBuf,
-        /// What the parser said (it names the key and line).
-        message: String,
-    },
-    /// A key's value is out of range or inconsistent.
-    #[error("{file}: key `{key}`: {reason}")]
-    Invalid {
-        /// The file.
-        file: PathBuf,
-        /// The key, dotted.
-        key: String,
-        /// Why.
-        reason: String,
-    },
+    /// The file: unreadable ([`ConfigError::Io`]), bad TOML or an unknown key
+    /// ([`ConfigError::Parse`]), or a value out of range ([`ConfigError::Invalid`]).
+    #[error(transparent)]
+    Config(#[from] ConfigError),
     /// A socket could not be bound.
     #[error("cannot bind {what} socket at {addr}: {source}")]
     Bind {
@@ -48,6 +36,13 @@ pub enum ServiceError {
         /// Why.
         reason: String,
     },
+}
+
+impl ServiceError {
+    /// A [`ConfigError::Invalid`] for `key` in `file`.
+    pub fn invalid(file: &Path, key: &str, reason: impl Into<String>) -> Self {
+        ServiceError::Config(ConfigError::invalid(file, key, reason))
+    }
 }
 
 /// How a UDP link finds its peer.
@@ -262,39 +257,13 @@ fn default_vehicle() -> PathBuf {
 }
 
 impl ServiceConfig {
-    /// Reads, resolves relative paths against the file's folder, and validates.
+    /// Reads, validates, and resolves relative paths against the file's folder
+    /// ([`ccdrl_sitl::config_file::load`]).
     ///
     /// # Errors
-    /// [`ServiceError::Parse`] or [`ServiceError::Invalid`], naming the file and key.
+    /// [`ServiceError::Config`], naming the file (and the key).
     pub fn load(file: &Path) -> Result<ServiceConfig, ServiceError> {
-        let text = std::fs::read_to_string(file)
-            .map_err(|e| ServiceError::Parse { file: file.to_path_buf(), message: format!("cannot read: {e}") })?;
-        let mut c = Self::parse(&text, file)?;
-        let dir = file.parent().unwrap_or(Path::new("."));
-        let rel = |p: &mut PathBuf| {
-            if p.is_relative() {
-                *p = dir.join(&*p);
-            }
-        };
-        rel(&mut c.mission);
-        rel(&mut c.vehicle);
-        rel(&mut c.controller.policies);
-        if let Some(g) = &mut c.controller.gains {
-            rel(g);
-        }
-        // `kind = "ccdrl@DIR"`: DIR is a policy directory too, relative to this file.
-        if let Some((name, set)) = c.controller.kind.split_once('@').filter(|(_, d)| !d.is_empty()) {
-            let mut set = PathBuf::from(set);
-            rel(&mut set);
-            c.controller.kind = format!("{name}@{}", set.display());
-        }
-        if let Some(s) = &mut c.signing {
-            rel(&mut s.key_file);
-        }
-        for p in [&mut c.log.tlog, &mut c.log.csv, &mut c.log.dir].into_iter().flatten() {
-            rel(p);
-        }
-        Ok(c)
+        Ok(load(file)?)
     }
 
     /// Parses and validates TOML text; `file` labels errors. Paths stay as written.
@@ -302,10 +271,7 @@ impl ServiceConfig {
     /// # Errors
     /// As [`ServiceConfig::load`].
     pub fn parse(text: &str, file: &Path) -> Result<ServiceConfig, ServiceError> {
-        let c: ServiceConfig = toml::from_str(text)
-            .map_err(|e| ServiceError::Parse { file: file.to_path_buf(), message: e.to_string() })?;
-        c.validate(file)?;
-        Ok(c)
+        Ok(parse_with(text, file, &())?)
     }
 
     /// The FS_* parameters `[failsafe]` sets, checked against their declarations.
@@ -313,16 +279,16 @@ impl ServiceConfig {
     /// # Errors
     /// [`ServiceError::Invalid`] naming the key.
     pub fn failsafe_values(&self, file: &Path) -> Result<Vec<(Param, f64)>, ServiceError> {
-        failsafe_section(&self.failsafe).map_err(|e| ServiceError::Invalid {
-            file: file.to_path_buf(),
-            key: e.key,
-            reason: e.reason,
-        })
+        failsafe_section(&self.failsafe).map_err(|e| ServiceError::invalid(file, &e.key, e.reason))
     }
+}
 
-    fn validate(&self, file: &Path) -> Result<(), ServiceError> {
-        let bad =
-            |key: &str, reason: String| ServiceError::Invalid { file: file.to_path_buf(), key: key.into(), reason };
+/// `service.toml` loads through the one loader; every path in it is relative to the file.
+impl ConfigFile for ServiceConfig {
+    type Context = ();
+
+    fn validate(&self, file: &Path, _: &()) -> Result<(), ConfigError> {
+        let bad = |key: &str, reason: String| ConfigError::invalid(file, key, reason);
         let pos = |key: &str, v: f64, max: f64, unit: &str| {
             if v.is_finite() && v > 0.0 && v <= max {
                 Ok(())
@@ -330,7 +296,7 @@ impl ServiceConfig {
                 Err(bad(key, format!("must be in (0, {max}] {unit}, got {v}")))
             }
         };
-        self.failsafe_values(file)?;
+        failsafe_section(&self.failsafe).map_err(|e| bad(&e.key, e.reason))?;
         if !(self.log.tail.is_finite() && (0.0..=600.0).contains(&self.log.tail)) {
             return Err(bad("log.tail", format!("must be in [0, 600] s, got {}", self.log.tail)));
         }
@@ -357,6 +323,28 @@ impl ServiceConfig {
             return Err(bad("gcs.bind", format!("same address as sim.bind ({})", self.sim.bind)));
         }
         Ok(())
+    }
+
+    fn resolve_paths(&mut self, dir: &Path) {
+        let rel = |p: &mut PathBuf| resolve(dir, p);
+        rel(&mut self.mission);
+        rel(&mut self.vehicle);
+        rel(&mut self.controller.policies);
+        if let Some(g) = &mut self.controller.gains {
+            rel(g);
+        }
+        // `kind = "ccdrl@DIR"`: DIR is a policy directory too, relative to this file.
+        if let Some((name, set)) = self.controller.kind.split_once('@').filter(|(_, d)| !d.is_empty()) {
+            let mut set = PathBuf::from(set);
+            rel(&mut set);
+            self.controller.kind = format!("{name}@{}", set.display());
+        }
+        if let Some(s) = &mut self.signing {
+            rel(&mut s.key_file);
+        }
+        for p in [&mut self.log.tlog, &mut self.log.csv, &mut self.log.dir].into_iter().flatten() {
+            rel(p);
+        }
     }
 }
 

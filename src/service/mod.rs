@@ -1,8 +1,14 @@
 //! The MAVLink companion service (MAVLINK.md): flies the morphing quadrotor over MAVLink with
 //! the same [`crate::autopilot::Autopilot`] as the in-process flight.
 //!
-//! Tasks, each the only owner of its state, connected by bounded channels (no lock is held
-//! across an await; the links' peer address is a `std` mutex held for a copy):
+//! Tasks, each the only owner of its state, connected by bounded tokio channels (states 64,
+//! ops 256, mode requests and reports 8, the links' tap [`crate::tlog::TAP_CAPACITY`]) and
+//! `watch` cells, with two unbounded channels: the flight logger's notices to the ground
+//! station (a line per removed flight) and the log thread's `std::sync::mpsc` input
+//! ([`crate::flightlog::writer::spawn`], fed from the bounded tap). Locks: a link's peer
+//! address is a `std` mutex held for a copy, never across an await; a signing link holds its
+//! `tokio::sync::Mutex` from signing a frame until the frame is on the socket (across that
+//! send's await), so that signing order is sending order. The tasks:
 //! - vehicle link ([`links::vehicle_rx`]): reassembles states for the control task and
 //!   forwards telemetry to the ground station at that link's own rates;
 //! - ground-station link ([`links::gcs_rx`]): the signing gate and [`router`] rules;
@@ -78,10 +84,9 @@ impl ServicePlan {
     /// Loads the mission, vehicle, controller and key a configuration names.
     ///
     /// # Errors
-    /// [`ServiceError::Invalid`] naming the key whose file or value is unusable.
+    /// [`ServiceError::Config`] naming the key whose file or value is unusable.
     pub fn from_config(c: &ServiceConfig, file: &std::path::Path) -> Result<Self, ServiceError> {
-        let bad =
-            |key: &str, reason: String| ServiceError::Invalid { file: file.to_path_buf(), key: key.into(), reason };
+        let bad = |key: &str, reason: String| ServiceError::invalid(file, key, reason);
         let params = crate::mission_setup::load_vehicle(&c.vehicle, c.profile.as_deref())
             .map_err(|e| bad("vehicle", format!("{e:#}")))?;
         let mission =

@@ -1,6 +1,7 @@
 //! The cascade's tuning ([`CascadeGains`], one typed struct with its units and defaults) and the
 //! three-pole placement of a PID under zero-order hold ([`zoh3_gains`]).
-use crate::error::{read_toml, ConfigError};
+use crate::config_file::{load, ConfigFile};
+use crate::error::ConfigError;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -82,15 +83,21 @@ impl Default for CascadeGains {
     }
 }
 
+/// Gains files load through the one loader.
+impl ConfigFile for CascadeGains {
+    type Context = ();
+    fn validate(&self, file: &Path, _: &()) -> Result<(), ConfigError> {
+        CascadeGains::validate(self).map_err(|(key, reason)| ConfigError::invalid(file, key, reason))
+    }
+}
+
 impl CascadeGains {
     /// Reads a gains TOML (`ccdrl tune` writes them), every error naming the file and the key.
     ///
     /// # Errors
     /// Unreadable file, bad TOML, an unknown key, or a value out of range ([`Self::validate`]).
     pub fn load(file: &Path) -> Result<Self, ConfigError> {
-        let g: CascadeGains = read_toml(file)?;
-        g.validate().map_err(|(key, reason)| ConfigError::invalid(file, key, reason))?;
-        Ok(g)
+        load(file)
     }
 
     /// Checks every value's range: `Err((key, reason))`.
