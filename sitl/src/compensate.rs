@@ -20,7 +20,7 @@
 //! tau; arms held) over d control steps: a predictor in the manner of a Smith predictor, exact
 //! for the nominal plant.
 //!
-//! **Motor lag** (as the recovery controller does it, [`crate::recovery_rotors`]). With a lag the
+//! **Motor lag** (as the recovery controller does it, [`crate::rotor_lag`]). With a lag the
 //! inner controller gets the **lead state** (the predicted measurement advanced by tau with the
 //! wrench of its rotor speeds, [`lead`]), which obeys the lag-free dynamics driven by the
 //! lag-free command, and the reference advanced by tau (p + v tau + a tau^2 / 2, v + a tau), so
@@ -51,7 +51,7 @@ use crate::lag_robust::RobustLag;
 use crate::mass::{hub_inertia, mass_props};
 use crate::params::VehicleParams;
 use crate::predict::History;
-use crate::recovery_rotors::{lead, HoldResponse, LagEstimator};
+use crate::rotor_lag::{lead, HoldResponse, LagEstimator};
 use crate::scenario::SensorSpec;
 use crate::scenario::MIN_MOTOR_TAU;
 use crate::state_filter::{steady_gain, ProcessNoise, StateFilter};

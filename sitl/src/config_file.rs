@@ -113,9 +113,10 @@ mod tests {
         f
     }
 
-    // Each test below was seen to fail: with `resolve_paths` not called in `load_with`, with
-    // `read_text` mapping its error to `Parse`, with `from_toml` dropping `e.to_string()`, and
-    // with `validate` not called in `parse_with`.
+    // The four tests below were seen to fail (in one run, with these four breaks applied at once,
+    // each test reaching only its own): `resolve_paths` not called in `load_with`, `read_text`
+    // mapping its error to `Parse`, `from_toml` replacing the parser's message by "bad TOML",
+    // and `validate` not called in `parse_with`.
 
     #[test]
     fn a_relative_path_is_relative_to_the_file_and_an_absolute_one_stays() {

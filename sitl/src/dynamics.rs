@@ -86,9 +86,10 @@ pub struct Integrand {
     pub rotors: [f64; 4],
 }
 
-/// Collective thrust (N) and body torque (N m) of rotor speeds `n` with levers `props`:
-/// tau = sum (r_i - c) x (0, 0, T_i) + (0, 0, sum sigma_i k_m n_i^2).
-fn wrench(p: &VehicleParams, n: &[f64; 4], props: &MassProps) -> (f64, Vector3<f64>) {
+/// Collective thrust (N) and body torque (N m) of rotor speeds `n` with levers `props` (MODEL.md
+/// "Dynamics"): T_i = k_f n_i^2, tau = sum (r_i - c) x (0, 0, T_i) + (0, 0, sum sigma_i k_m n_i^2).
+/// THE rotor wrench: the plant's derivative and the controllers' lead state use it.
+pub fn rotor_wrench(p: &VehicleParams, props: &MassProps, n: &[f64; 4]) -> (f64, Vector3<f64>) {
     let mut t_sum = 0.0;
     let mut tau = Vector3::zeros();
     for i in 0..4 {
@@ -114,7 +115,7 @@ fn deriv(
     fixed_wrench: Option<(f64, Vector3<f64>)>,
     f_ext: &Vector3<f64>,
 ) -> Deriv {
-    let (t_sum, tau) = fixed_wrench.unwrap_or_else(|| wrench(p, n, props));
+    let (t_sum, tau) = fixed_wrench.unwrap_or_else(|| rotor_wrench(p, props, n));
     let w = x.w;
     let jw = props.inertia * w;
     let mut rhs = tau - w.cross(&jw);
@@ -166,7 +167,7 @@ pub fn rk4_step(
     }
     let cache = &*cache;
     // With fixed arms and ideal motors the wrench is constant over the step: compute it once.
-    let fixed = (still && p.motor_tau <= 0.0).then(|| wrench(p, n_cmd, &cache.props));
+    let fixed = (still && p.motor_tau <= 0.0).then(|| rotor_wrench(p, &cache.props, n_cmd));
     let d = |xs: &Integrand, s: f64| -> Deriv {
         if still {
             deriv(p, &xs.state, &xs.rotors, n_cmd, &cache.props, &cache.inv, None, fixed, f_ext)

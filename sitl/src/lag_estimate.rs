@@ -1,10 +1,10 @@
 //! The online estimate of the rotors' first-order time constant (MODEL.md "The ground,
-//! uncertainty and disturbances"), used by the recovery controller ([`crate::recovery_rotors`]
+//! uncertainty and disturbances"), used by the recovery controller ([`crate::rotor_lag`]
 //! has the derivation, "Estimate") and by the compensation ([`crate::compensate`], one per
 //! candidate latency).
 use crate::controller::Measurement;
 
-/// The online estimate of the rotors' decay over one hold (see `recovery_rotors`, "Estimate").
+/// The online estimate of the rotors' decay over one hold (see `rotor_lag`, "Estimate").
 #[derive(Debug, Clone, PartialEq)]
 pub struct LagEstimator {
     /// Decay assumed before any evidence (from the nominal profile).

@@ -24,8 +24,9 @@
 //! - [`wire`]: f32 quantisation exactly as on MAVLink
 //! - [`config_file`], [`error`]: the one config loader (`load::<T>`: read, parse, validate,
 //!   resolve relative paths) and the crate's one error type (configuration and input files)
-//! - [`lag_estimate`]: the online estimate of the rotors' time constant; [`recovery_rotors`]: the
-//!   recovery controller's rotor side (torque-first mix, lead state); [`state_filter`]: the
+//! - [`lag_estimate`]: the online estimate of the rotors' time constant; [`rotor_lag`]: the
+//!   rotors under motor lag as the recovery controller and the compensation see them (lead state,
+//!   lag-free commands, torque-first mix); [`state_filter`]: the
 //!   observer for a noisy sensor
 #![deny(rustdoc::broken_intra_doc_links)]
 // Index loops over the four rotors read like the equations they implement.
@@ -55,8 +56,8 @@ pub mod pid;
 pub mod predict;
 pub mod randomise;
 pub mod recovery;
-pub mod recovery_rotors;
 pub mod reward;
+pub mod rotor_lag;
 pub mod scenario;
 pub mod sensor;
 pub mod state;

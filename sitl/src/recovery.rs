@@ -51,7 +51,7 @@
 //! pure-collective direction (which keeps the torque even with asymmetric arms). Only a torque
 //! that does not fit at any collective is scaled down.
 //!
-//! **Motor lag** ([`crate::recovery_rotors`] has the derivations). The plant's rotors may lag,
+//! **Motor lag** ([`crate::rotor_lag`] has the derivations). The plant's rotors may lag,
 //! n' = (n_cmd - n)/tau (MODEL.md "The ground, uncertainty and disturbances"), while the profile
 //! the controller believes says they do not. Each tick it compares what it commanded for the last
 //! hold with the rotor speeds it then measured, n_end = n_cmd + (n_start - n_cmd) exp(-T/tau),
@@ -91,8 +91,8 @@ use crate::controller::{Controller, Measurement};
 use crate::mass::{hub_inertia, mass_props};
 use crate::metrics::{tilt, LEVEL_RATE, LEVEL_TILT};
 use crate::params::VehicleParams;
-pub use crate::recovery_rotors::mix_torque_first;
-use crate::recovery_rotors::{commands, lead, LagEstimator};
+pub use crate::rotor_lag::mix_torque_first;
+use crate::rotor_lag::{commands, lead, LagEstimator};
 use crate::trajectory::RefPoint;
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};

@@ -3,7 +3,6 @@
 //! checkpoints (`--resume`) and neighbour warm starts. It writes to `out/train/` unless `--out`
 //! says otherwise; the shipped sets in `config/policies*` change only when `--out` names them.
 use super::common::VehicleArgs;
-use crate::policy::file::PolicyFile;
 use crate::ppo::config::PpoConfig;
 use crate::ppo::curve::{plot_png, read_csv};
 use crate::ppo::run::{curve_path, train_mode, Init, ModeJob, ModeResult, Progress};
@@ -13,7 +12,6 @@ use crate::sitl::VehicleParams;
 use anyhow::{bail, Context};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
-use std::sync::{Condvar, Mutex};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -86,7 +84,7 @@ pub fn source_revision() -> String {
         .unwrap_or_else(|| format!("ccdrl-{}", env!("CARGO_PKG_VERSION")))
 }
 
-fn bar(mp: &MultiProgress, total: u64) -> ProgressBar {
+pub(super) fn bar(mp: &MultiProgress, total: u64) -> ProgressBar {
     let b = mp.add(ProgressBar::new(total));
     b.set_style(
         ProgressStyle::with_template("{prefix:>8} [{bar:30}] {human_pos}/{human_len} {msg}")
@@ -96,7 +94,7 @@ fn bar(mp: &MultiProgress, total: u64) -> ProgressBar {
     b
 }
 
-fn report(b: &ProgressBar, p: &Progress) {
+pub(super) fn report(b: &ProgressBar, p: &Progress) {
     b.set_length(p.total);
     b.set_position(p.steps);
     b.set_prefix(format!("mode {:2}", p.mode));
@@ -196,7 +194,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     if let Some(k) = modes.iter().find(|k| !(1..=16).contains(*k)) {
         bail!("--only: mode {k} is not in 1..=16");
     }
-    let results = train_all(&a, &cfg, params, &rev, &modes, &mp)?;
+    let results = super::train_all::train_all(&a, &cfg, params, &rev, &modes, &mp)?;
     let mut lines = vec![HEADER.to_string()];
     let mut sorted = results.clone();
     sorted.sort_by_key(|r| r.mode);
@@ -221,163 +219,4 @@ pub(super) fn plot_all(out: &Path) -> anyhow::Result<()> {
     plot_png(&out.join("curves").join("all_modes.png"), "reward curves of the 16 modes", &refs)
         .map_err(anyhow::Error::msg)?;
     Ok(())
-}
-
-/// Hamming distance of two modes' bit patterns.
-fn hamming(a: usize, b: usize) -> u32 {
-    ((a - 1) ^ (b - 1)).count_ones()
-}
-
-struct Queue {
-    pending: Vec<usize>,
-    done: Vec<ModeResult>,
-    running: usize,
-    failed: Option<String>,
-}
-
-fn train_all(
-    a: &Args,
-    cfg: &PpoConfig,
-    params: VehicleParams,
-    rev: &str,
-    modes: &[usize],
-    mp: &MultiProgress,
-) -> anyhow::Result<Vec<ModeResult>> {
-    let warm = cfg.warm_start.enabled;
-    // Scratch modes first, then by distance to the nearest scratch mode.
-    let mut pending = modes.to_vec();
-    let dist = |k: usize| cfg.warm_start.scratch_modes.iter().map(|&s| hamming(k, s)).min().unwrap_or(0);
-    pending.sort_by_key(|&k| (dist(k), k));
-    let q = Mutex::new(Queue { pending, done: Vec::new(), running: 0, failed: None });
-    let cv = Condvar::new();
-    let jobs = a.jobs.max(1);
-    std::thread::scope(|s| {
-        for _ in 0..jobs {
-            s.spawn(|| {
-                let pool = match rayon::ThreadPoolBuilder::new().num_threads(1).build() {
-                    Ok(p) => p,
-                    Err(e) => {
-                        q.lock().map(|mut g| g.failed = Some(e.to_string())).ok();
-                        cv.notify_all();
-                        return;
-                    }
-                };
-                let b = bar(mp, 1);
-                loop {
-                    // Pick a mode that can start now.
-                    let (k, init) = {
-                        let mut g = match q.lock() {
-                            Ok(g) => g,
-                            Err(_) => return,
-                        };
-                        loop {
-                            if g.failed.is_some() || (g.pending.is_empty()) {
-                                b.finish_and_clear();
-                                return;
-                            }
-                            let ready = g.pending.iter().position(|&k| {
-                                a.refine
-                                    || a.from.is_some()
-                                    || !warm
-                                    || cfg.warm_start.scratch_modes.contains(&k)
-                                    || g.done.iter().any(|r| hamming(r.mode, k) == 1)
-                                    || existing_neighbour(&a.out, k, modes).is_some()
-                            });
-                            if let Some(i) = ready {
-                                let k = g.pending.remove(i);
-                                let init = if a.refine || a.from.is_some() {
-                                    let f = a.from.unwrap_or(k);
-                                    match PolicyFile::load(&crate::ppo::run::policy_path(&a.out, f)) {
-                                        Ok(file) => Init::WarmStart { from: f, file: Box::new(file) },
-                                        Err(e) => {
-                                            g.failed = Some(format!("warm start from mode {f}: {e}"));
-                                            cv.notify_all();
-                                            return;
-                                        }
-                                    }
-                                } else if !warm || cfg.warm_start.scratch_modes.contains(&k) {
-                                    Init::Scratch
-                                } else {
-                                    // The best trained neighbour of this run, else one on disk.
-                                    let from = g
-                                        .done
-                                        .iter()
-                                        .filter(|r| hamming(r.mode, k) == 1)
-                                        .max_by(|x, y| x.nominal.total_cmp(&y.nominal))
-                                        .map(|r| r.mode)
-                                        .or_else(|| existing_neighbour(&a.out, k, modes));
-                                    match from.map(|f| (f, PolicyFile::load(&crate::ppo::run::policy_path(&a.out, f))))
-                                    {
-                                        Some((f, Ok(file))) => Init::WarmStart { from: f, file: Box::new(file) },
-                                        Some((_, Err(e))) => {
-                                            g.failed = Some(e.to_string());
-                                            cv.notify_all();
-                                            return;
-                                        }
-                                        None => Init::Scratch,
-                                    }
-                                };
-                                g.running += 1;
-                                break (k, init);
-                            }
-                            if g.running == 0 {
-                                g.failed = Some("no mode can start: warm-start graph has no trained neighbour".into());
-                                cv.notify_all();
-                                return;
-                            }
-                            g = match cv.wait(g) {
-                                Ok(g) => g,
-                                Err(_) => return,
-                            };
-                        }
-                    };
-                    let steps = match init {
-                        Init::Scratch => a.steps.unwrap_or(cfg.steps),
-                        Init::WarmStart { .. } => a.warm_steps.unwrap_or(cfg.warm_start.steps),
-                    };
-                    let job = ModeJob {
-                        mode: k,
-                        cfg: cfg.clone(),
-                        params,
-                        steps,
-                        seed: a.seed + k as u64,
-                        out_dir: a.out.clone(),
-                        init,
-                        resume: a.resume,
-                        source_revision: rev.to_string(),
-                        keep_better: a.keep_better,
-                        rescore: None,
-                    };
-                    b.reset();
-                    let r = pool.install(|| train_mode(&job, &|p| report(&b, &p)));
-                    let mut g = match q.lock() {
-                        Ok(g) => g,
-                        Err(_) => return,
-                    };
-                    g.running -= 1;
-                    match r {
-                        Ok(r) => {
-                            b.println(format!(
-                                "mode {:2}: nominal {:.2}, {} crashes in {} random starts, {:.0} s",
-                                r.mode, r.nominal, r.random.crashes, r.random.episodes, r.seconds
-                            ));
-                            g.done.push(r);
-                        }
-                        Err(e) => g.failed = Some(format!("mode {k}: {e}")),
-                    }
-                    cv.notify_all();
-                }
-            });
-        }
-    });
-    let g = q.into_inner().map_err(|_| anyhow::anyhow!("a training worker panicked"))?;
-    if let Some(e) = g.failed {
-        bail!("training failed: {e}");
-    }
-    Ok(g.done)
-}
-
-/// A neighbour's policy file already on disk and not retrained in this run (for `--only`).
-fn existing_neighbour(out: &Path, k: usize, modes: &[usize]) -> Option<usize> {
-    (1..=16).find(|&f| hamming(f, k) == 1 && !modes.contains(&f) && crate::ppo::run::policy_path(out, f).exists())
 }

@@ -8,7 +8,7 @@ use super::adam::Adam;
 use super::config::{HeadInit, PpoConfig};
 use super::gae::gae;
 use super::loss::{actor_loss_grad, clip_grad_norm, critic_loss_grad, HEAD};
-pub use super::update::{derive_seed, mean_action_of, LrSchedule, UpdateStats};
+pub use super::update::{derive_seed, mean_action_of, LrSchedule, Real, UpdateStats};
 use super::vec_env::{EnvStep, Outcome, VecEnv, ACT};
 use crate::policy::actor_net::ActorCritic;
 use crate::policy::batched_mlp::{Workspace, IN};
@@ -17,10 +17,6 @@ use crate::policy::float::Float;
 use crate::policy::obs_norm::{ObsNorm, RunningMeanStd};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-
-/// Element type of the networks during training: f32 halves the memory traffic of the batched
-/// matrix products; the Beta log-densities and the losses stay in f64.
-pub type Real = f32;
 
 /// The PPO learner bound to a batch of environments.
 pub struct Trainer<E: VecEnv> {
@@ -212,6 +208,26 @@ impl<E: VecEnv> Trainer<E> {
         stats
     }
 
+    /// Samples every env's action from the actor's Beta heads just computed and records it, its
+    /// log-probability and the critic's value at rollout row `base`.
+    fn sample_actions(&mut self, base: usize) {
+        for i in 0..self.n {
+            let z = &self.ws_roll_a.out[i * HEAD..(i + 1) * HEAD];
+            let mut logp = 0.0;
+            for r in 0..ACT {
+                let (a, _) = beta::param_from_raw(z[r].to_f64());
+                let (b, _) = beta::param_from_raw(z[ACT + r].to_f64());
+                let x = beta::sample(&mut self.rng, a, b);
+                self.actions[i][r] = x;
+                let (lx, l1x) = beta::log_pair(x);
+                self.buf_act[base + i][r] = (lx, l1x);
+                logp += (a - 1.0) * lx + (b - 1.0) * l1x - beta::ln_beta(a, b);
+            }
+            self.buf_logp[base + i] = logp;
+            self.buf_val[base + i] = self.ws_roll_c.out[i].to_f64();
+        }
+    }
+
     fn collect(&mut self, stats: &mut UpdateStats) {
         let n = self.n;
         for t in 0..self.t_len {
@@ -228,21 +244,7 @@ impl<E: VecEnv> Trainer<E> {
             let (ac, x) = (&self.ac, &self.roll_x);
             let (wa, wc) = (&mut self.ws_roll_a, &mut self.ws_roll_c);
             rayon::join(|| ac.actor.forward(x, n, wa), || ac.critic.forward(x, n, wc));
-            for i in 0..n {
-                let z = &self.ws_roll_a.out[i * HEAD..(i + 1) * HEAD];
-                let mut logp = 0.0;
-                for r in 0..ACT {
-                    let (a, _) = beta::param_from_raw(z[r].to_f64());
-                    let (b, _) = beta::param_from_raw(z[ACT + r].to_f64());
-                    let x = beta::sample(&mut self.rng, a, b);
-                    self.actions[i][r] = x;
-                    let (lx, l1x) = beta::log_pair(x);
-                    self.buf_act[base + i][r] = (lx, l1x);
-                    logp += (a - 1.0) * lx + (b - 1.0) * l1x - beta::ln_beta(a, b);
-                }
-                self.buf_logp[base + i] = logp;
-                self.buf_val[base + i] = self.ws_roll_c.out[i].to_f64();
-            }
+            self.sample_actions(base);
             self.env.step_all(&self.actions, &mut self.out);
             for i in 0..n {
                 self.ret_acc[i] = self.cfg.gamma * self.ret_acc[i] + self.out[i].reward;

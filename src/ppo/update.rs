@@ -2,7 +2,6 @@
 //! ([`LrSchedule`]), seeds for sub-components ([`derive_seed`]) and the deterministic action
 //! of the f32 training actor ([`mean_action_of`]).
 use super::loss::ActorStats;
-use super::trainer::Real;
 use super::vec_env::ACT;
 use crate::policy::batched_mlp::{Mlp, Workspace, IN};
 use crate::policy::beta;
@@ -10,6 +9,10 @@ use crate::policy::float::Float;
 use crate::policy::obs_norm::ObsNorm;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+
+/// Element type of the networks during training: f32 halves the memory traffic of the batched
+/// matrix products; the Beta log-densities and the losses stay in f64.
+pub type Real = f32;
 
 /// Diagnostics of one update (one rollout of N steps plus K epochs).
 #[derive(Clone, Copy, Debug, Default)]

@@ -1,4 +1,5 @@
-//! The rotor side of the recovery controller ([`crate::recovery`]): the torque-first mix, the
+//! The rotors under motor lag as a controller sees them, the rotor side of the recovery controller
+//! ([`crate::recovery`]) and of the compensation ([`crate::compensate`]): the torque-first mix, the
 //! online estimate of the rotors' time constant, the lead state that gives the recovery law back
 //! the lag-free plant it is built for, and the rotor commands that drive that state as asked.
 //!
@@ -37,14 +38,16 @@
 //! follows the mixed torques exactly, and the lead velocity the mixed thrust but for the body's
 //! turn within the hold (this matters most for yaw: with k_m / k_f = 1.8 m a rotor pair spinning
 //! up and down at different rates is a large yaw kick). What a rotor can reach from n0 (c = 0 and
-//! c = n_max) bounds the mix. Ideal motors (e = 0) give back n_a = c.
+//! c = n_max) bounds the mix. The wrench of rotor speeds is the plant's
+//! ([`crate::dynamics::rotor_wrench`]). Ideal motors (e = 0) give back n_a = c.
 //!
 //! **Gyroscopic term.** The lead rate also carries omega x J omega, which the lagging torques
 //! (the yaw kicks above all) change within the hold. It is integrated along the rate the
 //! commands give, and the commands are mixed once more with it.
 use crate::controller::Measurement;
+use crate::dynamics::rotor_wrench;
 pub use crate::lag_estimate::LagEstimator;
-use crate::mass::{MassProps, YAW_SIGN};
+use crate::mass::MassProps;
 use crate::mixer::Mixer;
 use crate::params::VehicleParams;
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
@@ -106,15 +109,6 @@ impl HoldResponse {
         }
         ((-b + (b * b - 4.0 * a * c0).sqrt()) / (2.0 * a)).min(n_max)
     }
-}
-
-/// Collective thrust (N) and body torque (N m) of rotor speeds `n` at levers `props` (MODEL.md
-/// "Dynamics": tau = sum (r_i - c) x (0, 0, T_i) + (0, 0, sum sigma_i k_m n_i^2)).
-pub fn rotor_wrench(p: &VehicleParams, props: &MassProps, n: &[f64; 4]) -> (f64, Vector3<f64>) {
-    (0..4).fold((0.0, Vector3::zeros()), |(f, tau), i| {
-        let (n2, r) = (n[i] * n[i], &props.levers[i]);
-        (f + p.k_f * n2, tau + Vector3::new(r.y * p.k_f * n2, -r.x * p.k_f * n2, YAW_SIGN[i] * p.k_m * n2))
-    })
 }
 
 fn inverse(j: &Matrix3<f64>) -> Matrix3<f64> {
