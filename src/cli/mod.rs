@@ -12,7 +12,6 @@ pub mod schedule;
 pub mod serve;
 pub mod sim;
 pub mod train;
-mod train_all;
 pub mod train_plan;
 pub mod tune;
 pub mod weights;

@@ -73,6 +73,9 @@ pub struct Args {
     pub vehicle: VehicleArgs,
 }
 
+#[path = "train_all.rs"]
+mod train_all;
+
 /// `git describe --always --dirty` of the working directory, or the package version.
 pub fn source_revision() -> String {
     std::process::Command::new("git")
@@ -194,7 +197,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     if let Some(k) = modes.iter().find(|k| !(1..=16).contains(*k)) {
         bail!("--only: mode {k} is not in 1..=16");
     }
-    let results = super::train_all::train_all(&a, &cfg, params, &rev, &modes, &mp)?;
+    let results = train_all::train_all(&a, &cfg, params, &rev, &modes, &mp)?;
     let mut lines = vec![HEADER.to_string()];
     let mut sorted = results.clone();
     sorted.sort_by_key(|r| r.mode);

@@ -1,7 +1,7 @@
 //! `ccdrl train --all` without a plan file: the 16 modes on `--jobs` workers, scratch modes
 //! first, each other mode warm-started from its best trained neighbour (Hamming distance 1) as
 //! soon as one is trained (`config/ppo.toml` `[warm_start]`).
-use super::train::{bar, report, Args};
+use super::{bar, report, Args};
 use crate::policy::file::PolicyFile;
 use crate::ppo::config::PpoConfig;
 use crate::ppo::plan::hamming;

@@ -277,7 +277,7 @@ impl ServiceConfig {
     /// The FS_* parameters `[failsafe]` sets, checked against their declarations.
     ///
     /// # Errors
-    /// [`ServiceError::Invalid`] naming the key.
+    /// [`ServiceError::Config`] naming the key.
     pub fn failsafe_values(&self, file: &Path) -> Result<Vec<(Param, f64)>, ServiceError> {
         failsafe_section(&self.failsafe).map_err(|e| ServiceError::invalid(file, &e.key, e.reason))
     }
