@@ -1,7 +1,8 @@
 //! The geometric controller's tuning ([`GeometricGains`], one typed struct with its units and
 //! defaults), read from a gains TOML as the cascade's.
 use crate::cascade::gains::{pole, range};
-use crate::error::{read_toml, ConfigError};
+use crate::config_file::{load, ConfigFile};
+use crate::error::ConfigError;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -50,15 +51,20 @@ impl Default for GeometricGains {
     }
 }
 
+impl ConfigFile for GeometricGains {
+    type Context = ();
+    fn validate(&self, file: &Path, _: &()) -> Result<(), ConfigError> {
+        GeometricGains::validate(self).map_err(|(key, reason)| ConfigError::invalid(file, key, reason))
+    }
+}
+
 impl GeometricGains {
     /// Reads a gains TOML (`ccdrl tune` writes them), every error naming the file and the key.
     ///
     /// # Errors
     /// Unreadable file, bad TOML, an unknown key, or a value out of range ([`Self::validate`]).
     pub fn load(file: &Path) -> Result<Self, ConfigError> {
-        let g: GeometricGains = read_toml(file)?;
-        g.validate().map_err(|(key, reason)| ConfigError::invalid(file, key, reason))?;
-        Ok(g)
+        load(file)
     }
 
     /// Checks every value's range: `Err((key, reason))`.
