@@ -11,13 +11,13 @@ use std::collections::HashMap;
 use std::time::Duration;
 
 use ccdrl_mav::link::RxFrame;
-use ccdrl_mav::messages::{autopilot_version, ftp_nak, heartbeat, statustext};
+use ccdrl_mav::messages::{autopilot_version, ftp_nak, statustext};
 use ccdrl_mav::ops_machine::{self, is_forwarded, whole, Carrier, Command, Decision, Offers, Rate};
 use ccdrl_mav::param_protocol::{ParamReply, ParamTable};
 use ccdrl_mav::streams::{id, FORWARDED_STATE_SET};
 use mavlink::dialects::common::{MavCmd, MavMessage, MavResult, MavSeverity, MESSAGE_INTERVAL_DATA};
 
-use super::control::mav_state;
+pub use super::control::companion_heartbeat;
 use super::COMPANION;
 use crate::autopilot::limits::Param;
 pub use crate::autopilot::{ControlStatus, FlightMode};
@@ -91,13 +91,6 @@ pub enum OpsOut {
     Warn(String),
     /// Keep the frame until the fence download is over, then hand it in again.
     Defer,
-}
-
-/// The companion's HEARTBEAT for a control status: the periodic one (the control task's) and
-/// the one REQUEST_MESSAGE asks for are this one function of the same status.
-pub fn companion_heartbeat(s: &ControlStatus) -> MavMessage {
-    let (armed, status, custom_mode) = s.heartbeat();
-    heartbeat(false, armed, mav_state(status), custom_mode)
 }
 
 /// The period of SYS_STATUS at `rate` with parameter SYS_RATE at `hz`.

@@ -252,11 +252,18 @@ impl Control {
     }
 
     async fn heartbeat(&mut self) {
-        let hb = super::commands::companion_heartbeat(&self.ap.status());
+        let hb = companion_heartbeat(&self.ap.status());
         self.vehicle.send(&hb).await;
         self.gcs.send(&hb).await;
         let _ = self.status.send(self.ap.status());
     }
+}
+
+/// The companion's HEARTBEAT for a control status: the periodic one (this task's) and the one
+/// REQUEST_MESSAGE asks for (`super::commands`) are this one function of the same status.
+pub fn companion_heartbeat(s: &crate::autopilot::ControlStatus) -> mavlink::dialects::common::MavMessage {
+    let (armed, status, custom_mode) = s.heartbeat();
+    ccdrl_mav::messages::heartbeat(false, armed, mav_state(status), custom_mode)
 }
 
 /// The MAV_STATE of the autopilot's [`Status`].
