@@ -12,12 +12,11 @@
 //! --nocapture`; 35 MAVLink and 35 in-process flights, 8 s). Seen to fail by giving the SITL the
 //! nominal world (`scenario: Scenario::default()` in the `MavFlight`): the tuned cascade's mass
 //! +10 % cell differs (183.97 over MAVLink against 183.41 in process).
-use ccdrl::catalog::{ControllerOpts, TUNED};
-use ccdrl::cli::demo::{fly_over_mavlink, MavFlight};
-use ccdrl::flight::{fly, FlyOptions};
-use ccdrl::sitl::metrics::FlightReport;
+mod common;
+use ccdrl::catalog::TUNED;
 use ccdrl::sitl::scenario::Scenario;
 use ccdrl::sitl::VehicleParams;
+use common::both_ways::both_ways;
 use std::path::Path;
 
 const CELLS: [&str; 7] =
@@ -26,29 +25,6 @@ const CELLS: [&str; 7] =
 /// The controllers held to the bar, then those flown for comparison.
 const BAR: [&str; 3] = [TUNED[0], "cascade", TUNED[2]];
 const COMPARED: [&str; 2] = ["ccdrl", "pid"];
-
-/// `name` on `scenario` over MAVLink (lockstep) and in process (quantised, as `ccdrl fly
-/// --quantise --scenario`).
-async fn both_ways(p: &VehicleParams, name: &str, scenario: Scenario) -> (FlightReport, FlightReport) {
-    let m = ccdrl::mission_setup::load_mission(Path::new("config/missions/paper_asym.toml"), p).unwrap();
-    let plan = ccdrl::mission_setup::plan_arms(&m, p).unwrap();
-    let opts = ControllerOpts::default().told(&scenario.sensor);
-    let f = MavFlight {
-        params: *p,
-        mission: m.clone(),
-        plan: plan.clone(),
-        controller: name.to_string(),
-        controller_opts: opts.clone(),
-        scenario,
-        realtime: false,
-        logs: None,
-        verbose: false,
-    };
-    let mav = fly_over_mavlink(&f).await.unwrap().sim.report;
-    let c = ccdrl::catalog::build(name, p, &opts).unwrap();
-    let local = fly(&m, p, &plan, c, &FlyOptions { quantise: true, scenario, ..Default::default() }).report;
-    (mav, local)
-}
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn every_cell_flown_over_mavlink_is_the_in_process_flight_and_holds_the_bar() {

@@ -9,37 +9,13 @@
 //! passes, 0 collisions, no crash. Seen to fail by giving the SITL the nominal world in the
 //! `MavFlight`: "ccdrl state30: MAVLink and in process differ".
 //! The real-time cells flown as two processes are `scripts/outside.py` (docs/sensing.md).
-use ccdrl::catalog::ControllerOpts;
-use ccdrl::cli::demo::{fly_over_mavlink, MavFlight};
-use ccdrl::flight::{fly, FlyOptions};
-use ccdrl::sitl::metrics::FlightReport;
+mod common;
 use ccdrl::sitl::scenario::Scenario;
 use ccdrl::sitl::VehicleParams;
+use common::both_ways::both_ways;
 use std::path::Path;
 
 const CELLS: [&str; 4] = ["state30", "state50", "both100", "noise2_lag60"];
-
-/// `name` on `scenario` over MAVLink (lockstep) and in process (quantised).
-async fn both_ways(p: &VehicleParams, name: &str, scenario: Scenario) -> (FlightReport, FlightReport) {
-    let m = ccdrl::mission_setup::load_mission(Path::new("config/missions/paper_asym.toml"), p).unwrap();
-    let plan = ccdrl::mission_setup::plan_arms(&m, p).unwrap();
-    let opts = ControllerOpts::default().told(&scenario.sensor);
-    let f = MavFlight {
-        params: *p,
-        mission: m.clone(),
-        plan: plan.clone(),
-        controller: name.to_string(),
-        controller_opts: opts.clone(),
-        scenario,
-        realtime: false,
-        logs: None,
-        verbose: false,
-    };
-    let mav = fly_over_mavlink(&f).await.unwrap().sim.report;
-    let c = ccdrl::catalog::build(name, p, &opts).unwrap();
-    let local = fly(&m, p, &plan, c, &FlyOptions { quantise: true, scenario, ..Default::default() }).report;
-    (mav, local)
-}
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_sensing_cells_over_mavlink_are_the_in_process_flights_and_cc_drl_holds_the_bar() {

@@ -1,6 +1,7 @@
 //! Shared pieces of the MAVLink integration tests: a minimal ground station on an ephemeral
 //! port, and starting the SITL and the service as in-process tasks on loopback.
 #![allow(dead_code)]
+pub mod both_ways;
 mod gate;
 pub use gate::Gate;
 use std::net::SocketAddr;
