@@ -128,12 +128,7 @@ async fn ten_thousand_bad_datagrams_at_each_port_are_counted_and_logged_and_the_
     m.duration = 10.0;
     let (sitl, svc, mut gcs) = rig_with(&p, &m, controller).await;
     until_vehicle_time(&mut gcs, 0.0, Duration::from_secs(5)).await.expect("telemetry");
-    // Telemetry forwarding off (SET_MESSAGE_INTERVAL -1): at the lockstep's speed it would
-    // overflow this ground station's socket while it is busy, and the STATUSTEXTs with it.
-    for id in ccdrl::service::commands::STREAMS.into_iter().filter(|&i| i != 1) {
-        let r = gcs.command(MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL, p7(id as f32, -1.0)).await;
-        assert_eq!(r, Some(MavResult::MAV_RESULT_ACCEPTED), "stream {id}");
-    }
+    gcs.quiet().await; // telemetry off: the flood keeps this ground station busy
     let progress: Vec<_> = (0..3).map(|_| Arc::new(AtomicUsize::new(0))).collect();
     let over = Arc::new(AtomicBool::new(false));
     let floods: Vec<_> = [sitl.addr, svc.vehicle_addr, svc.gcs_addr]

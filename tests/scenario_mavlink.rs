@@ -18,17 +18,6 @@ use common::*;
 
 const S: Duration = Duration::from_secs(1);
 
-/// Turns the forwarded telemetry off (SET_MESSAGE_INTERVAL -1), as tests/mav_flood.rs does: at
-/// the lockstep's speed it would overflow this ground station's socket while a loaded machine
-/// keeps the test from reading it, and the STATUSTEXTs the test waits for would be lost with it
-/// (seen once with both cores loaded: "a STATUSTEXT with the estimate" timed out).
-async fn quiet(gcs: &mut Gcs) {
-    for id in ccdrl::service::commands::STREAMS.into_iter().filter(|&i| i != 1) {
-        let r = gcs.command(MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL, p7(id as f32, -1.0)).await;
-        assert_eq!(r, Some(MavResult::MAV_RESULT_ACCEPTED), "stream {id}");
-    }
-}
-
 async fn fly_mavlink(
     p: &VehicleParams,
     m: &Mission,
@@ -53,7 +42,7 @@ async fn fly_mavlink_with(
     let svc = ServiceTask::start(plan).await;
     gcs.peer = Some(svc.gcs_addr);
     until_vehicle_time(&mut gcs, 0.0, 5 * S).await.expect("vehicle telemetry forwarded");
-    quiet(&mut gcs).await;
+    gcs.quiet().await; // telemetry off: a loaded machine's slow reader would lose STATUSTEXTs
     assert_eq!(gcs.command(MavCmd::MAV_CMD_MISSION_START, p7(0.0, 0.0)).await, Some(MavResult::MAV_RESULT_ACCEPTED));
     let over = gcs.statustext("flight over", 30 * S).await;
     let crash = over.is_none() && gcs.statustext("crash", S).await.is_some();
@@ -141,7 +130,7 @@ async fn over_mavlink_the_companion_finds_a_60_ms_motor_lag_says_so_and_flies_th
     let svc = ServiceTask::start(plan).await;
     gcs.peer = Some(svc.gcs_addr);
     until_vehicle_time(&mut gcs, 0.0, 5 * S).await.expect("vehicle telemetry forwarded");
-    quiet(&mut gcs).await;
+    gcs.quiet().await; // telemetry off: a loaded machine's slow reader would lose STATUSTEXTs
     assert_eq!(gcs.command(MavCmd::MAV_CMD_MISSION_START, p7(0.0, 0.0)).await, Some(MavResult::MAV_RESULT_ACCEPTED));
     // Found from ACTUATOR_OUTPUT_STATUS within the first ticks, and said to the ground station.
     let said = gcs.statustext("compensating:", 10 * S).await.expect("a STATUSTEXT with the estimate");

@@ -107,6 +107,17 @@ impl Gcs {
         .await
     }
 
+    /// Turns the companion's forwarded telemetry off (SET_MESSAGE_INTERVAL -1 for every stream
+    /// but HEARTBEAT): at the lockstep's speed it would overflow this ground station's socket
+    /// while a busy or loaded test is not reading it, and the STATUSTEXTs a test waits for would
+    /// be lost with it.
+    pub async fn quiet(&mut self) {
+        for id in ccdrl::service::commands::STREAMS.into_iter().filter(|&i| i != 1) {
+            let r = self.command(MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL, p7(id as f32, -1.0)).await;
+            assert_eq!(r, Some(MavResult::MAV_RESULT_ACCEPTED), "stream {id}");
+        }
+    }
+
     /// Sends COMMAND_LONG to the companion and waits for its ack.
     pub async fn command(&mut self, cmd: MavCmd, p: [f32; 7]) -> Option<MavResult> {
         self.command_to(cmd, p, 191).await
