@@ -3,6 +3,13 @@
 //! rotor speeds, the reward of eq. 20b on the true state, crash versus time-limit endings, seeded
 //! nominal or randomised starts, and optionally a randomised world per episode ([`Randomise`]:
 //! plant, sensor noise and latency, gusts; the policy's input then goes through the [`Sensor`]).
+//!
+//! With [`EnvConfig::companion`] the policy is trained in the loop it flies in (issue 21): each
+//! measurement passes through the companion's front end ([`Companion`], told the episode's
+//! sensor sigmas as the service is told them) before the one observation builder, and the
+//! policy's rotor speeds through its lag compensation before the rotors, exactly as
+//! [`crate::compensate::Compensated`] flies a policy in the service and in process.
+use crate::companion::Companion;
 use crate::controller::Measurement;
 use crate::frames::quat_from_euler;
 use crate::metrics::FlightEnd;
@@ -80,6 +87,9 @@ pub struct EnvConfig {
     pub variant: ObsVariant,
     /// A randomised world per episode (training); `None` is the nominal world.
     pub randomise: Option<Randomise>,
+    /// The policy flies inside the companion's front end (see the module docs); in the nominal
+    /// world the front end changes nothing.
+    pub companion: bool,
 }
 
 impl EnvConfig {
@@ -94,6 +104,7 @@ impl EnvConfig {
             max_steps: 200,
             variant: ObsVariant::Paper12,
             randomise: None,
+            companion: false,
         }
     }
 }
@@ -106,6 +117,8 @@ pub struct Env {
     pub stepper: Stepper,
     rng: ChaCha8Rng,
     sensor: Sensor,
+    /// The companion's front end of this episode ([`EnvConfig::companion`]).
+    front: Option<Companion>,
     input: PolicyInput,
     /// Curriculum scale of the randomised world, in [0, 1] (see [`Randomise::draw`]).
     pub scale: f64,
@@ -131,6 +144,7 @@ impl Env {
             cfg,
             rng,
             sensor: Sensor::ideal(),
+            front: None,
             scale: 1.0,
             scenario: sc,
             fixed: None,
@@ -146,13 +160,23 @@ impl Env {
             steps: cfg.max_steps,
         };
         let wind = if sc.wind.sigma_g > 0.0 { Wind::new(sc.wind, sc.seed) } else { Wind::calm() };
-        Stepper::new(Vehicle::new(sc.plant_params(&cfg.params), s, cfg.arms), course, wind)
+        let mut st = Stepper::new(Vehicle::new(sc.plant_params(&cfg.params), s, cfg.arms), course, wind);
+        st.keep_history(sc.sensor.history_span());
+        st
     }
 
+    /// The policy's input now: the sensor's measurement, through the front end if there is one.
     fn measure(&mut self) -> [f64; OBS_MAX] {
         let t = self.stepper.t();
-        let m: Measurement = self.sensor.measure(&self.stepper.vehicle, t);
-        self.input.build(&m, &self.cfg.reference.sample(t))
+        let m: Measurement = self.sensor.read(&self.stepper, t);
+        let r = self.cfg.reference.sample(t);
+        match &mut self.front {
+            Some(f) => {
+                let (m, r) = f.front(&m, &r);
+                self.input.build(&m, &r)
+            }
+            None => self.input.build(&m, &r),
+        }
     }
 
     /// The simulated vehicle.
@@ -184,6 +208,8 @@ impl Env {
             (None, None) => Scenario::default(),
         };
         self.sensor = Sensor::new(self.scenario.sensor, self.scenario.seed);
+        self.front =
+            self.cfg.companion.then(|| Companion::new(self.cfg.params).with_sensor_noise(&self.scenario.sensor));
         self.input.reset();
         self.stepper = Self::stepper(&self.cfg, s, &self.scenario);
         self.measure()
@@ -194,7 +220,11 @@ impl Env {
         let n_max = self.cfg.params.n_max;
         let u = a0.map(|a| if a.is_finite() { (a * n_max).clamp(0.0, n_max) } else { 0.0 });
         self.input.sent(&u);
-        let out = self.stepper.step(&Command { rotors: u, arm_setpoints: self.cfg.arms });
+        let rotors = match &mut self.front {
+            Some(f) => f.back(u),
+            None => u,
+        };
+        let out = self.stepper.step(&Command { rotors, arm_setpoints: self.cfg.arms });
         let done = match out.end {
             FlightEnd::Running => Done::Running,
             FlightEnd::Completed => Done::TimeLimit,

@@ -17,7 +17,8 @@
 //!   and the attitude-first recovery controller (the one failsafe)
 //! - [`cascade`], [`hover_thrust`]: the PX4-grade cascade (issue 19) and its thrust-effectiveness
 //!   estimator; [`geometric`]: geometric tracking control on SE(3) with integral terms (issue 19)
-//! - [`compensate`]: latency and motor-lag compensation (estimated online) around any controller
+//! - [`companion`]: the companion's front end (observer, latency predictor, lag compensation),
+//!   stepped by the training environment too; [`compensate`]: it wrapped around any controller
 //! - [`predict`], [`timesync`], [`lag_robust`]: a late state predicted to its actuation time, the
 //!   vehicle clock from TIMESYNC, the rotor-lag fit for noisy telemetry (issue 20)
 //! - [`node`]: the SITL vehicle as a pure state machine (`VehicleNode`) under `ccdrl-sitl`'s shell
@@ -34,6 +35,7 @@
 
 pub mod batch;
 pub mod cascade;
+pub mod companion;
 pub mod compensate;
 pub mod config_file;
 pub mod controller;

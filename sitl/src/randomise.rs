@@ -30,6 +30,9 @@ pub struct Randomise {
     pub latency: f64,
     /// Largest gust sigma, N (uniform in [0, max]); tau_g 1 s.
     pub sigma_g: f64,
+    /// Largest stamped state-estimate latency, s (issue 20's sub-step latency; uniform in [0,
+    /// max]), drawn when the latency kind is on and the whole-step latency is not; 0: never.
+    pub state_latency: f64,
 }
 
 impl Default for Randomise {
@@ -43,6 +46,7 @@ impl Default for Randomise {
             sensor: SensorSpec::gaussian(0.01, 0.05, 0.01, 0.02),
             latency: 1.0,
             sigma_g: 1.0,
+            state_latency: 0.0,
         }
     }
 }
@@ -73,6 +77,9 @@ impl Randomise {
             }
         }
         let s = &self.sensor;
+        if !(self.state_latency.is_finite() && (0.0..=0.2).contains(&self.state_latency)) {
+            return Err(format!("randomise.state_latency must be in [0, 0.2] s, got {}", self.state_latency));
+        }
         if [s.sigma_p, s.sigma_v, s.sigma_att, s.sigma_w, self.sigma_g].iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
             return Err("randomise: sensor sigmas and sigma_g must be finite and >= 0".into());
         }
@@ -102,13 +109,17 @@ impl Randomise {
             ..PlantSpec::default()
         };
         let n = pick(4, s * u[4], 0.0);
+        let whole = on[5] && u[5] < self.latency * s;
+        // Drawn only when configured, so a config without it keeps its draws.
+        let stamped = if self.state_latency > 0.0 { rng.gen::<f64>() * self.state_latency * s } else { 0.0 };
         let z = &self.sensor;
         let sensor = SensorSpec {
             sigma_p: z.sigma_p * n,
             sigma_v: z.sigma_v * n,
             sigma_att: z.sigma_att * n,
             sigma_w: z.sigma_w * n,
-            latency: usize::from(on[5] && u[5] < self.latency * s),
+            latency: usize::from(whole),
+            state_latency: if on[5] && !whole { stamped } else { 0.0 },
             ..SensorSpec::default()
         };
         let wind = WindSpec { sigma_g: pick(6, self.sigma_g * s * u[6], 0.0), ..WindSpec::default() };

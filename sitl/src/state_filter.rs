@@ -82,7 +82,7 @@ pub fn translational_gain(q: [f64; 3], r: [f64; 2], dt: f64) -> Matrix3x2<f64> {
 /// The observer's gains: per world axis for position, velocity and the unmodelled
 /// acceleration ([`translational_gain`]), and scalar ones for attitude and body rates. The
 /// model's prediction (and so the last estimate) is kept by the caller, which holds the model
-/// ([`crate::compensate::Compensated`]).
+/// ([`crate::companion::Companion`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StateFilter {
     k_trans: Matrix3x2<f64>,

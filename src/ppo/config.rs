@@ -148,6 +148,24 @@ pub struct PpoConfig {
     /// The rule that picks the shipped policy.
     #[serde(default)]
     pub selection: Selection,
+    /// ADDED (issue 21): train inside the companion's front end (`ccdrl_sitl::companion`: the
+    /// observer told the episode's sensor sigmas, the latency predictor, the motor-lag
+    /// compensation), so the policy's inputs are distributed as in flight.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub companion: bool,
+    /// ADDED (issue 21): a training-only command-rate penalty, c * sum_i ((u_i - u_i,prev) /
+    /// n_max)^2 per step, taken from the reward the learner sees (`sitl_env`); the evaluation
+    /// and the selection score eq. 20b alone.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub smooth_coef: f64,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 impl Default for PpoConfig {
@@ -182,6 +200,8 @@ impl Default for PpoConfig {
             obs_variant: ObsVariant::Paper12,
             randomise: None,
             selection: Selection::Nominal,
+            companion: false,
+            smooth_coef: 0.0,
         }
     }
 }
@@ -242,6 +262,9 @@ impl ConfigFile for PpoConfig {
         }
         if !(self.clip > 0.0 && self.clip < 1.0) {
             return bad("clip", format!("must be in (0, 1), got {}", self.clip));
+        }
+        if !(self.smooth_coef >= 0.0 && self.smooth_coef.is_finite()) {
+            return bad("smooth_coef", format!("must be >= 0, got {}", self.smooth_coef));
         }
         if !(self.ent_coef >= 0.0 && self.ent_coef.is_finite()) {
             return bad("ent_coef", format!("must be >= 0, got {}", self.ent_coef));

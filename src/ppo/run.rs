@@ -249,8 +249,10 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
     let cfg = &job.cfg;
     let out = &job.out_dir;
     check_outputs(job)?;
-    let env_cfg = EnvConfig { variant: cfg.obs_variant, ..EnvConfig::for_mode(job.params, job.mode) };
-    let venv = SitlVecEnv::randomised(env_cfg, cfg.n_envs, cfg.n_random_envs(), cfg.randomise, job.seed);
+    let env_cfg =
+        EnvConfig { variant: cfg.obs_variant, companion: cfg.companion, ..EnvConfig::for_mode(job.params, job.mode) };
+    let venv = SitlVecEnv::randomised(env_cfg, cfg.n_envs, cfg.n_random_envs(), cfg.randomise, job.seed)
+        .with_smoothing(cfg.smooth_coef);
     let hover = hover_speeds(&job.params, &env_cfg.arms).map(|n| n / job.params.n_max);
     let warm_from = match &job.init {
         Init::Scratch => None,

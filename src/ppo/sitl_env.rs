@@ -4,6 +4,10 @@
 //! `n_random` copies at `StartDist::default_random()` starts (see `random_start_fraction` in
 //! `config/ppo.toml`). With domain randomisation, the last `fraction` of each of the two groups
 //! fly a randomised world, its ranges following the curriculum.
+//!
+//! With a command-rate penalty ([`SitlVecEnv::with_smoothing`], `smooth_coef` in the PPO
+//! config) the reward the learner sees is eq. 20b less c * sum_i (a_i - a_i,prev)^2 (a = u /
+//! n_max, the clipped action), from an episode's second step on; episode returns stay eq. 20b.
 
 use super::config::TrainRandomise;
 use super::vec_env::{EnvStep, Outcome, VecEnv, ACT};
@@ -17,6 +21,9 @@ pub struct SitlVecEnv {
     parts: Vec<(BatchEnv, Vec<BatchStep>)>,
     n: usize,
     randomise: Option<TrainRandomise>,
+    /// The command-rate penalty c, and each copy's previous clipped action (None at a start).
+    smooth: f64,
+    prev: Vec<Option<[f64; ACT]>>,
 }
 
 impl SitlVecEnv {
@@ -41,9 +48,15 @@ impl SitlVecEnv {
                 parts.push((BatchEnv::new(c, k_dr, s ^ 0xd0a1), vec![BatchStep::default(); k_dr]));
             }
         }
-        let mut v = Self { parts, n, randomise };
+        let mut v = Self { parts, n, randomise, smooth: 0.0, prev: vec![None; n] };
         v.set_progress(0.0);
         v
+    }
+
+    /// With the command-rate penalty `c` (see the module docs).
+    pub fn with_smoothing(mut self, c: f64) -> Self {
+        self.smooth = c;
+        self
     }
 }
 
@@ -60,6 +73,7 @@ impl VecEnv for SitlVecEnv {
     }
 
     fn reset_all(&mut self, obs: &mut [[f64; IN]]) {
+        self.prev.iter_mut().for_each(|p| *p = None);
         let mut off = 0;
         for (b, _) in &mut self.parts {
             let k = b.len();
@@ -87,6 +101,15 @@ impl VecEnv for SitlVecEnv {
                 };
             }
             off += k;
+        }
+        if self.smooth > 0.0 {
+            for ((o, a), prev) in out.iter_mut().zip(actions).zip(self.prev.iter_mut()) {
+                let a = a.map(|x| if x.is_finite() { x.clamp(0.0, 1.0) } else { 0.0 });
+                if let Some(p) = prev {
+                    o.reward -= self.smooth * (0..ACT).map(|i| (a[i] - p[i]).powi(2)).sum::<f64>();
+                }
+                *prev = (o.outcome == Outcome::Running).then_some(a);
+            }
         }
     }
 }
