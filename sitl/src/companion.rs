@@ -48,6 +48,14 @@
 //! movement and none has explained more than it rejected (noise or rounding on the reported
 //! speeds), the latency and tau come from the pooled robust fits instead.
 //!
+//! **Disturbance feedforward** (issue 21, [`Companion::with_disturbance_feedforward`], for a
+//! controller that flies the reference acceleration: an `ff15` policy). The unmodelled
+//! acceleration (gusts, mass and thrust errors) is the observer's estimate when it is told a
+//! noise, else the velocity the believed vehicle's one-step prediction missed, over the step,
+//! smoothed by [`DIST_GAIN`]; it is taken from the reference acceleration handed over
+//! (a_ref - d), so the controller cancels it as the gust-feedforward oracle
+//! ([`crate::oracle`]) does with the true force.
+//!
 //! With no latency and no lag estimated (the nominal world) and no noise told, the wrapper is the
 //! inner controller, tick for tick.
 use crate::controller::Measurement;
@@ -74,6 +82,10 @@ pub const NOISE_FLOOR: f64 = 0.05;
 
 /// With noisy telemetry, a longer latency must halve the shorter one's residual score.
 pub const ROBUST_MARGIN: f64 = 0.5;
+
+/// The smoothing of the exact-sensor disturbance estimate per control step (gusts change over
+/// tau_g = 1 s, ten steps).
+pub const DIST_GAIN: f64 = 0.5;
 
 /// How far (s) the lag estimate moves before [`Controller::status`] reports it again.
 pub const REPORT_TAU_STEP: f64 = 0.005;
@@ -104,6 +116,11 @@ pub struct Companion {
     accel: Vector3<f64>,
     /// What [`Companion::back`] needs of the tick [`Companion::front`] began.
     pending: Option<Pending>,
+    /// The disturbance feedforward is on; its exact-sensor estimate (m/s^2, world) and the last
+    /// measurement it was predicted from.
+    feedforward: bool,
+    dist: Vector3<f64>,
+    last: Option<Measurement>,
 }
 
 /// One tick between [`Companion::front`] and [`Companion::back`].
@@ -145,7 +162,37 @@ impl Companion {
             prev: None,
             accel: Vector3::zeros(),
             pending: None,
+            feedforward: false,
+            dist: Vector3::zeros(),
+            last: None,
         }
+    }
+
+    /// With `on`, the disturbance feedforward (see the module docs).
+    pub fn with_disturbance_feedforward(mut self, on: bool) -> Self {
+        self.feedforward = on;
+        self
+    }
+
+    /// The unmodelled acceleration estimated so far (world, m/s^2): the observer's when there is
+    /// one, else the exact sensor's (zero unless the feedforward is on).
+    pub fn disturbance(&self) -> Vector3<f64> {
+        if self.filter.is_some() {
+            self.accel
+        } else {
+            self.dist
+        }
+    }
+
+    /// The exact sensor's disturbance estimate: the velocity the believed vehicle's prediction
+    /// from the last measurement (with the command that moved it, latency `d`) missed.
+    fn track_disturbance(&mut self, m: &Measurement, d: usize, tau: f64) {
+        if let (Some(prev), Some(c)) = (&self.last, self.sent.get(d)) {
+            let predicted = self.on_model(prev, std::iter::once(c), m.arms, tau).state;
+            let a = (m.state.v - predicted.v) / self.params.control_dt;
+            self.dist += (a - self.dist) * DIST_GAIN;
+        }
+        self.last = Some(*m);
     }
 
     /// Told the sensor's `noise` (its `latency` is not used: it is estimated): the observer
@@ -169,6 +216,8 @@ impl Companion {
         self.prev = None;
         self.accel = Vector3::zeros();
         self.pending = None;
+        self.dist = Vector3::zeros();
+        self.last = None;
     }
 
     /// The observer's estimate of the unmodelled acceleration (world frame, m/s^2; zero without
@@ -194,6 +243,9 @@ impl Companion {
             self.history.reported(m.t - fb_age, m.rotors);
         }
         let est = if aged { m } else { self.estimate(&m, d, tau) };
+        if self.feedforward && self.filter.is_none() && !aged {
+            self.track_disturbance(&m, d, tau);
+        }
         let now = if aged {
             self.predict_aged(&est, tau, fb_age > 0.0)
         } else if d > 0 && self.sent.len() >= d {
@@ -202,11 +254,12 @@ impl Companion {
             est
         };
         self.pending = Some(Pending { raw, d, tau, decay, rotors: now.rotors, aged: aged.then_some(m.t) });
+        let r = if self.feedforward { RefPoint { a: r.a - self.disturbance(), ..*r } } else { *r };
         if tau > 0.0 {
             let props = mass_props(&self.params, &self.j_hub, &now.arms);
-            (lead(&self.params, &props, &now, tau), advance(r, tau))
+            (lead(&self.params, &props, &now, tau), advance(&r, tau))
         } else {
-            (now, *r)
+            (now, r)
         }
     }
 

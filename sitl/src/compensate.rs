@@ -23,7 +23,8 @@ pub struct Compensated<C> {
 impl<C: Controller> Compensated<C> {
     /// `inner` flying the vehicle it believes in, `params` (its motor_tau is the lag prior).
     pub fn new(inner: C, params: VehicleParams) -> Self {
-        Compensated { inner, front: Companion::new(params) }
+        let ff = inner.feeds_forward_acceleration();
+        Compensated { inner, front: Companion::new(params).with_disturbance_feedforward(ff) }
     }
 
     /// Told the sensor's `noise`: the observer on the measurement ([`Companion::with_sensor_noise`]).

@@ -44,6 +44,11 @@ pub trait Controller: Send {
     fn status(&self) -> Option<String> {
         None
     }
+    /// True when the controller flies the reference acceleration as a feedforward and wants the
+    /// companion's disturbance estimate folded into it (issue 21; an `ff15` policy).
+    fn feeds_forward_acceleration(&self) -> bool {
+        false
+    }
 }
 
 impl Controller for Box<dyn Controller> {
@@ -55,6 +60,9 @@ impl Controller for Box<dyn Controller> {
     }
     fn update(&mut self, m: &Measurement, r: &RefPoint) -> [f64; 4] {
         (**self).update(m, r)
+    }
+    fn feeds_forward_acceleration(&self) -> bool {
+        (**self).feeds_forward_acceleration()
     }
     fn status(&self) -> Option<String> {
         (**self).status()

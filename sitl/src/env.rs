@@ -208,8 +208,10 @@ impl Env {
             (None, None) => Scenario::default(),
         };
         self.sensor = Sensor::new(self.scenario.sensor, self.scenario.seed);
-        self.front =
-            self.cfg.companion.then(|| Companion::new(self.cfg.params).with_sensor_noise(&self.scenario.sensor));
+        let ff = self.input.feeds_forward_acceleration();
+        self.front = self.cfg.companion.then(|| {
+            Companion::new(self.cfg.params).with_sensor_noise(&self.scenario.sensor).with_disturbance_feedforward(ff)
+        });
         self.input.reset();
         self.stepper = Self::stepper(&self.cfg, s, &self.scenario);
         self.measure()

@@ -18,7 +18,8 @@
 //! - [`cascade`], [`hover_thrust`]: the PX4-grade cascade (issue 19) and its thrust-effectiveness
 //!   estimator; [`geometric`]: geometric tracking control on SE(3) with integral terms (issue 19)
 //! - [`companion`]: the companion's front end (observer, latency predictor, lag compensation),
-//!   stepped by the training environment too; [`compensate`]: it wrapped around any controller
+//!   stepped by the training environment too; [`compensate`]: it wrapped around any controller;
+//!   [`oracle`]: a controller told what a cell hides (the true gust force), to bound the cell
 //! - [`predict`], [`timesync`], [`lag_robust`]: a late state predicted to its actuation time, the
 //!   vehicle clock from TIMESYNC, the rotor-lag fit for noisy telemetry (issue 20)
 //! - [`node`]: the SITL vehicle as a pure state machine (`VehicleNode`) under `ccdrl-sitl`'s shell
@@ -53,6 +54,7 @@ pub mod mission;
 pub mod mixer;
 pub mod node;
 pub mod observation;
+pub mod oracle;
 pub mod param_def;
 pub mod params;
 pub mod pid;

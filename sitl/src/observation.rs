@@ -35,6 +35,11 @@ pub enum ObsVariant {
     /// ACTUATOR_OUTPUT_STATUS) and the policy's previous command / n_max (4): the motor state
     /// and the action history that a lagging or delayed plant hides from eq. 6 (Learning to Fly).
     Rotors20,
+    /// eq. 6, then the reference acceleration the companion hands over (3, world ENU, m/s^2):
+    /// the trajectory's, less the disturbance acceleration the companion's front end estimates
+    /// (issue 21, [`crate::companion::Companion::with_disturbance_feedforward`]): the feedforward
+    /// the classical controllers get, and the gust they cannot see coming.
+    Ff15,
 }
 
 impl ObsVariant {
@@ -43,6 +48,7 @@ impl ObsVariant {
         match self {
             ObsVariant::Paper12 => OBS_DIM,
             ObsVariant::Rotors20 => OBS_DIM + 8,
+            ObsVariant::Ff15 => OBS_DIM + 3,
         }
     }
 
@@ -51,12 +57,13 @@ impl ObsVariant {
         match self {
             ObsVariant::Paper12 => "paper12",
             ObsVariant::Rotors20 => "rotors20",
+            ObsVariant::Ff15 => "ff15",
         }
     }
 
     /// The variant of a name, if known.
     pub fn parse(s: &str) -> Option<Self> {
-        [ObsVariant::Paper12, ObsVariant::Rotors20].into_iter().find(|v| v.name() == s)
+        [ObsVariant::Paper12, ObsVariant::Rotors20, ObsVariant::Ff15].into_iter().find(|v| v.name() == s)
     }
 }
 
@@ -82,6 +89,12 @@ impl PolicyInput {
         self.variant
     }
 
+    /// True when the input carries the reference acceleration, so the companion's front end
+    /// should fold its disturbance estimate into it.
+    pub fn feeds_forward_acceleration(&self) -> bool {
+        self.variant == ObsVariant::Ff15
+    }
+
     /// Forgets the previous command (a new flight or episode).
     pub fn reset(&mut self) {
         self.last = None;
@@ -96,12 +109,16 @@ impl PolicyInput {
     pub fn build(&self, m: &Measurement, r: &RefPoint) -> [f64; OBS_MAX] {
         let mut x = [0.0; OBS_MAX];
         x[..OBS_DIM].copy_from_slice(&observe(&m.state, r));
-        if self.variant == ObsVariant::Rotors20 {
-            let last = self.last.unwrap_or(m.rotors);
-            for i in 0..4 {
-                x[OBS_DIM + i] = m.rotors[i] / self.n_max;
-                x[OBS_DIM + 4 + i] = last[i] / self.n_max;
+        match self.variant {
+            ObsVariant::Paper12 => {}
+            ObsVariant::Rotors20 => {
+                let last = self.last.unwrap_or(m.rotors);
+                for i in 0..4 {
+                    x[OBS_DIM + i] = m.rotors[i] / self.n_max;
+                    x[OBS_DIM + 4 + i] = last[i] / self.n_max;
+                }
             }
+            ObsVariant::Ff15 => x[OBS_DIM..OBS_DIM + 3].copy_from_slice(r.a.as_slice()),
         }
         x
     }

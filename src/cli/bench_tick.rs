@@ -1,13 +1,11 @@
 //! `ccdrl bench tick` and `ccdrl bench train` (see [`super::bench`]).
 use crate::policy::blend::CcDrl;
 use crate::ppo::config::PpoConfig;
-use crate::ppo::sitl_env::SitlVecEnv;
 use crate::ppo::trainer::Trainer;
 use crate::stats::quantile;
 use crate::weights::BlendMethod;
 use anyhow::Result;
 use ccdrl_sitl::controller::{Controller, Measurement};
-use ccdrl_sitl::env::EnvConfig;
 use ccdrl_sitl::trajectory::Reference;
 use ccdrl_sitl::{hover_speeds, State, VehicleParams};
 use rand::{Rng, SeedableRng};
@@ -119,8 +117,8 @@ pub fn train(config: &Path, p: &VehicleParams, updates: usize) -> Result<()> {
     anyhow::ensure!(updates > 0, "--n must be at least 1");
     let cfg = PpoConfig::load(config).with_context(|| format!("loading PPO config {} (--config)", config.display()))?;
     let p = *p;
-    let env_cfg = EnvConfig::for_mode(p, 1);
-    let venv = SitlVecEnv::new(env_cfg, cfg.n_envs, cfg.n_random_envs(), 1);
+    // The environments `ccdrl train` builds for this config (variant, companion, randomised world).
+    let (env_cfg, venv) = crate::ppo::run::training_env(&cfg, &p, 1, 1);
     let hover = hover_speeds(&p, &env_cfg.arms).map(|x| x / p.n_max);
     let mut tr = Trainer::new(cfg.clone(), venv, 1, hover);
     tr.update(); // warm-up

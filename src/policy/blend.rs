@@ -158,6 +158,10 @@ impl Controller for CcDrl {
         self.name.clone()
     }
 
+    fn feeds_forward_acceleration(&self) -> bool {
+        self.input.feeds_forward_acceleration()
+    }
+
     fn reset(&mut self) {
         self.last_l = [f64::NAN; 4];
         self.chi = [0.0; N_MODES];

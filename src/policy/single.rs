@@ -74,4 +74,8 @@ impl Controller for Policy {
         self.input.sent(&u);
         u
     }
+
+    fn feeds_forward_acceleration(&self) -> bool {
+        self.input.feeds_forward_acceleration()
+    }
 }

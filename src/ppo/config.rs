@@ -55,7 +55,15 @@ pub enum Selection {
     Nominal,
     /// Fewest crashes over the robustness cells and the random starts, then the nominal reward.
     Robust,
+    /// ADDED (issue 21): fewest crashes as `robust`, then the candidates whose nominal reward
+    /// reaches [`SENSING_FLOOR`] before those that do not, then the mean reward over the
+    /// robustness cells (flown as the policy is trained: with `companion`, through the front
+    /// end): the sensing the policy will fly with and the nominal reward together.
+    Sensing,
 }
+
+/// The nominal reward a `sensing` selection asks of a mode on its own figure-8 (issue 9's bar).
+pub const SENSING_FLOOR: f64 = 182.0;
 
 /// Domain randomisation during training (issue 9): the world of a share of the environments is
 /// drawn per episode from `world`, with ranges widening from the nominal world over the first

@@ -10,7 +10,7 @@
 //! A refinement (a warm start of a mode from its own earlier policy, `ccdrl train --refine`) also
 //! counts the starting policy as a candidate, so refining never ships a worse policy.
 
-use super::config::{PpoConfig, Selection};
+use super::config::{PpoConfig, Selection, SENSING_FLOOR};
 use super::curve::{plot_png, read_csv, write_csv, CurvePoint};
 use super::eval::{nominal_reward, random_starts, robust_score, RandomStarts, RobustScore};
 use super::sitl_env::SitlVecEnv;
@@ -19,6 +19,7 @@ use crate::policy::actor_net::{ActorCritic, PolicyNet};
 use crate::policy::file::{OptState, PolicyFile, PolicyMeta};
 use ccdrl_sitl::env::EnvConfig;
 use ccdrl_sitl::hover_speeds;
+use ccdrl_sitl::VehicleParams;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -104,8 +105,13 @@ impl Snapshots {
         let r = nominal_reward(env_cfg, |o| net.mean_action(o));
         offer(&mut self.best, r, ac, |a, b| b.total_cmp(a));
         self.evals += 1;
-        if cfg.selection == Selection::Robust && self.evals.is_multiple_of(ROBUST_EVERY) {
-            let key = (robust_score(env_cfg, ROBUST_SEEDS, |o| net.mean_action(o)).crashes, r);
+        if cfg.selection != Selection::Nominal && self.evals.is_multiple_of(ROBUST_EVERY) {
+            let rob = robust_score(env_cfg, ROBUST_SEEDS, |o| net.mean_action(o));
+            // Sensing: the floor, then the cells' mean reward (as the final pick ranks).
+            let key = match cfg.selection {
+                Selection::Sensing => (rob.crashes + usize::from(r < SENSING_FLOOR), rob.mean_reward),
+                _ => (rob.crashes, r),
+            };
             offer(&mut self.robust_best, key, ac, |a, b| a.0.cmp(&b.0).then(b.1.total_cmp(&a.1)));
         }
         if self.evals.is_multiple_of(ROBUST_EVERY) {
@@ -127,8 +133,8 @@ impl Snapshots {
 }
 
 /// The picked candidate: (rank key: lower is better, nominal, random starts, robustness,
-/// (candidate, is the existing file), rescore).
-type Pick = (usize, f64, RandomStarts, RobustScore, (ActorCritic<Real>, bool), Option<f64>);
+/// (candidate, is the existing file), rescore, the score that ranks equal keys).
+type Pick = (usize, f64, RandomStarts, RobustScore, (ActorCritic<Real>, bool), Option<f64>, f64);
 
 /// The shipped policy among `cands`, every one scored by the same deterministic episodes.
 fn pick(
@@ -146,14 +152,19 @@ fn pick(
         let key = match cfg.selection {
             Selection::Nominal => usize::from(rs.crashes > 0),
             Selection::Robust => rs.crashes + rob.crashes,
+            // Below the floor ranks after every crash count above it.
+            Selection::Sensing => (rs.crashes + rob.crashes) * 2 + usize::from(nom < SENSING_FLOOR),
         };
+        // Equal keys: the rescore if there is one, else (sensing) the cells' mean reward, else
+        // the nominal reward.
+        let score = if cfg.selection == Selection::Sensing { rob.mean_reward } else { nom };
         let x = rescore(&ac.0, nom);
         let better = match &pick {
             None => true,
-            Some((pk, pn, .., px)) => key < *pk || (key == *pk && x.zip(*px).map_or(nom > *pn, |(a, b)| a > b)),
+            Some((pk, .., px, ps)) => key < *pk || (key == *pk && x.zip(*px).map_or(score > *ps, |(a, b)| a > b)),
         };
         if better {
-            pick = Some((key, nom, rs, rob, ac, x));
+            pick = Some((key, nom, rs, rob, ac, x, score));
         }
     }
     pick.ok_or_else(|| RunError::Output("no candidate policy".into()))
@@ -241,6 +252,17 @@ fn point(steps: u64, wall_s: f64, last: &UpdateStats, eval_nominal: f64) -> Curv
     }
 }
 
+/// The environments a run of `cfg` trains mode `mode` of vehicle `params` in (observation
+/// variant, companion, randomised world, command-rate penalty), and their one task; `ccdrl bench
+/// train` times the same.
+pub fn training_env(cfg: &PpoConfig, params: &VehicleParams, mode: usize, seed: u64) -> (EnvConfig, SitlVecEnv) {
+    let env_cfg =
+        EnvConfig { variant: cfg.obs_variant, companion: cfg.companion, ..EnvConfig::for_mode(*params, mode) };
+    let venv = SitlVecEnv::randomised(env_cfg, cfg.n_envs, cfg.n_random_envs(), cfg.randomise, seed)
+        .with_smoothing(cfg.smooth_coef);
+    (env_cfg, venv)
+}
+
 /// Trains one mode; `progress` is called after every update.
 ///
 /// # Errors
@@ -249,10 +271,7 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
     let cfg = &job.cfg;
     let out = &job.out_dir;
     check_outputs(job)?;
-    let env_cfg =
-        EnvConfig { variant: cfg.obs_variant, companion: cfg.companion, ..EnvConfig::for_mode(job.params, job.mode) };
-    let venv = SitlVecEnv::randomised(env_cfg, cfg.n_envs, cfg.n_random_envs(), cfg.randomise, job.seed)
-        .with_smoothing(cfg.smooth_coef);
+    let (env_cfg, venv) = training_env(cfg, &job.params, job.mode, job.seed);
     let hover = hover_speeds(&job.params, &env_cfg.arms).map(|n| n / job.params.n_max);
     let warm_from = match &job.init {
         Init::Scratch => None,
@@ -327,7 +346,7 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
     if let Some(f) = &existing {
         cands.push((f.ac.clone(), true));
     }
-    let (_, nominal, random, robust, (ac, kept), rescored) = pick(cands, cfg, &env_cfg, &rescore)?;
+    let (_, nominal, random, robust, (ac, kept), rescored, _) = pick(cands, cfg, &env_cfg, &rescore)?;
     let curve_err = |e| RunError::Output(format!("curve of mode {}: {e}", job.mode));
     write_csv(&run_curve, &curve).map_err(curve_err)?;
     let result = |file: PathBuf, warm_start_from| ModeResult {

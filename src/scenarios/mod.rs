@@ -7,7 +7,8 @@
 //! name = "robustness"            # output folder out/scenarios/<name>/ (letters, digits, _ - .)
 //! description = "..."
 //! missions = ["../missions/paper_asym.toml"]   # relative to this file
-//! controllers = ["pid", "ccdrl", "single:1"]   # names of `ccdrl::catalog::build`
+//! controllers = ["pid", "ccdrl", "single:1"]   # names of `ccdrl::catalog::build`, or
+//!                                # `oracle-gusts:NAME` ([`oracle`]: told the true gusts)
 //! seeds = 5                      # flights of a random cell (noise or gusts); others fly once
 //! seed = 1                       # master seed: each (cell, run) derives its own
 //!
@@ -39,6 +40,7 @@
 pub mod expand;
 pub mod heatmap;
 pub mod lines;
+pub mod oracle;
 pub mod recovery;
 pub mod run;
 pub mod shard;

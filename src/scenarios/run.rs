@@ -40,7 +40,9 @@ impl Sweep {
         let m = &self.missions[f.mission];
         let name = &self.controllers[f.controller];
         // The companion is told the cell's sensor noise (as an EKF is told its sensors'), not its plant errors.
-        let c = crate::catalog::build(name, &self.params, &self.controller_opts.told(&f.scenario.sensor))?;
+        let (inner, oracle) = super::oracle::split(name);
+        let c = crate::catalog::build(inner, &self.params, &self.controller_opts.told(&f.scenario.sensor))?;
+        let c = super::oracle::wrap(c, oracle, &self.params, &f.scenario);
         let opts = FlyOptions { quantise: false, scenario: f.scenario, tunables: self.tunables };
         let r = fly(&m.mission, &self.params, &m.plan, c, &opts);
         let line = LineOut {

@@ -250,7 +250,7 @@ impl Sweep {
     pub fn load(file: &Path, params: &VehicleParams, opts: &ControllerOpts) -> Result<Sweep> {
         let f: SweepFile = load(file)?;
         for (i, c) in f.controllers.iter().enumerate() {
-            crate::catalog::build(c, params, opts)
+            crate::catalog::build(super::oracle::split(c).0, params, opts)
                 .map_err(|e| ConfigError::invalid(file, format!("controllers[{i}]"), format!("{e:#}")))?;
         }
         let mut missions = Vec::new();
