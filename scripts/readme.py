@@ -178,7 +178,33 @@ def learned_vs_classical():
     return "\n".join(lines)
 
 
+def sensing():
+    """Issue 21's bar (config/scenarios/sensing.toml): per cell, each controller's mean reward,
+    wall contacts over the seeds and fewest passes, and whether cc-DRL meets the bar there
+    (0 crashes, 0 contacts, 4 of 4 passes, reward >= 180.0 on every flight)."""
+    ls = flights("sensing")
+    names = list(dict.fromkeys(l["controller"] for l in ls))
+    cells = list(dict.fromkeys(l["cell"] for l in ls))
+    short = lambda n: n.split("@")[0] + (", tuned" if "@config/gains/" in n else "")
+    lines = ["| cell | " + " | ".join(f"`{short(n)}`" for n in names) + " | cc-DRL meets the bar |",
+             "|---|" + "---|" * len(names) + "---|"]
+    for c in cells:
+        cols = []
+        for n in names:
+            rs = [l["report"] for l in ls if l["cell"] == c and l["controller"] == n]
+            mean = sum(r["reward"] for r in rs) / len(rs)
+            coll = sum(r["collisions"] for r in rs)
+            passes = min(r["channel_passes"] for r in rs)
+            cols.append(f"{mean:.2f}, {coll} coll., {passes}/4" + (", crashed" if any(r["crashed"] for r in rs) else ""))
+        mine = [l["report"] for l in ls if l["cell"] == c and l["controller"] == "ccdrl"]
+        ok = all(not r["crashed"] and r["collisions"] == 0 and r["channel_passes"] == 4 and r["reward"] >= 180.0
+                 for r in mine)
+        lines.append(f"| {c} | " + " | ".join(cols) + f" | {'yes' if ok else '**no**'} |")
+    return "\n".join(lines)
+
+
 GENERATORS = {
+    "sensing": sensing,
     "learned_vs_classical": learned_vs_classical,
     "compensation": compensation,
     "headline": headline,
