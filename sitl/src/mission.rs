@@ -91,13 +91,7 @@ impl ArmPlan {
     }
 
     fn validate(&self, file: &Path, p: &VehicleParams) -> Result<(), ConfigError> {
-        let in_box = |key: &str, v: f64| {
-            if v.is_finite() && v >= p.l_min - 1e-12 && v <= p.l_max + 1e-12 {
-                Ok(())
-            } else {
-                Err(ConfigError::invalid(file, key, format!("arm length {v} m is outside [{}, {}]", p.l_min, p.l_max)))
-            }
-        };
+        let in_box = |key: &str, v: f64| arm_in_box(file, p, key, v);
         match self {
             ArmPlan::Fixed { lengths } => lengths.iter().try_for_each(|v| in_box("arms.lengths", *v)),
             ArmPlan::Timeline { initial, events } => {
@@ -124,55 +118,73 @@ impl ArmPlan {
                 }
                 Ok(())
             }
-            ArmPlan::Sinusoid { mean, amplitude, period, .. } => {
-                for i in 0..4 {
-                    in_box("arms.mean", mean[i] - amplitude[i].abs())?;
-                    in_box("arms.mean", mean[i] + amplitude[i].abs())?;
-                    if !(period[i].is_finite() && period[i] > 0.0) {
-                        return Err(ConfigError::invalid(
-                            file,
-                            "arms.period",
-                            format!("must be > 0, got {}", period[i]),
-                        ));
-                    }
-                    let rate = amplitude[i].abs() * std::f64::consts::TAU / period[i];
-                    if rate > p.arm_rate + 1e-12 {
-                        return Err(ConfigError::invalid(
-                            file,
-                            "arms.amplitude",
-                            format!(
-                                "arm {} would need {rate:.3} m/s, above the {} m/s actuator limit",
-                                i + 1,
-                                p.arm_rate
-                            ),
-                        ));
-                    }
-                }
-                Ok(())
-            }
-            ArmPlan::Scheduled(s) => {
-                in_box("arms.cruise", s.cruise)?;
-                in_box("arms.takeoff", s.takeoff)?;
-                in_box("arms.retract_to", s.retract_to)?;
-                if s.retract_to > s.cruise {
-                    return Err(ConfigError::invalid(file, "arms.retract_to", "must not exceed arms.cruise"));
-                }
-                if !(s.margin.is_finite() && s.margin >= 0.0) {
-                    return Err(ConfigError::invalid(file, "arms.margin", "must be >= 0"));
-                }
-                if !(s.stagger.is_finite() && s.stagger >= 0.0 && s.lead.is_finite() && s.lead >= 0.0) {
-                    return Err(ConfigError::invalid(file, "arms.stagger", "stagger and lead must be >= 0"));
-                }
-                let mut seen = [false; 4];
-                for a in s.order {
-                    if !(1..=4).contains(&a) || seen[a - 1] {
-                        return Err(ConfigError::invalid(file, "arms.order", "must be a permutation of 1, 2, 3, 4"));
-                    }
-                    seen[a - 1] = true;
-                }
-                Ok(())
-            }
+            ArmPlan::Sinusoid { mean, amplitude, period, .. } => validate_sinusoid(file, p, mean, amplitude, period),
+            ArmPlan::Scheduled(s) => s.validate(file, p),
         }
+    }
+}
+
+/// An arm length `v` (m) at `key` within the vehicle's [l_min, l_max].
+fn arm_in_box(file: &Path, p: &VehicleParams, key: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && v >= p.l_min - 1e-12 && v <= p.l_max + 1e-12 {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(file, key, format!("arm length {v} m is outside [{}, {}]", p.l_min, p.l_max)))
+    }
+}
+
+/// A sinusoid plan's check: each arm's swing within [l_min, l_max], a positive period and a
+/// peak speed within the actuator's `arm_rate`.
+fn validate_sinusoid(
+    file: &Path,
+    p: &VehicleParams,
+    mean: &[f64; 4],
+    amplitude: &[f64; 4],
+    period: &[f64; 4],
+) -> Result<(), ConfigError> {
+    for i in 0..4 {
+        arm_in_box(file, p, "arms.mean", mean[i] - amplitude[i].abs())?;
+        arm_in_box(file, p, "arms.mean", mean[i] + amplitude[i].abs())?;
+        if !(period[i].is_finite() && period[i] > 0.0) {
+            return Err(ConfigError::invalid(file, "arms.period", format!("must be > 0, got {}", period[i])));
+        }
+        let rate = amplitude[i].abs() * std::f64::consts::TAU / period[i];
+        if rate > p.arm_rate + 1e-12 {
+            return Err(ConfigError::invalid(
+                file,
+                "arms.amplitude",
+                format!("arm {} would need {rate:.3} m/s, above the {} m/s actuator limit", i + 1, p.arm_rate),
+            ));
+        }
+    }
+    Ok(())
+}
+
+impl ScheduleSpec {
+    /// The lengths within [l_min, l_max], `retract_to <= cruise`, non-negative margin, stagger
+    /// and lead, and `order` a permutation of the four arms.
+    fn validate(&self, file: &Path, p: &VehicleParams) -> Result<(), ConfigError> {
+        let s = self;
+        arm_in_box(file, p, "arms.cruise", s.cruise)?;
+        arm_in_box(file, p, "arms.takeoff", s.takeoff)?;
+        arm_in_box(file, p, "arms.retract_to", s.retract_to)?;
+        if s.retract_to > s.cruise {
+            return Err(ConfigError::invalid(file, "arms.retract_to", "must not exceed arms.cruise"));
+        }
+        if !(s.margin.is_finite() && s.margin >= 0.0) {
+            return Err(ConfigError::invalid(file, "arms.margin", "must be >= 0"));
+        }
+        if !(s.stagger.is_finite() && s.stagger >= 0.0 && s.lead.is_finite() && s.lead >= 0.0) {
+            return Err(ConfigError::invalid(file, "arms.stagger", "stagger and lead must be >= 0"));
+        }
+        let mut seen = [false; 4];
+        for a in s.order {
+            if !(1..=4).contains(&a) || seen[a - 1] {
+                return Err(ConfigError::invalid(file, "arms.order", "must be a permutation of 1, 2, 3, 4"));
+            }
+            seen[a - 1] = true;
+        }
+        Ok(())
     }
 }
 

@@ -4,9 +4,10 @@
 //! cells twice: the bare policy on the training environment (what a plan's selection scores),
 //! and as the companion flies it, inside the latency and motor-lag compensation.
 use crate::policy::single::Policy;
-use crate::ppo::eval::{fly, nominal_reward, random_starts, robust_cells, robustness_cells};
+use crate::ppo::eval::{fly, nominal_reward, random_starts, robust_cells, robustness_cells, RandomStarts};
 use crate::ppo::run::{EVAL_SEED, ROBUST_SEEDS};
 use crate::sitl::env::EnvConfig;
+use crate::sitl::metrics::FlightReport;
 use anyhow::Context;
 use std::path::PathBuf;
 
@@ -54,60 +55,88 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let random = random_starts(&cfg, a.episodes, a.seed, |o| pol.mean_action(o));
     let flight = fly(&cfg, &mut pol);
     let pid = super::train::pid_reward(params, mode);
+    let e = Evaluation { nominal, random, flight, pid, cells, served };
     if a.json {
-        let v = serde_json::json!({
+        println!("{}", serde_json::to_string_pretty(&e.json(&a, &pol))?);
+    } else {
+        e.print(&a, &pol);
+    }
+    Ok(())
+}
+
+/// What `ccdrl eval` measured of one policy.
+struct Evaluation {
+    nominal: f64,
+    random: RandomStarts,
+    flight: FlightReport,
+    pid: f64,
+    /// (cell, reward, crashed) of the bare policy.
+    cells: Vec<(String, f64, bool)>,
+    /// (cell, reward, crashed) as the companion flies it.
+    served: Vec<(String, f64, bool)>,
+}
+
+impl Evaluation {
+    /// The `--json` report.
+    fn json(&self, a: &Args, pol: &Policy) -> serde_json::Value {
+        let cells = |v: &[(String, f64, bool)]| {
+            v.iter().map(|(n, r, c)| serde_json::json!({"cell": n, "reward": r, "crashed": c})).collect::<Vec<_>>()
+        };
+        serde_json::json!({
             "policy": a.policy.display().to_string(),
-            "mode": mode,
+            "mode": pol.meta.mode,
             "arms": pol.meta.arms,
             "steps_trained": pol.meta.steps_trained,
             "source_revision": pol.meta.source_revision,
-            "nominal_reward": nominal,
-            "random_starts": random,
+            "nominal_reward": self.nominal,
+            "random_starts": self.random,
             "random_start_seed": a.seed,
-            "flight": flight,
-            "pid_nominal_reward": pid,
+            "flight": self.flight,
+            "pid_nominal_reward": self.pid,
             "obs_variant": pol.variant().name(),
-            "robustness_cells": cells.iter().map(|(n, r, c)| serde_json::json!({"cell": n, "reward": r, "crashed": c})).collect::<Vec<_>>(),
-            "robustness_cells_compensated": served.iter().map(|(n, r, c)| serde_json::json!({"cell": n, "reward": r, "crashed": c})).collect::<Vec<_>>(),
-        });
-        println!("{}", serde_json::to_string_pretty(&v)?);
-        return Ok(());
+            "robustness_cells": cells(&self.cells),
+            "robustness_cells_compensated": cells(&self.served),
+        })
     }
-    println!("policy {} (mode {mode}, arms {:?} m)", a.policy.display(), pol.meta.arms);
-    println!(
-        "  trained {} steps, source {}, observes {}",
-        pol.meta.steps_trained,
-        pol.meta.source_revision,
-        pol.variant().name()
-    );
-    println!("  nominal reward (deterministic): {nominal:.3}   PID on this mode: {pid:.3}");
-    println!(
-        "  {} random starts (seed {}): {} crashes, mean reward {:.3}, min {:.3}",
-        random.episodes, a.seed, random.crashes, random.mean_reward, random.min_reward
-    );
-    println!(
-        "  flight: reward {:.3}, RMSE {:.4} m, max error {:.4} m, power {:?}, crashed {}",
-        flight.reward,
-        flight.rmse,
-        flight.max_error,
-        flight.power.map(|p| (p * 100.0).round() / 100.0),
-        flight.crashed
-    );
-    println!("  robustness cells (figure-8 of this mode, nominal start; each perturbation alone):");
-    println!("    {:<18} {:>17} {:>26}", "", "bare policy", "compensated, told the noise");
-    let mark = |c: bool| if c { " CRASH" } else { "      " };
-    for ((name, r, crashed), (_, rs, cs)) in cells.iter().zip(&served) {
-        println!("    {name:<18} reward {r:8.3}{}   reward {rs:8.3}{}", mark(*crashed), mark(*cs));
+
+    /// The text report.
+    fn print(&self, a: &Args, pol: &Policy) {
+        let Evaluation { nominal, random, flight, pid, cells, served } = self;
+        println!("policy {} (mode {}, arms {:?} m)", a.policy.display(), pol.meta.mode, pol.meta.arms);
+        println!(
+            "  trained {} steps, source {}, observes {}",
+            pol.meta.steps_trained,
+            pol.meta.source_revision,
+            pol.variant().name()
+        );
+        println!("  nominal reward (deterministic): {nominal:.3}   PID on this mode: {pid:.3}");
+        println!(
+            "  {} random starts (seed {}): {} crashes, mean reward {:.3}, min {:.3}",
+            random.episodes, a.seed, random.crashes, random.mean_reward, random.min_reward
+        );
+        println!(
+            "  flight: reward {:.3}, RMSE {:.4} m, max error {:.4} m, power {:?}, crashed {}",
+            flight.reward,
+            flight.rmse,
+            flight.max_error,
+            flight.power.map(|p| (p * 100.0).round() / 100.0),
+            flight.crashed
+        );
+        println!("  robustness cells (figure-8 of this mode, nominal start; each perturbation alone):");
+        println!("    {:<18} {:>17} {:>26}", "", "bare policy", "compensated, told the noise");
+        let mark = |c: bool| if c { " CRASH" } else { "      " };
+        for ((name, r, crashed), (_, rs, cs)) in cells.iter().zip(served) {
+            println!("    {name:<18} reward {r:8.3}{}   reward {rs:8.3}{}", mark(*crashed), mark(*cs));
+        }
+        let n = |v: &[(String, f64, bool)]| v.iter().filter(|c| c.2).count();
+        println!(
+            "    crashed: {} of {} bare (a plan's selection scores these), {} of {} as the companion flies it",
+            n(cells),
+            cells.len(),
+            n(served),
+            served.len()
+        );
     }
-    let n = |v: &[(String, f64, bool)]| v.iter().filter(|c| c.2).count();
-    println!(
-        "    crashed: {} of {} bare (a plan's selection scores these), {} of {} as the companion flies it",
-        n(&cells),
-        cells.len(),
-        n(&served),
-        served.len()
-    );
-    Ok(())
 }
 
 /// The robustness cells flown as the companion flies the policy: the in-process flight of this

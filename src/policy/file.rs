@@ -233,104 +233,129 @@ impl PolicyFile {
         let bad = |reason: String| PolicyError::Format { path: path.to_path_buf(), reason };
         let st = SafeTensors::deserialize(bytes).map_err(|e| bad(format!("not a safetensors file: {e}")))?;
         let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| bad(format!("bad header: {e}")))?;
-        let md = header.metadata().clone().unwrap_or_default();
-        let get = |k: &str| md.get(k).cloned().ok_or_else(|| bad(format!("metadata key `{k}` missing")));
-        let fmt = get("format")?;
+        let r = Reader { st, md: header.metadata().clone().unwrap_or_default(), path };
+        let fmt = r.get("format")?;
         if fmt != FORMAT {
-            return Err(bad(format!("format is `{fmt}`, expected `{FORMAT}`")));
+            return Err(r.bad(format!("format is `{fmt}`, expected `{FORMAT}`")));
         }
-        fn num<T: std::str::FromStr>(
-            k: &str,
-            v: String,
-            bad: &dyn Fn(String) -> PolicyError,
-        ) -> Result<T, PolicyError> {
-            v.parse().map_err(|_| bad(format!("metadata key `{k}` is not a number: `{v}`")))
-        }
-        let mode: usize = num("mode", get("mode")?, &bad)?;
+        let mode: usize = r.num("mode")?;
         if !(1..=16).contains(&mode) {
-            return Err(bad(format!("mode {mode} is not in 1..=16")));
+            return Err(r.bad(format!("mode {mode} is not in 1..=16")));
         }
-        let arms: [f64; ACT] = serde_json::from_str(&get("arms")?).map_err(|e| bad(format!("metadata `arms`: {e}")))?;
-        let tensor = |name: &str, dtype: Dtype, shape: &[usize]| -> Result<Vec<u8>, PolicyError> {
-            let t = st.tensor(name).map_err(|_| bad(format!("tensor `{name}` missing")))?;
-            if t.dtype() != dtype || t.shape() != shape {
-                return Err(bad(format!(
-                    "tensor `{name}` is {:?} {:?}, expected {dtype:?} {shape:?}",
-                    t.dtype(),
-                    t.shape()
-                )));
-            }
-            Ok(t.data().to_vec())
-        };
-        let f32s = |b: Vec<u8>| -> Vec<f32> {
-            b.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
-        };
-        let f64s = |b: Vec<u8>| -> Vec<f64> {
-            b.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8]))).collect()
-        };
-        let variant = match md.get("obs_variant") {
+        let arms: [f64; ACT] =
+            serde_json::from_str(&r.get("arms")?).map_err(|e| r.bad(format!("metadata `arms`: {e}")))?;
+        let variant = match r.md.get("obs_variant") {
             None => ObsVariant::Paper12,
-            Some(v) => ObsVariant::parse(v).ok_or_else(|| bad(format!("unknown obs_variant `{v}`")))?,
+            Some(v) => ObsVariant::parse(v).ok_or_else(|| r.bad(format!("unknown obs_variant `{v}`")))?,
         };
         let d = variant.dim();
-        let mut nets = Vec::new();
-        for (prefix, out) in [("actor", 2 * ACT), ("critic", 1)] {
-            let mut params = Vec::with_capacity(n_params(out));
-            for (name, shape) in layout(out) {
-                if name == "l1.weight" {
-                    let w = f32s(tensor(&format!("{prefix}.{name}"), Dtype::F32, &[shape[0], d])?);
-                    params.extend(pad_columns(&w, d, IN));
-                    continue;
-                }
-                let sh: Vec<usize> = if shape[1] == 1 { vec![shape[0]] } else { shape.to_vec() };
-                params.extend(f32s(tensor(&format!("{prefix}.{name}"), Dtype::F32, &sh)?));
-            }
-            if params.iter().any(|x| !x.is_finite()) {
-                return Err(bad(format!("{prefix} has non-finite weights")));
-            }
-            nets.push(Mlp::from_params(out, params).ok_or_else(|| bad(format!("{prefix}: wrong size")))?);
-        }
-        let critic = nets.pop().ok_or_else(|| bad("no critic".into()))?;
-        let actor = nets.pop().ok_or_else(|| bad("no actor".into()))?;
-        let mean = f64s(tensor("obs_norm.mean", Dtype::F64, &[d])?);
-        let var = f64s(tensor("obs_norm.var", Dtype::F64, &[d])?);
+        let actor = r.net("actor", 2 * ACT, d)?;
+        let critic = r.net("critic", 1, d)?;
+        let mean = f64s(r.tensor("obs_norm.mean", Dtype::F64, &[d])?);
+        let var = f64s(r.tensor("obs_norm.var", Dtype::F64, &[d])?);
         if var.iter().any(|v| !(v.is_finite() && *v >= 0.0)) || mean.iter().any(|m| !m.is_finite()) {
-            return Err(bad("obs_norm statistics are not finite / non-negative".into()));
+            return Err(r.bad("obs_norm statistics are not finite / non-negative".into()));
         }
         let mut obs_rms = RunningMeanStd::<IN>::default();
         obs_rms.mean[..d].copy_from_slice(&mean);
         obs_rms.var[..d].copy_from_slice(&var);
-        obs_rms.count = num("obs_count", get("obs_count")?, &bad)?;
-        let warm = get("warm_start_from")?;
+        obs_rms.count = r.num("obs_count")?;
+        let warm = r.get("warm_start_from")?;
         let meta = PolicyMeta {
             mode,
             arms,
-            n_max: num("n_max", get("n_max")?, &bad)?,
-            obs_clip: num("obs_clip", get("obs_clip")?, &bad)?,
-            steps_trained: num("steps_trained", get("steps_trained")?, &bad)?,
-            eval_reward: num("eval_reward", get("eval_reward")?, &bad)?,
-            source_revision: get("source_revision")?,
-            seed: num("seed", get("seed")?, &bad)?,
-            warm_start_from: if warm == "none" { None } else { Some(num("warm_start_from", warm, &bad)?) },
-            hyperparameters: get("hyperparameters")?,
+            n_max: r.num("n_max")?,
+            obs_clip: r.num("obs_clip")?,
+            steps_trained: r.num("steps_trained")?,
+            eval_reward: r.num("eval_reward")?,
+            source_revision: r.get("source_revision")?,
+            seed: r.num("seed")?,
+            warm_start_from: if warm == "none" { None } else { Some(r.num("warm_start_from")?) },
+            hyperparameters: r.get("hyperparameters")?,
             variant,
         };
-        let opt = if st.tensor("adam.actor.m").is_ok() {
-            let na = [n_params(2 * ACT)];
-            let nc = [n_params(1)];
-            let ret: [f64; 3] =
-                serde_json::from_str(&get("ret_rms")?).map_err(|e| bad(format!("metadata `ret_rms`: {e}")))?;
-            Some(OptState {
-                actor_m: f32s(tensor("adam.actor.m", Dtype::F32, &na)?),
-                actor_v: f32s(tensor("adam.actor.v", Dtype::F32, &na)?),
-                critic_m: f32s(tensor("adam.critic.m", Dtype::F32, &nc)?),
-                critic_v: f32s(tensor("adam.critic.v", Dtype::F32, &nc)?),
-                adam_t: num("adam_t", get("adam_t")?, &bad)?,
-                ret_rms: ret,
-            })
-        } else {
-            None
-        };
+        let opt = if r.st.tensor("adam.actor.m").is_ok() { Some(r.opt_state()?) } else { None };
         Ok(Self { meta, ac: ActorCritic { actor, critic, obs_rms }, opt })
     }
+}
+
+/// A parsed safetensors file being read as a policy: its tensors, its metadata and the path
+/// that labels every error.
+struct Reader<'a> {
+    st: SafeTensors<'a>,
+    md: HashMap<String, String>,
+    path: &'a Path,
+}
+
+impl Reader<'_> {
+    fn bad(&self, reason: String) -> PolicyError {
+        PolicyError::Format { path: self.path.to_path_buf(), reason }
+    }
+
+    /// The metadata value under `k`.
+    fn get(&self, k: &str) -> Result<String, PolicyError> {
+        self.md.get(k).cloned().ok_or_else(|| self.bad(format!("metadata key `{k}` missing")))
+    }
+
+    /// The metadata value under `k`, parsed as a number.
+    fn num<T: std::str::FromStr>(&self, k: &str) -> Result<T, PolicyError> {
+        let v = self.get(k)?;
+        v.parse().map_err(|_| self.bad(format!("metadata key `{k}` is not a number: `{v}`")))
+    }
+
+    /// The bytes of tensor `name`, checked to be `dtype` of `shape`.
+    fn tensor(&self, name: &str, dtype: Dtype, shape: &[usize]) -> Result<Vec<u8>, PolicyError> {
+        let t = self.st.tensor(name).map_err(|_| self.bad(format!("tensor `{name}` missing")))?;
+        if t.dtype() != dtype || t.shape() != shape {
+            return Err(self.bad(format!(
+                "tensor `{name}` is {:?} {:?}, expected {dtype:?} {shape:?}",
+                t.dtype(),
+                t.shape()
+            )));
+        }
+        Ok(t.data().to_vec())
+    }
+
+    /// The network `prefix` (`actor` or `critic`) with `out` outputs, its first layer `d` wide
+    /// in the file and padded to [`IN`] columns.
+    fn net(&self, prefix: &str, out: usize, d: usize) -> Result<Mlp<f32>, PolicyError> {
+        let mut params = Vec::with_capacity(n_params(out));
+        for (name, shape) in layout(out) {
+            if name == "l1.weight" {
+                let w = f32s(self.tensor(&format!("{prefix}.{name}"), Dtype::F32, &[shape[0], d])?);
+                params.extend(pad_columns(&w, d, IN));
+                continue;
+            }
+            let sh: Vec<usize> = if shape[1] == 1 { vec![shape[0]] } else { shape.to_vec() };
+            params.extend(f32s(self.tensor(&format!("{prefix}.{name}"), Dtype::F32, &sh)?));
+        }
+        if params.iter().any(|x| !x.is_finite()) {
+            return Err(self.bad(format!("{prefix} has non-finite weights")));
+        }
+        Mlp::from_params(out, params).ok_or_else(|| self.bad(format!("{prefix}: wrong size")))
+    }
+
+    /// A checkpoint's optimiser state (Adam moments, step, return statistics).
+    fn opt_state(&self) -> Result<OptState, PolicyError> {
+        let na = [n_params(2 * ACT)];
+        let nc = [n_params(1)];
+        let ret: [f64; 3] =
+            serde_json::from_str(&self.get("ret_rms")?).map_err(|e| self.bad(format!("metadata `ret_rms`: {e}")))?;
+        Ok(OptState {
+            actor_m: f32s(self.tensor("adam.actor.m", Dtype::F32, &na)?),
+            actor_v: f32s(self.tensor("adam.actor.v", Dtype::F32, &na)?),
+            critic_m: f32s(self.tensor("adam.critic.m", Dtype::F32, &nc)?),
+            critic_v: f32s(self.tensor("adam.critic.v", Dtype::F32, &nc)?),
+            adam_t: self.num("adam_t")?,
+            ret_rms: ret,
+        })
+    }
+}
+
+fn f32s(b: Vec<u8>) -> Vec<f32> {
+    b.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
+}
+
+fn f64s(b: Vec<u8>) -> Vec<f64> {
+    b.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8]))).collect()
 }

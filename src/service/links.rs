@@ -19,7 +19,11 @@ use ccdrl_mav::ops_machine::{frame_target, Command};
 use ccdrl_mav::streams::{LinkClock, StreamSet, FORWARDED_STATE_SET, VEHICLE_GCS_SET};
 use ccdrl_mav::telemetry::StateAssembler;
 use ccdrl_sitl::timesync::{ClockMap, Sample, VehicleClock};
-use mavlink::dialects::common::{MavMessage, MavResult, MavSeverity, TIMESYNC_DATA};
+use mavlink::dialects::common::{
+    MavMessage, MavResult, MavSeverity, COMMAND_ACK_DATA, COMMAND_LONG_DATA, HEARTBEAT_DATA, HOME_POSITION_DATA,
+    MISSION_ACK_DATA, RADIO_STATUS_DATA, SYS_STATUS_DATA, TIMESYNC_DATA,
+};
+use mavlink::MessageData;
 use tokio::sync::{broadcast, mpsc, watch};
 use tokio::time::Instant;
 
@@ -40,9 +44,8 @@ pub fn copy(f: &RxFrame) -> RxFrame {
 fn for_ops(f: &RxFrame, local: bool) -> bool {
     let from_vehicle = f.header.component_id == 1;
     match f.msg_id {
-        76 | 77 => local,
-        0 | 1 | 242 => from_vehicle,
-        47 => from_vehicle,
+        COMMAND_LONG_DATA::ID | COMMAND_ACK_DATA::ID => local,
+        HEARTBEAT_DATA::ID | SYS_STATUS_DATA::ID | HOME_POSITION_DATA::ID | MISSION_ACK_DATA::ID => from_vehicle,
         id => local && mission_protocol::IDS.contains(&id),
     }
 }
@@ -111,6 +114,7 @@ fn on_timesync(t: &TIMESYNC_DATA, at: Instant, io: (&mut VehicleClock, Instant, 
     }
 }
 
+/// Forwarded telemetry waiting to share a datagram.
 struct Batch {
     frames: Vec<FrameBuf>,
     bytes: usize,
@@ -127,6 +131,56 @@ impl Batch {
     }
 }
 
+/// The vehicle link's forwarding to the ground station: the vehicle's state messages thinned to
+/// the ground-station link's rates on a [`LinkClock`], telemetry packed into datagrams.
+struct Forwarder {
+    clock: LinkClock,
+    rates: StreamSet,
+    batch: Batch,
+}
+
+impl Forwarder {
+    /// Forwards one frame received at `at` (`wall` s since the task started): a state message
+    /// when its stream is due, telemetry into the batch, anything else alone after the batch.
+    async fn forward(&mut self, f: RxFrame, at: Instant, wall: f64, gcs: &Link) {
+        let t = f.msg.as_ref().ok().and_then(state_time);
+        if let Some(t) = t {
+            self.clock.on_sim(t, wall);
+        }
+        if t.is_some() && !self.rates.pass(f.msg_id, self.clock.now(wall)) {
+            return;
+        }
+        let batch = &mut self.batch;
+        if t.is_some() || VEHICLE_GCS_SET.iter().any(|(id, _)| *id == f.msg_id) {
+            if batch.frames.is_empty() {
+                batch.since = at;
+            }
+            if batch.bytes + f.raw.len > BATCH_BYTES {
+                batch.flush(gcs).await;
+                batch.since = at;
+            }
+            batch.bytes += f.raw.len;
+            batch.frames.push(f.raw);
+        } else {
+            batch.flush(gcs).await;
+            gcs.send_frames(&[f.raw]).await;
+        }
+    }
+}
+
+/// Whether `f` is the vehicle's HEARTBEAT newly showing its flight-over flag (the bundled SITL
+/// sets it at touchdown, a crash or the end of its lockstep run); `over` keeps the last flag,
+/// so the control task hears it once per flight.
+fn flight_over(f: &RxFrame, over: &mut bool) -> bool {
+    let Ok(MavMessage::HEARTBEAT(h)) = &f.msg else {
+        return false;
+    };
+    let now_over = f.header.component_id == 1 && h.custom_mode & ccdrl_mav::messages::FLIGHT_OVER != 0;
+    let new = now_over && !*over;
+    *over = now_over;
+    new
+}
+
 /// Runs the vehicle link until shutdown.
 pub async fn vehicle_rx(io: VehicleRx, mut shutdown: broadcast::Receiver<()>) {
     let VehicleRx { vehicle, gcs, states, reports, mut intervals, ops, lockstep, epoch: t0, clock: clock_tx } = io;
@@ -138,11 +192,10 @@ pub async fn vehicle_rx(io: VehicleRx, mut shutdown: broadcast::Receiver<()>) {
     let mut frames = Vec::with_capacity(8);
     let mut asm = StateAssembler::default();
     let epoch = Instant::now();
-    let mut clock = LinkClock::new(0.0);
-    let mut rates = StreamSet::new(&FORWARDED_STATE_SET);
-    let mut batch = Batch { frames: Vec::with_capacity(32), bytes: 0, since: epoch };
+    let batch = Batch { frames: Vec::with_capacity(32), bytes: 0, since: epoch };
+    let mut fwd = Forwarder { clock: LinkClock::new(0.0), rates: StreamSet::new(&FORWARDED_STATE_SET), batch };
     loop {
-        let flush_at = batch.since + BATCH_WAIT;
+        let flush_at = fwd.batch.since + BATCH_WAIT;
         tokio::select! {
             biased;
             _ = shutdown.recv() => break,
@@ -151,8 +204,8 @@ pub async fn vehicle_rx(io: VehicleRx, mut shutdown: broadcast::Receiver<()>) {
                 vehicle.send(&timesync_request_ns(local_ns(t0, at))).await;
                 continue;
             }
-            _ = tokio::time::sleep_until(flush_at), if !batch.frames.is_empty() => {
-                batch.flush(&gcs).await;
+            _ = tokio::time::sleep_until(flush_at), if !fwd.batch.frames.is_empty() => {
+                fwd.batch.flush(&gcs).await;
                 continue;
             }
         }
@@ -160,22 +213,18 @@ pub async fn vehicle_rx(io: VehicleRx, mut shutdown: broadcast::Receiver<()>) {
         let wall = at.duration_since(epoch).as_secs_f64();
         if intervals.has_changed().unwrap_or(false) {
             for (&id, &iv) in intervals.borrow_and_update().iter() {
-                rates.set(id, iv);
+                fwd.rates.set(id, iv);
             }
         }
         for f in frames.drain(..) {
-            if let Ok(MavMessage::HEARTBEAT(h)) = &f.msg {
-                // The vehicle's flight-over flag (the bundled SITL sets it at touchdown, a crash or
-                // the end of its lockstep run): tell the control task once per flight.
-                let now_over = f.header.component_id == 1 && h.custom_mode & ccdrl_mav::messages::FLIGHT_OVER != 0;
-                if now_over && !over {
-                    let _ = reports.try_send(VehicleReport::FlightOver("vehicle heartbeat".into()));
-                }
-                over = now_over;
+            if flight_over(&f, &mut over) {
+                let _ = reports.try_send(VehicleReport::FlightOver("vehicle heartbeat".into()));
             }
             let r = match &f.msg {
                 // COMMAND_ACK's target is an extension the dialect leaves out: read it raw.
-                _ if f.msg_id == 77 => route_id(Source::Vehicle, 77, frame_target(&f), COMPANION),
+                _ if f.msg_id == COMMAND_ACK_DATA::ID => {
+                    route_id(Source::Vehicle, f.msg_id, frame_target(&f), COMPANION)
+                }
                 Ok(m) => route(Source::Vehicle, m, COMPANION),
                 Err(_) => route_id(Source::Vehicle, f.msg_id, None, COMPANION),
             };
@@ -183,45 +232,21 @@ pub async fn vehicle_rx(io: VehicleRx, mut shutdown: broadcast::Receiver<()>) {
                 on_timesync(t, at, (&mut vclock, t0, &clock_tx));
             }
             if r.local {
-                if let Ok(m) = &f.msg {
-                    if let Some(wire) = asm.feed(m) {
-                        if states.send(StateIn { wire, at }).await.is_err() {
-                            return;
-                        }
+                if let Some(wire) = f.msg.as_ref().ok().and_then(|m| asm.feed(m)) {
+                    if states.send(StateIn { wire, at }).await.is_err() {
+                        return;
                     }
                 }
             }
             if for_ops(&f, r.local) && ops.try_send(copy(&f)).is_err() {
                 tracing::debug!(msg_id = f.msg_id, "ops inbox full: vehicle frame dropped");
             }
-            if !r.forward {
-                continue;
-            }
-            let t = f.msg.as_ref().ok().and_then(state_time);
-            if let Some(t) = t {
-                clock.on_sim(t, wall);
-            }
-            if t.is_some() && !rates.pass(f.msg_id, clock.now(wall)) {
-                continue;
-            }
-            let stream = t.is_some() || VEHICLE_GCS_SET.iter().any(|(id, _)| *id == f.msg_id);
-            if stream {
-                if batch.frames.is_empty() {
-                    batch.since = at;
-                }
-                if batch.bytes + f.raw.len > BATCH_BYTES {
-                    batch.flush(&gcs).await;
-                    batch.since = at;
-                }
-                batch.bytes += f.raw.len;
-                batch.frames.push(f.raw);
-            } else {
-                batch.flush(&gcs).await;
-                gcs.send_frames(&[f.raw]).await;
+            if r.forward {
+                fwd.forward(f, at, wall, &gcs).await;
             }
         }
     }
-    batch.flush(&gcs).await;
+    fwd.batch.flush(&gcs).await;
 }
 
 /// The companion's TIMESYNC request: tc1 = 0, ts1 = its clock `now_ns`.
@@ -230,7 +255,7 @@ fn timesync_request_ns(now_ns: i64) -> MavMessage {
 }
 
 /// Ids accepted unsigned even with signing on (the MAVLink guide's RADIO_STATUS exception).
-const UNSIGNED_OK: [u32; 1] = [109];
+const UNSIGNED_OK: [u32; 1] = [RADIO_STATUS_DATA::ID];
 
 /// Runs the ground-station link until shutdown.
 pub async fn gcs_rx(
@@ -263,7 +288,7 @@ pub async fn gcs_rx(
                         refused += 1;
                         // The ack goes to the link's peer: only when that is the sender (in server
                         // mode a signed ground station must not get another sender's refusal).
-                        if f.msg_id == 76 && gcs.peer() == Some(from) {
+                        if f.msg_id == COMMAND_LONG_DATA::ID && gcs.peer() == Some(from) {
                             // Say why, so the operator is not left waiting for a timeout.
                             let cmd = Command::of_frame(&f).map_or(0, |c| c.id);
                             let (id, crc) = command_ack_id();
@@ -286,7 +311,7 @@ pub async fn gcs_rx(
                 let _ = vehicle.send_frame(&f.raw).await;
                 // The ground-station link's rates of the forwarded state messages are ours, also
                 // when the ground station asks the vehicle (it answers; we apply them).
-                if !r.local && f.msg_id == 76 && ops.send(copy(&f)).await.is_err() {
+                if !r.local && f.msg_id == COMMAND_LONG_DATA::ID && ops.send(copy(&f)).await.is_err() {
                     return;
                 }
             }

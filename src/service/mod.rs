@@ -19,6 +19,8 @@
 //!   channels re-plan the arms at the next MISSION_START);
 //! - logging: every frame in and out through the links' tap to [`crate::tlog`].
 //!
+//! `tasks` wires their channels and spawns them.
+//!
 //! Shutdown is a broadcast; the caller's shutdown future (SIGINT/SIGTERM in `ccdrl serve`)
 //! triggers it, every task returns its report, and the tlog writer drains and flushes once the
 //! last link is dropped.
@@ -29,30 +31,29 @@ pub mod links;
 pub mod ops;
 pub mod router;
 pub mod signing;
+mod tasks;
 mod vehicle_ops;
 
 use std::future::Future;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 
-use ccdrl_mav::link::{Link, PeerMode, StatsSnapshot, TapFrame};
+use ccdrl_mav::link::{Link, PeerMode, StatsSnapshot};
 use ccdrl_mav::param_protocol::{ParamError, ParamTable};
 use ccdrl_sitl::mission::Mission;
 use ccdrl_sitl::VehicleParams;
 use tokio::net::UdpSocket;
-use tokio::sync::{broadcast, mpsc, watch};
+use tokio::sync::broadcast;
 
 pub use config::{LinkMode, ServiceConfig, ServiceError};
-use control::{Control, ControlInputs, ControlReport, ControlSetup, ControlStatus};
-use ops::{Ops, OpsReport};
+use control::{ControlReport, ControlSetup};
+use ops::OpsReport;
 
 use ccdrl_sitl::param_def::ParamId;
 
 use crate::autopilot::limits::Param;
 use crate::autopilot::Tunables;
 use crate::controller_cache::ControllerChoice;
-
-use crate::flightlog::writer::{Event as LogEvent, FlightLogger};
 
 /// The companion's MAVLink identity (MAVLINK.md).
 pub const COMPANION: (u8, u8) = (1, 191);
@@ -188,91 +189,13 @@ pub async fn run_service(
     gcs_sock: UdpSocket,
     shutdown: impl Future<Output = ()>,
 ) -> std::io::Result<ServiceReport> {
-    let session = match &plan.tlog {
-        Some(p) => Some(crate::tlog::TlogWriter::create(p)?),
-        None => None,
-    };
-    let (notice_tx, notice_rx) = mpsc::unbounded_channel::<String>();
-    let flights = match &plan.flights {
-        Some(c) => Some(FlightLogger::new(
-            c.clone(),
-            Box::new(move |t| {
-                let _ = notice_tx.send(t);
-            }),
-        )?),
-        None => None,
-    };
-    let rows_wanted = plan.flights.as_ref().is_some_and(|c| c.csv);
-    let (tap, events, writer, bridge) = if session.is_some() || flights.is_some() {
-        let (events, h) = crate::flightlog::writer::spawn(session, flights)?;
-        let (tap, tap_rx) = mpsc::channel::<TapFrame>(crate::tlog::TAP_CAPACITY);
-        let bridge = tokio::spawn(log_bridge(tap_rx, events.clone()));
-        (Some(tap), Some(events), Some(h), Some(bridge))
-    } else {
-        (None, None, None, None)
-    };
+    let (mut logs, notices) = tasks::Logging::start(&plan)?;
     let sd = plan.signing.map(|(k, id)| signing::signing_data(k, id));
-    let vehicle = Link::new("vehicle", vehicle_sock, PeerMode::Fixed(plan.vehicle_peer), COMPANION, None, tap.clone());
-    let gcs = Link::new("gcs", gcs_sock, plan.gcs_peer, COMPANION, sd, tap);
-
+    let vehicle =
+        Link::new("vehicle", vehicle_sock, PeerMode::Fixed(plan.vehicle_peer), COMPANION, None, logs.tap.clone());
+    let gcs = Link::new("gcs", gcs_sock, plan.gcs_peer, COMPANION, sd, logs.tap.take());
     let (stop, _) = broadcast::channel::<()>(1);
-    let (state_tx, state_rx) = mpsc::channel(64);
-    let (report_tx, report_rx) = mpsc::channel(8);
-    let (mode_tx, mode_rx) = mpsc::channel(8);
-    let (ops_tx, ops_rx) = mpsc::channel(256);
-    let (vops_tx, vops_rx) = mpsc::channel(256);
-    let (tun_tx, tun_rx) = watch::channel(plan.tunables);
-    let (iv_tx, iv_rx) = watch::channel(links::Intervals::new());
-    let (status_tx, status_rx) =
-        watch::channel(ControlStatus { mode: crate::autopilot::FlightMode::Idle, fault: false, t: 0.0, commands: 0 });
-
-    let table = param_table(&plan.tunables).map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e))?;
-
-    let setup = plan.flight.clone();
-    let channels = setup.mission.channels.clone();
-    let (clock_tx, clock_rx) = watch::channel(None);
-    let mut control = Control::new(setup, plan.controller.clone(), vehicle.clone(), gcs.clone(), tun_rx, status_tx)
-        .with_clock(clock_rx);
-    let clock_epoch = control.epoch();
-    if let (Some(ev), true) = (&events, rows_wanted) {
-        let ev = ev.clone();
-        control = control.with_rows(Box::new(move |r| {
-            let _ = ev.send(LogEvent::Row(*r));
-        }));
-    }
-    drop(events);
-    let notices = tokio::spawn(notify_gcs(gcs.clone(), notice_rx, stop.subscribe()));
-    let inputs = ControlInputs { states: state_rx, reports: report_rx, modes: mode_rx, shutdown: stop.subscribe() };
-    let control = tokio::spawn(control.run(inputs));
-    let ops = Ops {
-        params: table,
-        gcs: gcs.clone(),
-        vehicle: vehicle.clone(),
-        tunables: tun_tx,
-        intervals: iv_tx,
-        status: status_rx,
-        modes: mode_tx,
-        reports: report_tx.clone(),
-        channels,
-        fence: Default::default(),
-        deferred: Vec::new(),
-        sys: Default::default(),
-        vehicle_sensors: None,
-    };
-    let ops = tokio::spawn(ops.run(ops_rx, vops_rx, stop.subscribe()));
-    let vio = links::VehicleRx {
-        vehicle: vehicle.clone(),
-        gcs: gcs.clone(),
-        states: state_tx,
-        reports: report_tx,
-        intervals: iv_rx,
-        ops: vops_tx,
-        lockstep: plan.flight.lockstep,
-        epoch: clock_epoch,
-        clock: clock_tx,
-    };
-    let vrx = tokio::spawn(links::vehicle_rx(vio, stop.subscribe()));
-    let grx = tokio::spawn(links::gcs_rx(gcs.clone(), vehicle.clone(), ops_tx, stop.subscribe()));
+    let tasks = tasks::Tasks::spawn(&plan, &vehicle, &gcs, logs.rows.take(), notices, &stop)?;
     tracing::info!(
         vehicle = %vehicle.local_addr().map_or("?".into(), |a| a.to_string()),
         gcs = %gcs.local_addr().map_or("?".into(), |a| a.to_string()),
@@ -282,21 +205,11 @@ pub async fn run_service(
 
     shutdown.await;
     let _ = stop.send(());
-    let control = control.await.unwrap_or_default();
-    let ops = ops.await.unwrap_or_default();
-    let _ = vrx.await;
-    let _ = grx.await;
-    let _ = notices.await;
+    let (control, ops) = tasks.join().await;
     let (vs, gs) = (vehicle.stats.snapshot(), gcs.stats.snapshot());
     drop(vehicle);
     drop(gcs);
-    if let Some(b) = bridge {
-        let _ = b.await;
-    }
-    let (tlog_frames, flight_frames) = match writer {
-        Some(h) => tokio::task::spawn_blocking(move || h.join().unwrap_or((0, 0))).await.unwrap_or((0, 0)),
-        None => (0, 0),
-    };
+    let (tlog_frames, flight_frames) = logs.finish().await;
     if let Some(p) = &plan.csv {
         if let Some(d) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(d)?;
@@ -319,40 +232,4 @@ pub fn param_table(t: &Tunables) -> Result<ParamTable<Param>, ParamError> {
         }
     }
     Ok(table)
-}
-
-/// Copies the links' tap to the log thread, with a wall-clock tick every 0.5 s (a flight's tail
-/// ends even when no frame comes). Ends when the last link is dropped.
-async fn log_bridge(mut tap: mpsc::Receiver<TapFrame>, events: std::sync::mpsc::Sender<LogEvent>) {
-    let mut tick = tokio::time::interval(std::time::Duration::from_millis(500));
-    loop {
-        tokio::select! {
-            f = tap.recv() => match f {
-                Some(f) => {
-                    let _ = events.send(LogEvent::Frame(f));
-                }
-                None => break,
-            },
-            _ = tick.tick() => {
-                let _ = events.send(LogEvent::Tick(ccdrl_mav::link::unix_us()));
-            }
-        }
-    }
-}
-
-/// Sends the flight logger's notices (a removed flight) to the ground station as STATUSTEXT.
-async fn notify_gcs(
-    gcs: std::sync::Arc<Link>,
-    mut notices: mpsc::UnboundedReceiver<String>,
-    mut stop: broadcast::Receiver<()>,
-) {
-    loop {
-        tokio::select! {
-            _ = stop.recv() => break,
-            Some(t) = notices.recv() => {
-                let msg = ccdrl_mav::messages::statustext(mavlink::dialects::common::MavSeverity::MAV_SEVERITY_WARNING, &t);
-                gcs.send(&msg).await;
-            }
-        }
-    }
 }
