@@ -9,7 +9,6 @@ use std::time::Duration;
 
 use ccdrl::mav::link::PeerMode;
 use ccdrl::mav::msgs::{MavCmd, MavMessage, MavResult, COMMAND_LONG_DATA};
-use ccdrl::service::ServicePlan;
 use ccdrl::sitl::VehicleParams;
 use gcs_support::*;
 
@@ -21,13 +20,8 @@ async fn mavsdk_sees_position_attitude_armed_health_and_statustext() {
     let p = VehicleParams::paper();
     let m = ccdrl::mission_setup::load_mission(std::path::Path::new("config/missions/paper_asym.toml"), &p).unwrap();
     let port = free_port();
-    let mut cfg = common::sitl_config(&p, &m);
-    cfg.node.lockstep = false;
-    cfg.node.record = false;
-    let sitl = common::SitlTask::start(cfg).await;
-    let mut plan = ServicePlan::new(p, m.clone(), sitl.addr, PeerMode::Fixed(([127, 0, 0, 1], port).into()));
+    let (sitl, mut plan) = common::real_time(p, &m, PeerMode::Fixed(([127, 0, 0, 1], port).into())).await;
     plan.flight.plan = ccdrl::mission_setup::plan_arms(&m, &p).unwrap();
-    plan.flight.lockstep = false;
     let svc = common::ServiceTask::start(plan).await;
 
     let mut client = spawn("gcs_mavsdk.py", &["--port".into(), port.to_string(), "--seconds".into(), "8".into()]);

@@ -5,15 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-const MISSION: &str = r#"
-name = "short"
-duration = 3.0
-[reference]
-kind = "figure8"
-[arms]
-kind = "fixed"
-lengths = [0.15, 0.15, 0.15, 0.15]
-"#;
+const MISSION: &str = include_str!("missions/short.toml");
 
 const SWEEP: &str = r#"
 name = "mini"

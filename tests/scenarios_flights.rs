@@ -8,15 +8,7 @@ use ccdrl::scenarios::{self, Record, Sweep};
 use ccdrl::sitl::VehicleParams;
 use std::path::PathBuf;
 
-const MISSION: &str = r#"
-name = "short"
-duration = 3.0
-[reference]
-kind = "figure8"
-[arms]
-kind = "fixed"
-lengths = [0.15, 0.15, 0.15, 0.15]
-"#;
+const MISSION: &str = include_str!("missions/short.toml");
 
 const HOVER: &str = r#"
 name = "hover2"

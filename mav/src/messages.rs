@@ -100,6 +100,24 @@ pub fn sys_status(
     })
 }
 
+/// COMMAND_LONG `command` with parameters 1..=7 `p` to component `to` (system, component),
+/// confirmation 0.
+pub fn command_long(command: MavCmd, to: (u8, u8), p: [f32; 7]) -> MavMessage {
+    MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        param1: p[0],
+        param2: p[1],
+        param3: p[2],
+        param4: p[3],
+        param5: p[4],
+        param6: p[5],
+        param7: p[6],
+        command,
+        target_system: to.0,
+        target_component: to.1,
+        confirmation: 0,
+    })
+}
+
 /// COMMAND_ACK.
 pub fn command_ack(command: MavCmd, result: MavResult) -> MavMessage {
     MavMessage::COMMAND_ACK(COMMAND_ACK_DATA { command, result })

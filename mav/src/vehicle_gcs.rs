@@ -266,20 +266,7 @@ impl GcsSide {
                     return vec![ack(MAV_RESULT_TEMPORARILY_REJECTED)];
                 }
                 self.delegated = Some(Delegated { command: cmd, from: c.from, deadline: now + 3.0 });
-                let p = c.p;
-                vec![Act::Msg(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-                    param1: p[0],
-                    param2: p[1],
-                    param3: p[2],
-                    param4: p[3],
-                    param5: p[4],
-                    param6: p[5],
-                    param7: p[6],
-                    command: cmd,
-                    target_system: COMPANION.0,
-                    target_component: COMPANION.1,
-                    confirmation: 0,
-                }))]
+                vec![Act::Msg(messages::command_long(cmd, COMPANION, c.p))]
             }
             Decision::Own(_) => vec![ack(MAV_RESULT_UNSUPPORTED)],
         }

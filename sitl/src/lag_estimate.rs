@@ -20,8 +20,19 @@ pub struct LagEstimator {
     last: Option<(f64, [f64; 4], [f64; 4])>,
 }
 
-/// Largest decay the estimate reports (tau = 0.4 s at the 0.1 s hold).
-const MAX_DECAY: f64 = 0.78;
+/// Largest decay the estimates report (tau = 0.4 s at the 0.1 s hold), this one and
+/// [`crate::lag_robust::RobustLag`].
+pub(crate) const MAX_DECAY: f64 = 0.78;
+/// The first-order time constant, s, whose response decays by `e` over one `hold` (s):
+/// tau = -hold / ln e, and 0 for `e = 0` (ideal motors).
+pub(crate) fn tau_of_decay(e: f64, hold: f64) -> f64 {
+    if e > 0.0 {
+        -hold / e.ln()
+    } else {
+        0.0
+    }
+}
+
 /// Smallest decay that counts as a lag (tau = T/10).
 const MIN_DECAY: f64 = 4.54e-5;
 /// Smallest rotor movement (rad/s, root of the sum of squares over the rotors) a tick must show
@@ -67,12 +78,7 @@ impl LagEstimator {
 
     /// The estimated time constant, s (0 for ideal motors).
     pub fn tau(&self) -> f64 {
-        let e = self.decay();
-        if e > 0.0 {
-            -self.hold / e.ln()
-        } else {
-            0.0
-        }
+        tau_of_decay(self.decay(), self.hold)
     }
 
     /// Learns from the rotor speeds `m.rotors` that the last command produced.

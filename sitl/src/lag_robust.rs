@@ -15,6 +15,7 @@
 //!   whose commands explain the rotors best has the smallest mean clipped residual
 //!   ([`RobustLag::score`]).
 use crate::controller::Measurement;
+use crate::lag_estimate::{tau_of_decay, MAX_DECAY};
 
 /// Ticks before outliers are rejected and before the fit is trusted.
 pub const WARMUP: usize = 6;
@@ -22,8 +23,6 @@ pub const WARMUP: usize = 6;
 pub const OUTLIER_K: f64 = 4.0;
 /// A decay must be this many standard errors above 0 to count as a lag.
 pub const SIGNIFICANCE: f64 = 3.0;
-/// Largest decay reported (as [`crate::lag_estimate::LagEstimator`]: tau = 0.4 s at 0.1 s).
-const MAX_DECAY: f64 = 0.78;
 
 /// The pooled fit of one candidate alignment (see the module docs).
 #[derive(Debug, Clone, PartialEq)]
@@ -97,12 +96,7 @@ impl RobustLag {
 
     /// The time constant, s (0: ideal motors).
     pub fn tau(&self) -> f64 {
-        let e = self.decay();
-        if e > 0.0 {
-            -self.hold / e.ln()
-        } else {
-            0.0
-        }
+        tau_of_decay(self.decay(), self.hold)
     }
 
     /// How badly this alignment explains the ticks: the mean clipped residual per tick

@@ -38,6 +38,18 @@ pub struct Course {
 }
 
 impl Course {
+    /// An open course: `reference` for `steps` control steps with no channels, the default
+    /// reward coefficients and the default ground plane.
+    pub fn open(reference: Reference, steps: usize) -> Self {
+        Course {
+            reference,
+            world: World { channels: vec![] },
+            reward: RewardParams::default(),
+            ground: GroundSpec::default(),
+            steps,
+        }
+    }
+
     /// The course of `mission` under `scenario` for a vehicle with control interval of `p`.
     pub fn of_mission(mission: &Mission, p: &VehicleParams, scenario: &Scenario) -> Self {
         Course {

@@ -14,13 +14,11 @@ use ccdrl_sitl::controller::Controller;
 use ccdrl_sitl::metrics::{FlightEnd, FlightReport};
 use ccdrl_sitl::pid::{GeometricPid, PidGains};
 use ccdrl_sitl::recovery::{Recovery, RecoveryGains};
-use ccdrl_sitl::reward::RewardParams;
-use ccdrl_sitl::scenario::{GroundSpec, InitialSpec, Scenario};
+use ccdrl_sitl::scenario::{InitialSpec, Scenario};
 use ccdrl_sitl::sensor::Sensor;
 use ccdrl_sitl::stepper::{start_state, Course, Stepper};
 use ccdrl_sitl::trajectory::{RefPoint, Reference};
 use ccdrl_sitl::wind::Wind;
-use ccdrl_sitl::world::World;
 use ccdrl_sitl::{Command, Vehicle, VehicleParams};
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
@@ -68,13 +66,7 @@ fn fly_with<C: Controller + ?Sized>(
 ) -> FlightReport {
     let p0 = Vector3::new(0.0, 0.0, 1.5);
     let reference = Reference::Hover { position: p0.into() };
-    let course = Course {
-        reference,
-        world: World { channels: vec![] },
-        reward: RewardParams::default(),
-        ground: GroundSpec::default(),
-        steps,
-    };
+    let course = Course::open(reference, steps);
     let mut st = Stepper::new(Vehicle::new(plant, start_state(p0, init), [0.15; 4]), course, Wind::calm());
     let mut sensor = sensor();
     ctrl.reset();
@@ -266,13 +258,7 @@ fn recovery_holds_a_point_and_lands_softly() {
 
     let p0 = Vector3::new(0.0, 0.0, 1.5);
     let reference = Reference::Hover { position: p0.into() };
-    let course = Course {
-        reference,
-        world: World { channels: vec![] },
-        reward: RewardParams::default(),
-        ground: GroundSpec::default(),
-        steps: 200,
-    };
+    let course = Course::open(reference, 200);
     let mut st =
         Stepper::new(Vehicle::new(p, start_state(p0, &InitialSpec::default()), [0.15; 4]), course, Wind::calm());
     let mut sensor = Sensor::ideal();

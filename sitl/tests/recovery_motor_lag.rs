@@ -21,13 +21,11 @@
 use ccdrl_sitl::controller::Controller;
 use ccdrl_sitl::metrics::{tilt, FlightEnd, FlightReport, LEVEL_TILT};
 use ccdrl_sitl::recovery::{Recovery, RecoveryGains};
-use ccdrl_sitl::reward::RewardParams;
-use ccdrl_sitl::scenario::{GroundSpec, InitialSpec, Scenario};
+use ccdrl_sitl::scenario::{InitialSpec, Scenario};
 use ccdrl_sitl::sensor::Sensor;
 use ccdrl_sitl::stepper::{start_state, Course, Stepper};
 use ccdrl_sitl::trajectory::Reference;
 use ccdrl_sitl::wind::Wind;
-use ccdrl_sitl::world::World;
 use ccdrl_sitl::{hover_speeds, Command, Vehicle, VehicleParams};
 use nalgebra::{UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
@@ -121,13 +119,7 @@ fn fly(
     mut each: impl FnMut(&Stepper, &Recovery),
 ) -> FlightReport {
     let reference = Reference::Hover { position: p0.into() };
-    let course = Course {
-        reference,
-        world: World { channels: vec![] },
-        reward: RewardParams::default(),
-        ground: GroundSpec::default(),
-        steps,
-    };
+    let course = Course::open(reference, steps);
     let mut vehicle = Vehicle::new(lagging(tau), start_state(p0, init), [0.15; 4]);
     if let Some(n) = rotors {
         vehicle.rotors = n;

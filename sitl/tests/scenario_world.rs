@@ -5,24 +5,16 @@ use ccdrl_sitl::controller::{Controller, Measurement};
 use ccdrl_sitl::metrics::{FlightEnd, FlightReport};
 use ccdrl_sitl::mission::{ArmPlan, Mission};
 use ccdrl_sitl::pid::{GeometricPid, PidGains};
-use ccdrl_sitl::reward::RewardParams;
-use ccdrl_sitl::scenario::{GroundSpec, Scenario, SensorSpec, WindSpec};
+use ccdrl_sitl::scenario::{Scenario, SensorSpec, WindSpec};
 use ccdrl_sitl::sensor::Sensor;
 use ccdrl_sitl::stepper::{Course, Stepper};
 use ccdrl_sitl::trajectory::Reference;
 use ccdrl_sitl::wind::Wind;
-use ccdrl_sitl::world::World;
 use ccdrl_sitl::{hover_speeds, Command, State, Vehicle, VehicleParams};
 use nalgebra::Vector3;
 
 fn course(reference: Reference, steps: usize) -> Course {
-    Course {
-        reference,
-        world: World { channels: vec![] },
-        reward: RewardParams::default(),
-        ground: GroundSpec::default(),
-        steps,
-    }
+    Course::open(reference, steps)
 }
 
 /// Open loop from rest at `z0` with every rotor at `frac` of the hover speed.

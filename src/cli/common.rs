@@ -45,6 +45,13 @@ pub struct ControllerArgs {
     /// multilinear, nearest, slsqp) for cc-DRL with that blend.
     #[arg(long, default_value = "ccdrl")]
     pub controller: String,
+    #[command(flatten)]
+    pub with: ControllerOptsArgs,
+}
+
+/// The controllers' options: their policies, blend, compensation and gains.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ControllerOptsArgs {
     /// Directory of the 16 mode policies (mode01.safetensors .. mode16.safetensors).
     #[arg(long, default_value = crate::catalog::DEFAULT_POLICIES)]
     pub policies: PathBuf,
@@ -59,7 +66,7 @@ pub struct ControllerArgs {
     pub gains: Option<PathBuf>,
 }
 
-impl ControllerArgs {
+impl ControllerOptsArgs {
     /// The options `catalog::build` takes.
     pub fn opts(&self) -> crate::catalog::ControllerOpts {
         crate::catalog::ControllerOpts {
@@ -70,12 +77,19 @@ impl ControllerArgs {
             ..Default::default()
         }
     }
+}
+
+impl ControllerArgs {
+    /// The options `catalog::build` takes.
+    pub fn opts(&self) -> crate::catalog::ControllerOpts {
+        self.with.opts()
+    }
 
     /// Builds the named controller.
     pub fn build(
         &self,
         params: &ccdrl_sitl::VehicleParams,
     ) -> anyhow::Result<Box<dyn ccdrl_sitl::controller::Controller>> {
-        crate::catalog::build(&self.controller, params, &self.opts())
+        Ok(crate::catalog::build(&self.controller, params, &self.opts())?)
     }
 }

@@ -37,18 +37,8 @@ pub struct RunArgs {
     /// CCDRL_SHARDS or N), none (the whole sweep). Default: the environment, else the whole sweep.
     #[arg(long)]
     pub shard: Option<ShardArg>,
-    /// Directory of the 16 mode policies.
-    #[arg(long, default_value = crate::catalog::DEFAULT_POLICIES)]
-    pub policies: PathBuf,
-    /// Blend method of `ccdrl` (default: the project's default).
-    #[arg(long)]
-    pub blend: Option<crate::weights::BlendMethod>,
-    /// Fly without the latency and motor-lag compensation (`ccdrl_sitl::compensate`) around the controllers.
-    #[arg(long)]
-    pub no_compensation: bool,
-    /// Gains TOML of `cascade` / `cascade:noff` (`ccdrl tune` writes one; default: built in).
-    #[arg(long)]
-    pub gains: Option<PathBuf>,
+    #[command(flatten)]
+    pub controllers: super::common::ControllerOptsArgs,
     #[command(flatten)]
     pub vehicle: VehicleArgs,
 }
@@ -86,13 +76,7 @@ pub fn run(a: Args) -> Result<()> {
 
 fn run_sweep(a: RunArgs) -> Result<()> {
     let params = a.vehicle.load()?;
-    let opts = crate::catalog::ControllerOpts {
-        policies: a.policies.clone(),
-        blend: a.blend.unwrap_or(crate::catalog::DEFAULT_BLEND),
-        compensation: !a.no_compensation,
-        gains: a.gains.clone(),
-        ..Default::default()
-    };
+    let opts = a.controllers.opts();
     let sweep = Sweep::load(&a.file, &params, &opts)?;
     let shard = shard::resolve(a.shard, |k| std::env::var(k).ok())?;
     if let Some((s, from)) = &shard {

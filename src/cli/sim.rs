@@ -2,12 +2,9 @@
 //! arm setpoints; writes one CSV row every 0.01 s.
 use super::common::{parse_four, VehicleArgs};
 use anyhow::{bail, Context, Result};
-use ccdrl_sitl::reward::RewardParams;
-use ccdrl_sitl::scenario::GroundSpec;
 use ccdrl_sitl::stepper::{Course, Stepper};
 use ccdrl_sitl::trajectory::Reference;
 use ccdrl_sitl::wind::Wind;
-use ccdrl_sitl::world::World;
 use ccdrl_sitl::{Command, State, Vehicle};
 use nalgebra::Vector3;
 use std::io::Write;
@@ -50,13 +47,7 @@ pub fn run(a: Args) -> Result<()> {
     v.rotors = a.rotors;
     // Through the one stepper (its ground plane at z = -1.5 m stops a falling vehicle); the
     // reference is only used for scoring, which this open-loop tool does not print.
-    let course = Course {
-        reference: Reference::Hover { position: [0.0; 3] },
-        world: World { channels: vec![] },
-        reward: RewardParams::default(),
-        ground: GroundSpec::default(),
-        steps: usize::MAX,
-    };
+    let course = Course::open(Reference::Hover { position: [0.0; 3] }, usize::MAX);
     let mut st = Stepper::new(v, course, Wind::calm());
     let cmd = Command { rotors: a.rotors, arm_setpoints: a.arms };
     let per_row = (0.01 / p.physics_dt).round().max(1.0) as usize;

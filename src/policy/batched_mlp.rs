@@ -172,50 +172,10 @@ impl<F: Float> Mlp<F> {
         let (g2, g3) = rest.split_at_mut(W3 - W2);
         // Head.
         dense_grad(dout, &ws.h2, b, HIDDEN, o, g3);
-        // dH2 = dout W3, then through tanh.
-        unsafe {
-            F::gemm(
-                b,
-                o,
-                HIDDEN,
-                F::ONE,
-                dout.as_ptr(),
-                o as isize,
-                1,
-                p[W3..b3].as_ptr(),
-                HIDDEN as isize,
-                1,
-                F::ZERO,
-                ws.d2.as_mut_ptr(),
-                HIDDEN as isize,
-                1,
-            );
-        }
-        for (d, h) in ws.d2[..b * HIDDEN].iter_mut().zip(&ws.h2[..b * HIDDEN]) {
-            *d *= F::ONE - *h * *h;
-        }
+        // dH2 = dout W3, then through tanh; dH1 = dH2 W2, through tanh.
+        dense_back_tanh(dout, b, o, &p[W3..b3], &ws.h2, &mut ws.d2);
         dense_grad(&ws.d2, &ws.h1, b, HIDDEN, HIDDEN, g2);
-        unsafe {
-            F::gemm(
-                b,
-                HIDDEN,
-                HIDDEN,
-                F::ONE,
-                ws.d2.as_ptr(),
-                HIDDEN as isize,
-                1,
-                p[W2..B2].as_ptr(),
-                HIDDEN as isize,
-                1,
-                F::ZERO,
-                ws.d1.as_mut_ptr(),
-                HIDDEN as isize,
-                1,
-            );
-        }
-        for (d, h) in ws.d1[..b * HIDDEN].iter_mut().zip(&ws.h1[..b * HIDDEN]) {
-            *d *= F::ONE - *h * *h;
-        }
+        dense_back_tanh(&ws.d2, b, HIDDEN, &p[W2..B2], &ws.h1, &mut ws.d1);
         dense_grad(&ws.d1, x, b, IN, HIDDEN, g1);
     }
 }
@@ -226,7 +186,7 @@ fn dense<F: Float>(x: &[F], b: usize, inp: usize, w: &[F], bias: &[F], out: usiz
         row.copy_from_slice(bias);
     }
     unsafe {
-        F::gemm(
+        (F::GEMM)(
             b,
             inp,
             out,
@@ -245,11 +205,39 @@ fn dense<F: Float>(x: &[F], b: usize, inp: usize, w: &[F], bias: &[F], out: usiz
     }
 }
 
+/// The gradient at a tanh layer's input from the gradient `dy[b, out]` of the dense layer that
+/// follows it (`W` row-major `[out, HIDDEN]`, `h` the tanh layer's output `[b, HIDDEN]`):
+/// `dx = (dy W) * (1 - h^2)`.
+fn dense_back_tanh<F: Float>(dy: &[F], b: usize, out: usize, w: &[F], h: &[F], dx: &mut [F]) {
+    assert!(dy.len() >= b * out && w.len() >= out * HIDDEN && h.len() >= b * HIDDEN && dx.len() >= b * HIDDEN);
+    unsafe {
+        (F::GEMM)(
+            b,
+            out,
+            HIDDEN,
+            F::ONE,
+            dy.as_ptr(),
+            out as isize,
+            1,
+            w.as_ptr(),
+            HIDDEN as isize,
+            1,
+            F::ZERO,
+            dx.as_mut_ptr(),
+            HIDDEN as isize,
+            1,
+        );
+    }
+    for (d, h) in dx[..b * HIDDEN].iter_mut().zip(&h[..b * HIDDEN]) {
+        *d *= F::ONE - *h * *h;
+    }
+}
+
 /// Gradient of a dense layer: `g = [dW (out x inp) | db (out)]` from `dy[b, out]` and `x[b, inp]`.
 fn dense_grad<F: Float>(dy: &[F], x: &[F], b: usize, inp: usize, out: usize, g: &mut [F]) {
     let (gw, gb) = g.split_at_mut(out * inp);
     unsafe {
-        F::gemm(
+        (F::GEMM)(
             out,
             b,
             inp,

@@ -40,28 +40,18 @@ pub trait Float:
     fn tanh_fast(self) -> Self;
     /// Little-endian bytes appended to `out`.
     fn put_le(self, out: &mut Vec<u8>);
-    /// `C = alpha A B + beta C` with arbitrary row/column strides (BLAS gemm semantics).
-    ///
-    /// # Safety
-    /// The pointers and strides must describe valid `m x k`, `k x n` and `m x n` matrices.
-    #[allow(clippy::too_many_arguments)]
-    unsafe fn gemm(
-        m: usize,
-        k: usize,
-        n: usize,
-        alpha: Self,
-        a: *const Self,
-        rsa: isize,
-        csa: isize,
-        b: *const Self,
-        rsb: isize,
-        csb: isize,
-        beta: Self,
-        c: *mut Self,
-        rsc: isize,
-        csc: isize,
-    );
+    /// Its gemm kernel (matrixmultiply's `sgemm` or `dgemm`).
+    const GEMM: Gemm<Self>;
 }
+
+/// A BLAS gemm kernel: `(m, k, n, alpha, a, rsa, csa, b, rsb, csb, beta, c, rsc, csc)` sets
+/// `C = alpha A B + beta C` for an `m x k` A, a `k x n` B and an `m x n` C, each given by a
+/// pointer and its row and column strides.
+///
+/// # Safety
+/// The pointers and strides must describe valid `m x k`, `k x n` and `m x n` matrices.
+pub type Gemm<F> =
+    unsafe fn(usize, usize, usize, F, *const F, isize, isize, *const F, isize, isize, F, *mut F, isize, isize);
 
 /// tanh for f32 by the 13/6 rational approximation used by Eigen (`generic_fast_tanh_float`):
 /// branch-free, so loops over it vectorise. The coefficients are Eigen's, digit for digit.
@@ -86,91 +76,41 @@ pub fn tanh_f32(x: f32) -> f32 {
     p / q
 }
 
-impl Float for f32 {
-    const ZERO: Self = 0.0;
-    const ONE: Self = 1.0;
-    const DTYPE: safetensors::Dtype = safetensors::Dtype::F32;
-    #[inline(always)]
-    fn from_f64(x: f64) -> Self {
-        x as f32
-    }
-    #[inline(always)]
-    fn to_f64(self) -> f64 {
-        self as f64
-    }
-    #[inline(always)]
-    fn sqrt(self) -> Self {
-        f32::sqrt(self)
-    }
-    #[inline(always)]
-    fn tanh_fast(self) -> Self {
-        tanh_f32(self)
-    }
-    fn put_le(self, out: &mut Vec<u8>) {
-        out.extend_from_slice(&self.to_le_bytes());
-    }
-    unsafe fn gemm(
-        m: usize,
-        k: usize,
-        n: usize,
-        alpha: Self,
-        a: *const Self,
-        rsa: isize,
-        csa: isize,
-        b: *const Self,
-        rsb: isize,
-        csb: isize,
-        beta: Self,
-        c: *mut Self,
-        rsc: isize,
-        csc: isize,
-    ) {
-        matrixmultiply::sgemm(m, k, n, alpha, a, rsa, csa, b, rsb, csb, beta, c, rsc, csc);
-    }
+/// The two implementations, alike but for the dtype, the tanh and the gemm kernel.
+macro_rules! impl_float {
+    ($t:ident, $dtype:ident, $tanh:path, $gemm:path) => {
+        impl Float for $t {
+            const ZERO: Self = 0.0;
+            const ONE: Self = 1.0;
+            const DTYPE: safetensors::Dtype = safetensors::Dtype::$dtype;
+            #[inline(always)]
+            #[allow(clippy::unnecessary_cast)]
+            fn from_f64(x: f64) -> Self {
+                x as $t
+            }
+            #[inline(always)]
+            #[allow(clippy::unnecessary_cast)]
+            fn to_f64(self) -> f64 {
+                self as f64
+            }
+            #[inline(always)]
+            fn sqrt(self) -> Self {
+                $t::sqrt(self)
+            }
+            #[inline(always)]
+            fn tanh_fast(self) -> Self {
+                $tanh(self)
+            }
+            fn put_le(self, out: &mut Vec<u8>) {
+                out.extend_from_slice(&self.to_le_bytes());
+            }
+            const GEMM: Gemm<Self> = $gemm;
+        }
+    };
 }
 
-impl Float for f64 {
-    const ZERO: Self = 0.0;
-    const ONE: Self = 1.0;
-    const DTYPE: safetensors::Dtype = safetensors::Dtype::F64;
-    #[inline(always)]
-    fn from_f64(x: f64) -> Self {
-        x
-    }
-    #[inline(always)]
-    fn to_f64(self) -> f64 {
-        self
-    }
-    #[inline(always)]
-    fn sqrt(self) -> Self {
-        f64::sqrt(self)
-    }
-    #[inline(always)]
-    fn tanh_fast(self) -> Self {
-        self.tanh()
-    }
-    fn put_le(self, out: &mut Vec<u8>) {
-        out.extend_from_slice(&self.to_le_bytes());
-    }
-    unsafe fn gemm(
-        m: usize,
-        k: usize,
-        n: usize,
-        alpha: Self,
-        a: *const Self,
-        rsa: isize,
-        csa: isize,
-        b: *const Self,
-        rsb: isize,
-        csb: isize,
-        beta: Self,
-        c: *mut Self,
-        rsc: isize,
-        csc: isize,
-    ) {
-        matrixmultiply::dgemm(m, k, n, alpha, a, rsa, csa, b, rsb, csb, beta, c, rsc, csc);
-    }
-}
+impl_float!(f32, F32, tanh_f32, matrixmultiply::sgemm);
+impl_float!(f64, F64, f64::tanh, matrixmultiply::dgemm);
 
 #[cfg(test)]
 mod tests {

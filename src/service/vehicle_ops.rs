@@ -11,7 +11,7 @@ use ccdrl_mav::mission_protocol::Proto;
 use ccdrl_mav::ops_machine::COMMAND_LONG_ID;
 use ccdrl_mav::streams::id;
 use ccdrl_sitl::world::Channel;
-use mavlink::dialects::common::{MavCmd, MavMessage, MavSeverity, COMMAND_LONG_DATA};
+use mavlink::dialects::common::{MavCmd, MavMessage, MavSeverity};
 use tokio::sync::oneshot;
 
 use super::control::VehicleReport;
@@ -55,13 +55,8 @@ impl Ops {
                     self.vehicle.send_payload(id, crc, &payload).await;
                 }
                 SyncOut::RequestHome => {
-                    let req = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-                        param1: id::HOME_POSITION as f32,
-                        command: MavCmd::MAV_CMD_REQUEST_MESSAGE,
-                        target_system: 1,
-                        target_component: 1,
-                        ..Default::default()
-                    });
+                    let p = [id::HOME_POSITION as f32, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+                    let req = ccdrl_mav::messages::command_long(MavCmd::MAV_CMD_REQUEST_MESSAGE, (1, 1), p);
                     self.vehicle.send(&req).await;
                 }
                 SyncOut::Fence(Ok(channels)) => self.adopt(channels).await,

@@ -124,20 +124,7 @@ impl Gcs {
     }
 
     pub async fn command_to(&mut self, cmd: MavCmd, p: [f32; 7], comp: u8) -> Option<MavResult> {
-        self.send(&MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-            param1: p[0],
-            param2: p[1],
-            param3: p[2],
-            param4: p[3],
-            param5: p[4],
-            param6: p[5],
-            param7: p[6],
-            command: cmd,
-            target_system: 1,
-            target_component: comp,
-            confirmation: 0,
-        }))
-        .await;
+        self.send(&ccdrl::mav::messages::command_long(cmd, (1, comp), p)).await;
         self.until(Duration::from_secs(5), |g| match &g.msg {
             MavMessage::COMMAND_ACK(a) if a.command == cmd => Some(a.result),
             _ => None,
@@ -169,6 +156,18 @@ pub fn fly_in_process(
 /// The SITL config for `mission` in the nominal world, by the one start rule.
 pub fn sitl_config(p: &VehicleParams, mission: &Mission) -> SitlConfig {
     SitlConfig::new(mission, p, &ccdrl::sitl::scenario::Scenario::default())
+}
+
+/// A flight as a ground station sees it: the SITL flying `mission` in real time (no lockstep,
+/// no recording), started, and a real-time service plan for it with the ground station at `gcs`.
+pub async fn real_time(p: VehicleParams, mission: &Mission, gcs: PeerMode) -> (SitlTask, ServicePlan) {
+    let mut cfg = sitl_config(&p, mission);
+    cfg.node.lockstep = false;
+    cfg.node.record = false;
+    let sitl = SitlTask::start(cfg).await;
+    let mut plan = ServicePlan::new(p, mission.clone(), sitl.addr, gcs);
+    plan.flight.lockstep = false;
+    (sitl, plan)
 }
 
 /// A running SITL task.
