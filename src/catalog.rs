@@ -18,12 +18,12 @@
 //! compare two sets). The cascade names its gains file the same way:
 //! `cascade@config/gains/cascade.toml` ([`TUNED`]: the shipped tuned gains, `ccdrl tune`), and
 //! `geometric` likewise (`geometric@config/gains/geometric.toml`).
-use crate::policy::blend::{load_mode, CcDrl};
+use crate::policy::blend::{load_mode, BlendError, CcDrl};
 use crate::weights::BlendMethod;
-use anyhow::{bail, Context, Result};
 use ccdrl_sitl::cascade::{Cascade, CascadeGains};
 use ccdrl_sitl::compensate::Compensated;
 use ccdrl_sitl::controller::Controller;
+use ccdrl_sitl::error::ConfigError;
 use ccdrl_sitl::geometric::{Geometric, GeometricGains};
 use ccdrl_sitl::pid::{GeometricPid, PidGains};
 use ccdrl_sitl::recovery::{Recovery, RecoveryGains};
@@ -31,6 +31,49 @@ use ccdrl_sitl::scenario::SensorSpec;
 use ccdrl_sitl::VehicleParams;
 use std::path::{Path, PathBuf};
 use std::time::SystemTime;
+
+/// Why a controller could not be built; each names the controller.
+#[derive(Debug, thiserror::Error)]
+pub enum CatalogError {
+    /// A name no controller has.
+    #[error("unknown controller `{spec}`; known: {KNOWN}")]
+    Unknown {
+        /// The name.
+        spec: String,
+    },
+    /// A known name with a part it does not take (a bad mode, `@` where none goes, another
+    /// family's gains).
+    #[error("controller `{spec}`: {why}")]
+    Invalid {
+        /// The name.
+        spec: String,
+        /// What is wrong.
+        why: String,
+    },
+    /// Its gains file did not load (the loader's error names the file and the key).
+    #[error("controller `{spec}`: gains: {cause}")]
+    Gains {
+        /// The name.
+        spec: String,
+        /// The loader's error.
+        cause: ConfigError,
+    },
+    /// Its policy files are missing, corrupt or do not match the vehicle.
+    #[error("controller `{spec}`: {cause}")]
+    Policies {
+        /// The name.
+        spec: String,
+        /// The first file's problem.
+        cause: BlendError,
+    },
+    /// The gains did not serialise.
+    #[error("serialising the gains: {0}")]
+    Serialise(#[from] toml::ser::Error),
+}
+
+fn invalid(spec: &str, why: impl Into<String>) -> CatalogError {
+    CatalogError::Invalid { spec: spec.to_string(), why: why.into() }
+}
 
 /// Where the shipped policies are, relative to the repository root.
 pub const DEFAULT_POLICIES: &str = "config/policies";
@@ -104,7 +147,7 @@ const KNOWN: &str =
 ///
 /// # Errors
 /// An unknown name, or policy files that are missing, corrupt or do not match the vehicle.
-pub fn build(spec: &str, params: &VehicleParams, opts: &ControllerOpts) -> Result<Box<dyn Controller>> {
+pub fn build(spec: &str, params: &VehicleParams, opts: &ControllerOpts) -> Result<Box<dyn Controller>, CatalogError> {
     let c = build_law(spec, params, opts)?;
     if opts.compensation && spec != "recovery" {
         return Ok(Box::new(Compensated::new(c, *params).with_sensor_noise(&opts.sensor_noise)));
@@ -192,12 +235,12 @@ impl Gains {
     ///
     /// # Errors
     /// `spec` takes no gains file, or the file does not load.
-    pub fn load(spec: &str, file: &Path) -> Result<Self> {
-        let what = || format!("controller `{spec}`: gains");
+    pub fn load(spec: &str, file: &Path) -> Result<Self, CatalogError> {
+        let what = |cause| CatalogError::Gains { spec: spec.to_string(), cause };
         match Gains::built_in(spec) {
-            Some(Gains::Cascade(_)) => Ok(Gains::Cascade(CascadeGains::load(file).with_context(what)?)),
-            Some(Gains::Geometric(_)) => Ok(Gains::Geometric(GeometricGains::load(file).with_context(what)?)),
-            None => bail!("controller `{spec}`: only cascade and geometric (and their :noff) take gains files"),
+            Some(Gains::Cascade(_)) => Ok(Gains::Cascade(CascadeGains::load(file).map_err(what)?)),
+            Some(Gains::Geometric(_)) => Ok(Gains::Geometric(GeometricGains::load(file).map_err(what)?)),
+            None => Err(invalid(spec, "only cascade and geometric (and their :noff) take gains files")),
         }
     }
 
@@ -205,23 +248,22 @@ impl Gains {
     ///
     /// # Errors
     /// They do not serialise (never for finite values).
-    pub fn to_toml(&self) -> Result<String> {
-        match self {
+    pub fn to_toml(&self) -> Result<String, CatalogError> {
+        Ok(match self {
             Gains::Cascade(g) => toml::to_string(g),
             Gains::Geometric(g) => toml::to_string(g),
-        }
-        .context("serialising the gains")
+        }?)
     }
 }
 
 /// The classical controller `spec` (`cascade`, `geometric` or their `:noff`) with `gains`,
 /// without the compensation.
-fn classical_law(spec: &str, params: &VehicleParams, gains: &Gains) -> Result<Box<dyn Controller>> {
+fn classical_law(spec: &str, params: &VehicleParams, gains: &Gains) -> Result<Box<dyn Controller>, CatalogError> {
     let ff = !spec.ends_with(":noff");
     match (Gains::built_in(spec), gains) {
         (Some(Gains::Cascade(_)), Gains::Cascade(g)) => Ok(Box::new(Cascade::new(*params, *g, ff))),
         (Some(Gains::Geometric(_)), Gains::Geometric(g)) => Ok(Box::new(Geometric::new(*params, *g, ff))),
-        _ => bail!("controller `{spec}`: these gains are not its family's"),
+        _ => Err(invalid(spec, "these gains are not its family's")),
     }
 }
 
@@ -235,7 +277,7 @@ pub fn build_tuned(
     params: &VehicleParams,
     opts: &ControllerOpts,
     gains: &Gains,
-) -> Result<Box<dyn Controller>> {
+) -> Result<Box<dyn Controller>, CatalogError> {
     let c = classical_law(spec, params, gains)?;
     if opts.compensation {
         return Ok(Box::new(Compensated::new(c, *params).with_sensor_noise(&opts.sensor_noise)));
@@ -249,14 +291,17 @@ fn is_classical(name: &str) -> bool {
 }
 
 /// The controller named `spec`, without the compensation.
-fn build_law(spec: &str, params: &VehicleParams, opts: &ControllerOpts) -> Result<Box<dyn Controller>> {
+fn build_law(spec: &str, params: &VehicleParams, opts: &ControllerOpts) -> Result<Box<dyn Controller>, CatalogError> {
     if let Some((name, dir)) = spec.split_once('@') {
         if Gains::built_in(name).is_some() && !dir.is_empty() {
             let o = ControllerOpts { gains: Some(PathBuf::from(dir)), ..opts.clone() };
             return Ok(Box::new(Named { name: spec.to_string(), inner: build_law(name, params, &o)? }));
         }
         if is_classical(name) || dir.is_empty() {
-            bail!("controller `{spec}`: only policy controllers take `@DIR` (and cascade and geometric `@GAINS_FILE`), and it must not be empty");
+            return Err(invalid(
+                spec,
+                "only policy controllers take `@DIR` (and cascade and geometric `@GAINS_FILE`), and it must not be empty",
+            ));
         }
         let o = ControllerOpts { policies: PathBuf::from(dir), ..opts.clone() };
         return Ok(Box::new(Named { name: spec.to_string(), inner: build_law(name, params, &o)? }));
@@ -277,20 +322,24 @@ fn build_law(spec: &str, params: &VehicleParams, opts: &ControllerOpts) -> Resul
     if let Some(k) = spec.strip_prefix("single:") {
         let k: usize = match k.parse() {
             Ok(k) if (1..=16).contains(&k) => k,
-            _ => bail!("controller `{spec}`: the mode after `single:` must be 1..16"),
+            _ => return Err(invalid(spec, "the mode after `single:` must be 1..16")),
         };
-        let p = load_mode(&opts.policies, k, params).with_context(|| format!("controller `{spec}`"))?;
+        let p = load_mode(&opts.policies, k, params).map_err(|cause| policies(spec, cause))?;
         return Ok(Box::new(p));
     }
     let method = match spec {
         "ccdrl" => opts.blend,
         other => match other.parse::<BlendMethod>() {
             Ok(m) => m,
-            Err(_) => bail!("unknown controller `{spec}`; known: {KNOWN}"),
+            Err(_) => return Err(CatalogError::Unknown { spec: spec.to_string() }),
         },
     };
-    let c = CcDrl::load(&opts.policies, params, method).with_context(|| format!("controller `{spec}`"))?;
+    let c = CcDrl::load(&opts.policies, params, method).map_err(|cause| policies(spec, cause))?;
     Ok(Box::new(c.named(spec)))
+}
+
+fn policies(spec: &str, cause: BlendError) -> CatalogError {
+    CatalogError::Policies { spec: spec.to_string(), cause }
 }
 
 /// A controller under another name (`ccdrl@DIR`: tables say which set flew).

@@ -3,7 +3,6 @@
 //! flights (named logs) of the same mission per chart.
 use super::log::LogRow;
 use crate::plot::{self, Chart, Series, Style};
-use anyhow::Result;
 use ccdrl_sitl::mission::Mission;
 use std::path::{Path, PathBuf};
 
@@ -39,8 +38,13 @@ fn walls(mission: &Mission) -> Vec<Series> {
 /// the files written. Motor-speed charts are one per flight (`<stem>_rotors_<name>.svg`).
 ///
 /// # Errors
-/// A file that cannot be written, named.
-pub fn write_all(out: &Path, stem: &str, mission: &Mission, flights: &[Flight]) -> Result<Vec<PathBuf>> {
+/// [`plot::PlotError`]: a file that cannot be written, named.
+pub fn write_all(
+    out: &Path,
+    stem: &str,
+    mission: &Mission,
+    flights: &[Flight],
+) -> Result<Vec<PathBuf>, plot::PlotError> {
     let mut charts: Vec<(String, Chart, Vec<Series>)> = Vec::new();
     let Some(&(_, first)) = flights.first() else { return Ok(Vec::new()) };
     let chart = |title: String, xlabel: &str, ylabel: &str| Chart::new(title, xlabel, ylabel);

@@ -4,7 +4,7 @@
 //! STATUSTEXTs, and the sweep's name, kind and size so that shards can be merged and checked
 //! without the sweep file.
 use super::shard::Shard;
-use anyhow::{bail, Context, Result};
+use super::ScenarioError;
 use ccdrl_sitl::metrics::{FlightEnd, FlightReport};
 use ccdrl_sitl::scenario::Scenario;
 use serde::{Deserialize, Serialize};
@@ -77,14 +77,13 @@ pub fn faults(events: &[String]) -> Vec<String> {
 ///
 /// # Errors
 /// A line that is not a flight record, naming the file and line.
-pub fn parse(text: &str, file: &Path) -> Result<Vec<(Record, String)>> {
+pub fn parse(text: &str, file: &Path) -> Result<Vec<(Record, String)>, ScenarioError> {
     text.lines()
         .enumerate()
         .filter(|(_, l)| !l.trim().is_empty())
         .map(|(n, l)| {
-            let r: Record = serde_json::from_str(l).with_context(|| {
-                format!("{}:{}: not a flight record of `ccdrl scenarios run`", file.display(), n + 1)
-            })?;
+            let r: Record = serde_json::from_str(l)
+                .map_err(|cause| ScenarioError::Record { at: format!("{}:{}", file.display(), n + 1), cause })?;
             Ok((r, l.to_string()))
         })
         .collect()
@@ -95,7 +94,7 @@ pub fn parse(text: &str, file: &Path) -> Result<Vec<(Record, String)>> {
 ///
 /// # Errors
 /// A folder with neither, or an unreadable folder.
-pub fn inputs(args: &[PathBuf]) -> Result<Vec<PathBuf>> {
+pub fn inputs(args: &[PathBuf]) -> Result<Vec<PathBuf>, ScenarioError> {
     let mut files = Vec::new();
     for a in args {
         if !a.is_dir() {
@@ -103,7 +102,7 @@ pub fn inputs(args: &[PathBuf]) -> Result<Vec<PathBuf>> {
             continue;
         }
         let mut shards: Vec<(Shard, PathBuf)> = std::fs::read_dir(a)
-            .with_context(|| format!("reading {}", a.display()))?
+            .map_err(ScenarioError::io("reading", a))?
             .filter_map(|e| e.ok().map(|e| e.path()))
             .filter_map(|p| Shard::from_file_name(p.file_name()?.to_str()?).map(|s| (s, p)))
             .collect();
@@ -111,7 +110,10 @@ pub fn inputs(args: &[PathBuf]) -> Result<Vec<PathBuf>> {
         if shards.is_empty() {
             let whole = a.join("flights.jsonl");
             if !whole.is_file() {
-                bail!("{}: no flights.shard-I-of-N.jsonl (and no flights.jsonl) to merge", a.display());
+                return Err(ScenarioError::Merge(format!(
+                    "{}: no flights.shard-I-of-N.jsonl (and no flights.jsonl) to merge",
+                    a.display()
+                )));
             }
             files.push(whole);
         }
@@ -125,44 +127,49 @@ pub fn inputs(args: &[PathBuf]) -> Result<Vec<PathBuf>> {
 /// # Errors
 /// Unreadable files or lines, lines of different sweeps, or an index that is duplicated,
 /// missing or beyond the sweep's size (all named).
-pub fn merge(files: &[PathBuf]) -> Result<(Vec<Record>, Vec<String>)> {
+pub fn merge(files: &[PathBuf]) -> Result<(Vec<Record>, Vec<String>), ScenarioError> {
     let mut all: Vec<(Record, String, String)> = Vec::new();
     for f in files {
-        let text = std::fs::read_to_string(f).with_context(|| format!("reading {}", f.display()))?;
+        let text = std::fs::read_to_string(f).map_err(ScenarioError::io("reading", f))?;
         let lines = parse(&text, f)?;
         all.extend(lines.into_iter().enumerate().map(|(n, (r, l))| (r, l, format!("{}:{}", f.display(), n + 1))));
     }
-    let Some(first) = all.first().map(|a| a.0.sweep.clone()) else { bail!("no flight records to merge") };
+    let Some(first) = all.first().map(|a| a.0.sweep.clone()) else {
+        return Err(ScenarioError::Merge("no flight records to merge".into()));
+    };
     if let Some((r, _, at)) = all.iter().find(|(r, _, _)| r.sweep != first) {
-        bail!(
+        return Err(ScenarioError::Merge(format!(
             "{at}: flight of sweep `{}` ({} flights), the others are of `{}` ({} flights)",
-            r.sweep.name,
-            r.sweep.flights,
-            first.name,
-            first.flights
-        );
+            r.sweep.name, r.sweep.flights, first.name, first.flights
+        )));
     }
     all.sort_by_key(|(r, _, _)| r.index);
     for w in all.windows(2) {
         if w[0].0.index == w[1].0.index {
-            bail!("flight index {} is duplicated: {} and {}", w[0].0.index, w[0].2, w[1].2);
+            return Err(ScenarioError::Merge(format!(
+                "flight index {} is duplicated: {} and {}",
+                w[0].0.index, w[0].2, w[1].2
+            )));
         }
     }
     if let Some((r, _, at)) = all.iter().find(|(r, _, _)| r.index >= first.flights) {
-        bail!("{at}: flight index {} is beyond the sweep's {} flights", r.index, first.flights);
+        return Err(ScenarioError::Merge(format!(
+            "{at}: flight index {} is beyond the sweep's {} flights",
+            r.index, first.flights
+        )));
     }
     if all.len() != first.flights {
         let have: std::collections::HashSet<usize> = all.iter().map(|a| a.0.index).collect();
         let missing: Vec<String> =
             (0..first.flights).filter(|i| !have.contains(i)).take(10).map(|i| i.to_string()).collect();
-        bail!(
+        return Err(ScenarioError::Merge(format!(
             "{} of the {} flights of `{}` are missing (a shard not run or not merged?): indices {}{}",
             first.flights - all.len(),
             first.flights,
             first.name,
             missing.join(", "),
             if first.flights - all.len() > missing.len() { ", ..." } else { "" }
-        );
+        )));
     }
     Ok(all.into_iter().map(|(r, l, _)| (r, l)).unzip())
 }
@@ -171,11 +178,11 @@ pub fn merge(files: &[PathBuf]) -> Result<(Vec<Record>, Vec<String>)> {
 ///
 /// # Errors
 /// I/O, naming the file.
-pub fn write(path: &Path, lines: &[String]) -> Result<()> {
+pub fn write(path: &Path, lines: &[String]) -> Result<(), ScenarioError> {
     let mut text = String::with_capacity(lines.iter().map(|l| l.len() + 1).sum());
     for l in lines {
         text.push_str(l);
         text.push('\n');
     }
-    std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
+    std::fs::write(path, text).map_err(ScenarioError::io("writing", path))
 }

@@ -47,12 +47,84 @@ pub mod table;
 
 pub use expand::Flight;
 pub use lines::Record;
-pub use shard::{Shard, ShardArg};
+pub use shard::{Shard, ShardArg, ShardError};
 pub use spec::Sweep;
 
-use anyhow::{Context, Result};
+use crate::catalog::CatalogError;
+use crate::mission_setup::SetupError;
+use crate::plot::PlotError;
+use ccdrl_sitl::error::ConfigError;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
+
+/// What can go wrong loading, flying, merging or reporting a sweep; each names the file, the
+/// line, the flight or the variable.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// The sweep file (the loader's error names the file and the key).
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// A mission the sweep names did not load.
+    #[error("{}: key `missions`: {cause}", file.display())]
+    Mission {
+        /// The sweep file.
+        file: PathBuf,
+        /// The mission's error (it names the mission file).
+        cause: SetupError,
+    },
+    /// A mission cannot be planned.
+    #[error(transparent)]
+    Setup(#[from] SetupError),
+    /// A flight's controller could not be built.
+    #[error(transparent)]
+    Controller(#[from] CatalogError),
+    /// Reading, writing or creating a file or folder.
+    #[error("{what} {}: {cause}", path.display())]
+    Io {
+        /// "reading", "writing" or "creating".
+        what: &'static str,
+        /// The file or folder.
+        path: PathBuf,
+        /// The I/O error.
+        cause: std::io::Error,
+    },
+    /// A JSON line that is not a flight record (`at`: file:line).
+    #[error("{at}: not a flight record of `ccdrl scenarios run`: {cause}")]
+    Record {
+        /// Where: file:line.
+        at: String,
+        /// The parser's error.
+        cause: serde_json::Error,
+    },
+    /// A flight's line did not serialise.
+    #[error("flight {index}: {cause}")]
+    Line {
+        /// The flight.
+        index: usize,
+        /// The serialiser's error.
+        cause: serde_json::Error,
+    },
+    /// Lines that do not make one whole sweep (missing, duplicated or foreign flights), or no
+    /// lines at all (the message says which, and where).
+    #[error("{0}")]
+    Merge(String),
+    /// A shard setting that cannot be used.
+    #[error(transparent)]
+    Shard(#[from] ShardError),
+    /// A heat map could not be drawn.
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+    /// The thread pool could not be built.
+    #[error("building the thread pool: {0}")]
+    Pool(#[from] rayon::ThreadPoolBuildError),
+}
+
+impl ScenarioError {
+    /// An I/O error `what`-ing `path`.
+    pub(crate) fn io<'a>(what: &'static str, path: &'a Path) -> impl FnOnce(std::io::Error) -> Self + 'a {
+        move |cause| ScenarioError::Io { what, path: path.to_path_buf(), cause }
+    }
+}
 
 /// The default output folder of sweep `name`.
 pub fn default_out(name: &str) -> PathBuf {
@@ -86,8 +158,8 @@ use crate::flight::log::file_stem;
 ///
 /// # Errors
 /// I/O or drawing failures, naming the file.
-pub fn write_reports(out: &Path, records: &[Record]) -> Result<(Vec<PathBuf>, String)> {
-    let Some(first) = records.first() else { anyhow::bail!("no flights to report") };
+pub fn write_reports(out: &Path, records: &[Record]) -> Result<(Vec<PathBuf>, String), ScenarioError> {
+    let Some(first) = records.first() else { return Err(ScenarioError::Merge("no flights to report".into())) };
     let name = &first.sweep.name;
     let mc = first.sweep.kind == "monte_carlo";
     let (table, summary, maps) = if mc {
@@ -102,7 +174,7 @@ pub fn write_reports(out: &Path, records: &[Record]) -> Result<(Vec<PathBuf>, St
     let mut files = Vec::new();
     for (file, text) in [("table.md", &table), ("summary.md", &summary)] {
         let p = out.join(file);
-        std::fs::write(&p, text).with_context(|| format!("writing {}", p.display()))?;
+        std::fs::write(&p, text).map_err(ScenarioError::io("writing", &p))?;
         files.push(p);
     }
     for (controller, map) in maps {
@@ -119,8 +191,8 @@ pub fn write_reports(out: &Path, records: &[Record]) -> Result<(Vec<PathBuf>, St
 ///
 /// # Errors
 /// The folder cannot be written, a flight or a report fails.
-pub fn run(sweep: &Sweep, out: &Path, jobs: usize, shard: Option<Shard>) -> Result<Outcome> {
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+pub fn run(sweep: &Sweep, out: &Path, jobs: usize, shard: Option<Shard>) -> Result<Outcome, ScenarioError> {
+    std::fs::create_dir_all(out).map_err(ScenarioError::io("creating", out))?;
     let flights = sweep.flights(|i| shard.is_none_or(|s| s.keeps(i)));
     let flown = sweep.fly_all(&flights, jobs)?;
     let jsonl = out.join(shard.map_or_else(|| "flights.jsonl".to_string(), |s| s.file_name()));
@@ -143,10 +215,10 @@ pub fn run(sweep: &Sweep, out: &Path, jobs: usize, shard: Option<Shard>) -> Resu
 ///
 /// # Errors
 /// Missing, duplicated or foreign flights (see [`lines::merge`]), or I/O.
-pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<Outcome> {
+pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<Outcome, ScenarioError> {
     let files = lines::inputs(inputs)?;
     let (records, text) = lines::merge(&files)?;
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    std::fs::create_dir_all(out).map_err(ScenarioError::io("creating", out))?;
     let jsonl = out.join("flights.jsonl");
     lines::write(&jsonl, &text)?;
     let (written, table) = write_reports(out, &records)?;

@@ -4,8 +4,8 @@
 use super::expand::Flight;
 use super::lines::{faults, LineOut, SweepInfo};
 use super::spec::Sweep;
+use super::ScenarioError;
 use crate::flight::{fly, FlyOptions};
-use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
@@ -36,7 +36,7 @@ impl Sweep {
     ///
     /// # Errors
     /// The controller cannot be built (checked at load, so only if its files changed since).
-    pub fn fly_line(&self, f: &Flight, info: &SweepInfo) -> Result<String> {
+    pub fn fly_line(&self, f: &Flight, info: &SweepInfo) -> Result<String, ScenarioError> {
         let m = &self.missions[f.mission];
         let name = &self.controllers[f.controller];
         // The companion is told the cell's sensor noise (as an EKF is told its sensors'), not its plant errors.
@@ -55,7 +55,7 @@ impl Sweep {
             report: &r.report,
             events: faults(&r.companion.events),
         };
-        serde_json::to_string(&line).with_context(|| format!("flight {}", f.index))
+        serde_json::to_string(&line).map_err(|cause| ScenarioError::Line { index: f.index, cause })
     }
 
     /// Flies `flights` on `jobs` threads (0: one per core) with a progress bar on stderr
@@ -63,8 +63,8 @@ impl Sweep {
     ///
     /// # Errors
     /// The thread pool cannot be built, or a flight fails (the first error by index).
-    pub fn fly_all(&self, flights: &[Flight], jobs: usize) -> Result<Flown> {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build().context("building the thread pool")?;
+    pub fn fly_all(&self, flights: &[Flight], jobs: usize) -> Result<Flown, ScenarioError> {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build()?;
         let bar = ProgressBar::new(flights.len() as u64);
         bar.set_style(
             ProgressStyle::with_template("{prefix} [{bar:30}] {human_pos}/{human_len} flights {per_sec} eta {eta}")
@@ -74,7 +74,7 @@ impl Sweep {
         bar.set_prefix(self.name.clone());
         let info = self.info();
         let t0 = Instant::now();
-        let lines: Vec<Result<String>> = pool.install(|| {
+        let lines: Vec<Result<String, ScenarioError>> = pool.install(|| {
             flights
                 .par_iter()
                 .map(|f| {
@@ -86,6 +86,6 @@ impl Sweep {
         });
         let elapsed = t0.elapsed();
         bar.finish_and_clear();
-        Ok(Flown { lines: lines.into_iter().collect::<Result<_>>()?, elapsed })
+        Ok(Flown { lines: lines.into_iter().collect::<Result<_, _>>()?, elapsed })
     }
 }

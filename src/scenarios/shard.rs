@@ -10,8 +10,13 @@
 //! | `SLURM_ARRAY_TASK_ID`, `SLURM_ARRAY_TASK_MIN`, `SLURM_ARRAY_TASK_COUNT` | Slurm job array: I = ID - MIN, N = COUNT (`sbatch --array=0-N-1`; contiguous arrays only) |
 //! | `JOB_COMPLETION_INDEX` | Kubernetes Indexed Job: I |
 //! | `CCDRL_SHARDS` | the shard count N for an Indexed Job (set it to `completions`) |
-use anyhow::{bail, Result};
 use std::str::FromStr;
+
+/// A shard that cannot be used: a count of 0, an index out of range, or sharding variables that
+/// are missing, unparsable or inconsistent (the message names them).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct ShardError(pub String);
 
 /// One slice of a sweep.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -27,12 +32,15 @@ impl Shard {
     ///
     /// # Errors
     /// `count` 0 or `index >= count`.
-    pub fn new(index: usize, count: usize) -> Result<Shard> {
+    pub fn new(index: usize, count: usize) -> Result<Shard, ShardError> {
         if count == 0 {
-            bail!("shard count must be >= 1");
+            return Err(ShardError("shard count must be >= 1".into()));
         }
         if index >= count {
-            bail!("shard index {index} is out of range for {count} shards (0-based: 0..={})", count - 1);
+            return Err(ShardError(format!(
+                "shard index {index} is out of range for {count} shards (0-based: 0..={})",
+                count - 1
+            )));
         }
         Ok(Shard { index, count })
     }
@@ -101,19 +109,22 @@ impl FromStr for ShardArg {
 /// # Errors
 /// `auto` without the variables, unparsable variables, an index out of range, or an Indexed
 /// Job index without a count.
-pub fn resolve(arg: Option<ShardArg>, env: impl Fn(&str) -> Option<String>) -> Result<Option<(Shard, String)>> {
+pub fn resolve(
+    arg: Option<ShardArg>,
+    env: impl Fn(&str) -> Option<String>,
+) -> Result<Option<(Shard, String)>, ShardError> {
     let want = match arg {
         Some(ShardArg::Fixed(s)) => return Ok(Some((s, "--shard".into()))),
         Some(ShardArg::All) => return Ok(None),
         Some(ShardArg::Auto(n)) => Some(n),
         None => None,
     };
-    let num = |name: &str| -> Result<Option<usize>> {
+    let num = |name: &str| -> Result<Option<usize>, ShardError> {
         match env(name) {
             None => Ok(None),
             Some(v) => match v.trim().parse::<usize>() {
                 Ok(x) => Ok(Some(x)),
-                Err(e) => bail!("environment variable {name}=`{v}`: {e}"),
+                Err(e) => Err(ShardError(format!("environment variable {name}=`{v}`: {e}"))),
             },
         }
     };
@@ -121,23 +132,25 @@ pub fn resolve(arg: Option<ShardArg>, env: impl Fn(&str) -> Option<String>) -> R
     if let Some(id) = num("SLURM_ARRAY_TASK_ID")? {
         let min = num("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
         let Some(index) = id.checked_sub(min) else {
-            bail!("SLURM_ARRAY_TASK_ID {id} is below SLURM_ARRAY_TASK_MIN {min}");
+            return Err(ShardError(format!("SLURM_ARRAY_TASK_ID {id} is below SLURM_ARRAY_TASK_MIN {min}")));
         };
         let Some(count) = cli_count.or(num("SLURM_ARRAY_TASK_COUNT")?) else {
-            bail!("SLURM_ARRAY_TASK_ID is set but SLURM_ARRAY_TASK_COUNT is not: pass --shard auto/N");
+            return Err(ShardError(
+                "SLURM_ARRAY_TASK_ID is set but SLURM_ARRAY_TASK_COUNT is not: pass --shard auto/N".into(),
+            ));
         };
         let s = Shard::new(index, count)?;
         return Ok(Some((s, format!("Slurm array task {id}"))));
     }
     if let Some(index) = num("JOB_COMPLETION_INDEX")? {
         let Some(count) = cli_count.or(num("CCDRL_SHARDS")?) else {
-            bail!("JOB_COMPLETION_INDEX={index} is set but the shard count is not: set CCDRL_SHARDS or pass --shard auto/N");
+            return Err(ShardError(format!("JOB_COMPLETION_INDEX={index} is set but the shard count is not: set CCDRL_SHARDS or pass --shard auto/N")));
         };
         let s = Shard::new(index, count)?;
         return Ok(Some((s, format!("Indexed Job completion index {index}"))));
     }
     if want.is_some() {
-        bail!("--shard auto: neither SLURM_ARRAY_TASK_ID nor JOB_COMPLETION_INDEX is set");
+        return Err(ShardError("--shard auto: neither SLURM_ARRAY_TASK_ID nor JOB_COMPLETION_INDEX is set".into()));
     }
     Ok(None)
 }

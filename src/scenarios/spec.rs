@@ -2,10 +2,10 @@
 //! seeds, or a Monte Carlo of seeded initial conditions. Every cell is a named partial
 //! [`Scenario`] (MODEL.md "The ground, uncertainty and disturbances") laid over the optional
 //! `[base]`; the format is documented in `src/scenarios/mod.rs`.
+use super::ScenarioError;
 use crate::autopilot::limits::{failsafe_section, LimitError};
 use crate::autopilot::Tunables;
 use crate::catalog::ControllerOpts;
-use anyhow::{Context, Result};
 use ccdrl_sitl::config_file::{load, resolve, ConfigFile};
 use ccdrl_sitl::error::ConfigError;
 use ccdrl_sitl::mission::{ArmPlan, Mission};
@@ -247,7 +247,7 @@ impl Sweep {
     ///
     /// # Errors
     /// Unreadable file, bad TOML, unknown keys or out-of-range values, naming the file and key.
-    pub fn load(file: &Path, params: &VehicleParams, opts: &ControllerOpts) -> Result<Sweep> {
+    pub fn load(file: &Path, params: &VehicleParams, opts: &ControllerOpts) -> Result<Sweep, ScenarioError> {
         let f: SweepFile = load(file)?;
         for (i, c) in f.controllers.iter().enumerate() {
             crate::catalog::build(c, params, opts)
@@ -257,7 +257,7 @@ impl Sweep {
         for path in &f.missions {
             let path = path.clone();
             let mission = crate::mission_setup::load_mission(&path, params)
-                .with_context(|| format!("{}: key `missions`", file.display()))?;
+                .map_err(|cause| ScenarioError::Mission { file: file.to_path_buf(), cause })?;
             let plan = crate::mission_setup::plan_arms(&mission, params)?;
             missions.push(SweepMission { path, mission, plan });
         }

@@ -7,13 +7,64 @@
 pub mod cmaes;
 pub mod objective;
 
-use crate::catalog::Gains;
-use anyhow::{bail, Context, Result};
+use crate::catalog::{CatalogError, Gains};
+use crate::scenarios::ScenarioError;
 use cmaes::{CmaEs, CmaState};
 use nalgebra::DVector;
 use objective::{decode, encode, TuneSet};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
+
+/// What can go wrong tuning; each names the controller, the set or the state file.
+#[derive(Debug, thiserror::Error)]
+pub enum TuneError {
+    /// The controller has no tunable gains.
+    #[error("ccdrl tune: controller `{0}`: only cascade, geometric and their :noff have tunable gains")]
+    NotTunable(String),
+    /// The tuning set did not load.
+    #[error("tuning set {}: {cause}", file.display())]
+    Set {
+        /// The sweep file of the set.
+        file: PathBuf,
+        /// Its error.
+        cause: Box<ScenarioError>,
+    },
+    /// A candidate's controller did not build.
+    #[error(transparent)]
+    Controller(#[from] CatalogError),
+    /// Reading, writing or creating the state file (or its folder).
+    #[error("{what} {}: {cause}", path.display())]
+    Io {
+        /// "reading", "writing" or "creating".
+        what: &'static str,
+        /// The file or folder.
+        path: PathBuf,
+        /// The I/O error.
+        cause: std::io::Error,
+    },
+    /// The state file does not parse, or does not serialise.
+    #[error("{what} {}: {cause}", path.display())]
+    State {
+        /// "parsing" or "serialising".
+        what: &'static str,
+        /// The state file.
+        path: PathBuf,
+        /// The JSON error.
+        cause: serde_json::Error,
+    },
+    /// The state file is another run's, or its CMA-ES state is inconsistent.
+    #[error("{}: {why}", path.display())]
+    Foreign {
+        /// The state file.
+        path: PathBuf,
+        /// What does not fit.
+        why: String,
+    },
+}
+
+fn io<'a>(what: &'static str, path: &'a Path) -> impl FnOnce(std::io::Error) -> TuneError + 'a {
+    move |cause| TuneError::Io { what, path: path.to_path_buf(), cause }
+}
 
 /// What to tune and with what budget (the state file records it; a resume must match).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -70,20 +121,22 @@ pub fn run(
     opts: &crate::catalog::ControllerOpts,
     state_file: Option<&Path>,
     mut progress: impl FnMut(&str),
-) -> Result<Tuned> {
+) -> Result<Tuned, TuneError> {
     let Some(base) = Gains::built_in(&spec.controller) else {
-        bail!(
-            "ccdrl tune: controller `{}`: only cascade, geometric and their :noff have tunable gains",
-            spec.controller
-        );
+        return Err(TuneError::NotTunable(spec.controller.clone()));
     };
     let set = TuneSet::load(&spec.set, params, spec.randomised, opts)?;
     let mut st = match state_file.filter(|f| f.exists()) {
         Some(f) => {
-            let text = std::fs::read_to_string(f).with_context(|| format!("reading {}", f.display()))?;
-            let st: TuneState = serde_json::from_str(&text).with_context(|| format!("parsing {}", f.display()))?;
+            let text = std::fs::read_to_string(f).map_err(io("reading", f))?;
+            let st: TuneState = serde_json::from_str(&text).map_err(|cause| TuneError::State {
+                what: "parsing",
+                path: f.to_path_buf(),
+                cause,
+            })?;
             if st.spec != *spec {
-                bail!("{}: saved by another tuning run ({:?}); remove it or pass its arguments", f.display(), st.spec);
+                let why = format!("saved by another tuning run ({:?}); remove it or pass its arguments", st.spec);
+                return Err(TuneError::Foreign { path: f.to_path_buf(), why });
             }
             progress(&format!("resuming at generation {} of {}", st.cma.generation, spec.generations));
             st
@@ -102,7 +155,10 @@ pub fn run(
             }
         }
     };
-    let mut es = CmaEs::resume(&st.cma).context("inconsistent CMA-ES state")?;
+    let mut es = CmaEs::resume(&st.cma).ok_or_else(|| TuneError::Foreign {
+        path: state_file.map(Path::to_path_buf).unwrap_or_default(),
+        why: "inconsistent CMA-ES state".into(),
+    })?;
     while es.generation < spec.generations {
         let xs = es.ask();
         let mut costs = Vec::with_capacity(xs.len());
@@ -138,20 +194,25 @@ pub fn run(
     })
 }
 
-fn save(f: &Path, st: &TuneState) -> Result<()> {
+fn save(f: &Path, st: &TuneState) -> Result<(), TuneError> {
     if let Some(d) = f.parent() {
-        std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
+        std::fs::create_dir_all(d).map_err(io("creating", d))?;
     }
     let tmp = f.with_extension("tmp");
-    std::fs::write(&tmp, serde_json::to_string(st)?).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, f).with_context(|| format!("writing {}", f.display()))
+    let text = serde_json::to_string(st).map_err(|cause| TuneError::State {
+        what: "serialising",
+        path: f.to_path_buf(),
+        cause,
+    })?;
+    std::fs::write(&tmp, text).map_err(io("writing", &tmp))?;
+    std::fs::rename(&tmp, f).map_err(io("writing", f))
 }
 
 /// The gains file: a header with `command` and the objective, then the gains' TOML.
 ///
 /// # Errors
 /// The gains do not serialise (never for finite values).
-pub fn gains_file(command: &str, t: &Tuned) -> Result<String> {
+pub fn gains_file(command: &str, t: &Tuned) -> Result<String, TuneError> {
     let body = t.gains.to_toml()?;
     Ok(format!(
         "# Written by `ccdrl tune` (eq. 20b mean episode reward over {} flights per candidate):\n#   {command}\n# tuned {:.4}, hand-placed (built-in) {:.4}\n{body}",

@@ -3,11 +3,11 @@
 //! (`config/scenarios/tune.toml`) and `randomised` worlds per mission drawn from the robust
 //! training's ranges (`ccdrl_sitl::randomise::Randomise::default()`, every kind on with
 //! probability 1/2), flown in process in parallel (rayon), as the scenario runner flies them.
+use super::TuneError;
 use crate::catalog::{ControllerOpts, Gains};
 use crate::flight::{fly, FlyOptions};
 use crate::scenarios::expand::derive_seed;
 use crate::scenarios::spec::Sweep;
-use anyhow::{Context, Result};
 use ccdrl_sitl::cascade::CascadeGains;
 use ccdrl_sitl::geometric::GeometricGains;
 use ccdrl_sitl::randomise::Randomise;
@@ -36,8 +36,9 @@ impl TuneSet {
         params: &ccdrl_sitl::VehicleParams,
         randomised: usize,
         opts: &ControllerOpts,
-    ) -> Result<Self> {
-        let sweep = Sweep::load(file, params, opts).with_context(|| format!("tuning set {}", file.display()))?;
+    ) -> Result<Self, TuneError> {
+        let sweep = Sweep::load(file, params, opts)
+            .map_err(|e| TuneError::Set { file: file.to_path_buf(), cause: Box::new(e) })?;
         let mut flights = Vec::new();
         for m in 0..sweep.missions.len() {
             for (c, cell) in sweep.cells.iter().enumerate() {
@@ -58,9 +59,9 @@ impl TuneSet {
 
     /// Mean reward of `spec` with `gains` over the set (a crash scores its crash reward).
     /// Deterministic: the sum runs in flight order whatever the thread count.
-    pub fn score(&self, spec: &str, gains: impl Into<Gains>) -> Result<f64> {
+    pub fn score(&self, spec: &str, gains: impl Into<Gains>) -> Result<f64, TuneError> {
         let gains: Gains = gains.into();
-        let rewards: Vec<Result<f64>> = self
+        let rewards: Vec<Result<f64, TuneError>> = self
             .flights
             .par_iter()
             .map(|(m, sc)| {
