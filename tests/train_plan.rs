@@ -125,3 +125,38 @@ fn a_blend_selected_stage_keeps_a_policy_whose_reported_mission_reward_is_what_c
     assert_eq!(flown["reward"].as_f64().unwrap(), claimed, "{flown}");
     std::fs::remove_dir_all(&d).ok();
 }
+
+/// `ccdrl train --all` is a plan generated from its flags on the same runner: the scratch mode
+/// first, a neighbour from it (done markers under `stages/`, the policies straight in `--out`),
+/// mode k seeded `--seed` + k; `--only` starts a mode no neighbour in the run reaches from a
+/// neighbour's file in `--out`, `--from K` from mode K's file at any distance, and a rerun
+/// without `--resume` trains again. Breaks if the `--only` disk neighbour is dropped (mode 3
+/// would fail with "no mode can start") or the seeds stop being `--seed` + k.
+#[test]
+fn train_all_runs_a_plan_of_its_flags_on_the_plan_runner() {
+    let d = std::env::temp_dir().join(format!("ccdrl-train-all-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    let out = d.to_str().unwrap();
+    let all = |extra: &[&str]| {
+        let mut args = vec!["train", "--all", "--steps", "4096", "--warm-steps", "4096", "--seed", "3", "--out", out];
+        args.extend_from_slice(extra);
+        let o = ccdrl(&args);
+        let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+        assert!(o.status.success(), "{text}");
+        text
+    };
+    let meta =
+        |k: usize| ccdrl::policy::file::PolicyFile::load(&d.join(format!("mode{k:02}.safetensors"))).unwrap().meta;
+    let text = all(&["--only", "1,2", "--jobs", "2"]);
+    assert!(text.contains("scratch mode  1 (scratch)") && text.contains("neighbour mode  2 (from 1)"), "{text}");
+    assert!(d.join("stages/neighbour/mode02.done.json").exists() && d.join("curves/summary.md").exists());
+    assert_eq!((meta(1).seed, meta(2).seed, meta(2).warm_start_from), (4, 5, Some(1)));
+    let text = all(&["--only", "3"]);
+    assert!(text.contains("file mode  3 (from 1)"), "{text}");
+    let text = all(&["--only", "8", "--from", "2"]);
+    assert!(text.contains("file mode  8 (from 2)"), "{text}");
+    assert_eq!(meta(8).warm_start_from, Some(2));
+    let text = all(&["--only", "1,2"]);
+    assert!(text.contains("scratch mode  1 (scratch)") && !text.contains("already done"), "{text}");
+    std::fs::remove_dir_all(&d).ok();
+}

@@ -1,11 +1,13 @@
-//! `ccdrl train`: PPO training of one mode (`--mode K`), all 16 (`--all`), or a whole training
-//! plan (`--plan FILE`, [`super::train_plan`]), with progress bars, reward curves (CSV + PNG),
-//! checkpoints (`--resume`) and neighbour warm starts. It writes to `out/train/` unless `--out`
+//! `ccdrl train`: PPO training of one mode (`--mode K`), all 16 (`--all`: a plan generated from
+//! the flags, `train_all`), or a whole training plan (`--plan FILE`); both plans run on the one
+//! plan runner ([`super::train_plan`]). Reward curves (CSV + PNG), checkpoints (`--resume`) and
+//! neighbour warm starts. It writes to `out/train/` unless `--out`
 //! says otherwise; the shipped sets in `config/policies*` change only when `--out` names them.
 use super::common::VehicleArgs;
+use super::train_plan::{shard_of, PlanRun, UnitResult};
 use crate::ppo::config::PpoConfig;
 use crate::ppo::curve::{plot_png, read_csv};
-use crate::ppo::run::{curve_path, train_mode, Init, ModeJob, ModeResult, Progress};
+use crate::ppo::run::{curve_path, train_mode, Init, ModeJob, Progress};
 use crate::sitl::env::EnvConfig;
 use crate::sitl::pid::{GeometricPid, PidGains};
 use crate::sitl::VehicleParams;
@@ -116,21 +118,20 @@ pub fn pid_reward(params: VehicleParams, k: usize) -> f64 {
     crate::ppo::eval::fly(&cfg, &mut pid).reward
 }
 
-fn summary_line(r: &ModeResult, params: VehicleParams) -> String {
+fn summary_line(r: &UnitResult, params: VehicleParams) -> String {
     let arms = params.mode_arms(r.mode);
     format!(
-        "| {} | {} | {:.2} | {}/{} | {:.2} | {}/{} | {:.2} | {:.2} | {} | {:.1}M | {:.0} |",
+        "| {} | {} | {:.2} | {}/20 | {:.2} | {}/{} | {:.2} | {:.2} | {} | {:.1}M | {:.0} |",
         r.mode,
         arms.map(|l| format!("{l:.2}")).join(" "),
         r.nominal,
-        r.random.crashes,
-        r.random.episodes,
-        r.random.min_reward,
-        r.robust.crashes,
-        r.robust.cells,
-        r.robust.min_reward,
+        r.random_crashes,
+        r.random_min,
+        r.robust_crashes,
+        r.robust_cells,
+        r.robust_min,
         pid_reward(params, r.mode),
-        r.warm_start_from.map(|k| k.to_string()).unwrap_or_else(|| "scratch".into()),
+        r.from.map(|k| k.to_string()).unwrap_or_else(|| "scratch".into()),
         r.steps as f64 / 1e6,
         r.seconds,
     )
@@ -147,14 +148,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             a.mode.is_none() && !a.refine && a.from.is_none() && a.only.is_empty() && a.steps.is_none(),
             "--plan runs the plan's own stages; --mode, --refine, --from, --only and --steps do not apply"
         );
-        let run = super::train_plan::PlanArgs {
-            out: a.out.clone(),
-            jobs: a.jobs,
-            shard: a.shard.clone(),
-            params: a.vehicle.load()?,
-            source_revision: source_revision(),
-        };
-        return super::train_plan::run_args(&run, plan_file, &plot_all);
+        return run_plan(&a, plan_file);
     }
     let mut cfg =
         PpoConfig::load(&a.config).with_context(|| format!("loading PPO config {} (--config)", a.config.display()))?;
@@ -164,7 +158,6 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     }
     let params = a.vehicle.load()?;
     let rev = source_revision();
-    let mp = MultiProgress::new();
     let t0 = std::time::Instant::now();
     if let Some(k) = a.mode {
         if !(1..=16).contains(&k) {
@@ -183,10 +176,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             keep_better: a.keep_better,
             rescore: None,
         };
-        let b = bar(&mp, job.steps);
+        let b = bar(&MultiProgress::new(), job.steps);
         let r = train_mode(&job, &|p| report(&b, &p)).with_context(|| format!("training mode {k}"))?;
         b.finish();
-        println!("{HEADER}\n{}", summary_line(&r, params));
+        println!("{HEADER}\n{}", summary_line(&UnitResult::of("mode", &r), params));
         println!("wrote {} in {:.0} s", r.file.display(), t0.elapsed().as_secs_f64());
         return Ok(());
     }
@@ -197,7 +190,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     if let Some(k) = modes.iter().find(|k| !(1..=16).contains(*k)) {
         bail!("--only: mode {k} is not in 1..=16");
     }
-    let results = train_all::train_all(&a, &cfg, params, &rev, &modes, &mp)?;
+    let results = train_all::train_all(&a, &cfg, params, &rev, &modes)?;
     let mut lines = vec![HEADER.to_string()];
     let mut sorted = results.clone();
     sorted.sort_by_key(|r| r.mode);
@@ -212,6 +205,47 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     std::fs::write(&summary, format!("{table}\n\nwall time {wall:.0} s\n"))
         .with_context(|| format!("writing {}", summary.display()))?;
     plot_all(&a.out)
+}
+
+/// `ccdrl train --plan FILE`: the plan (or this process's `--shard`) on the plan runner; the
+/// curves of a complete plan are drawn.
+fn run_plan(a: &Args, plan_file: &Path) -> anyhow::Result<()> {
+    let plan = crate::ppo::plan::Plan::load(plan_file)?;
+    let shard = shard_of(a.shard.as_deref())?;
+    let plan_run = PlanRun {
+        plan: &plan,
+        plan_file: plan_file.to_path_buf(),
+        out: a.out.clone(),
+        jobs: a.jobs,
+        shard,
+        params: a.vehicle.load()?,
+        source_revision: source_revision(),
+        poll: std::time::Duration::from_secs(5),
+        flat: false,
+        resume: true,
+        keep_better: false,
+    };
+    println!(
+        "plan `{}`: {} units, {:.1}M env steps, {} at a time, shard {}/{}, into {}",
+        plan.spec.name,
+        plan.units.len(),
+        plan.total_steps() as f64 / 1e6,
+        a.jobs,
+        shard.0,
+        shard.1,
+        a.out.display()
+    );
+    let t0 = std::time::Instant::now();
+    let assembled = super::train_plan::run(&plan_run, &|line| println!("{line}"))?;
+    let wall = t0.elapsed().as_secs_f64();
+    if assembled {
+        print!("{}", std::fs::read_to_string(a.out.join("summary.md")).unwrap_or_default());
+        if plan.complete() {
+            plot_all(&a.out)?;
+        }
+        println!("wrote {}/mode01..16.safetensors, summary.md, plan.json in {wall:.0} s wall", a.out.display());
+    }
+    Ok(())
 }
 
 /// Fig. 5 analogue: every mode's curve in one plot, `<out>/curves/all_modes.png`.

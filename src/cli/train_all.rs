@@ -1,215 +1,126 @@
-//! `ccdrl train --all` without a plan file: the 16 modes on `--jobs` workers, scratch modes
-//! first, each other mode warm-started from its best trained neighbour (Hamming distance 1) as
-//! soon as one is trained (`config/ppo.toml` `[warm_start]`).
-use super::{bar, report, Args};
-use crate::policy::file::PolicyFile;
+//! `ccdrl train --all` without a plan file: a training plan generated from the flags
+//! ([`all_stages`]) and run by the plan runner of `--plan` ([`super::train_plan::run`]), its
+//! units writing straight into `--out` (their done markers in `<out>/stages/<stage>/`).
+//!
+//! The plan: with `--refine` each selected mode starts from its own policy file in `--out`, with
+//! `--from K` from mode K's (one `file` stage). Otherwise the config's scratch modes
+//! (`[warm_start] scratch_modes`; every mode with warm starts off) train from scratch, then
+//! every other selected mode from a neighbour (Hamming distance 1) by the plan's fixed graph:
+//! the lowest-numbered neighbour trained before it in the run, or, for a mode no neighbour in
+//! the run reaches (`--only`), the lowest-numbered neighbour whose policy file is in `--out`.
+//! Warm starts take `--warm-steps` and `--warm-lr` and keep the config's curriculum; mode k's
+//! seed is `--seed` + k. Without `--resume` a rerun trains every unit again.
+use super::Args;
+use crate::cli::train_plan::{read_done, PlanRun, UnitResult};
 use crate::ppo::config::PpoConfig;
-use crate::ppo::plan::hamming;
-use crate::ppo::run::{train_mode, Init, ModeJob, ModeResult};
+use crate::ppo::plan::{done_marker, hamming, ModeSet, Plan, PlanSpec, StageInit, StageSpec};
 use crate::sitl::VehicleParams;
-use anyhow::bail;
-use indicatif::MultiProgress;
-use std::path::Path;
-use std::sync::{Condvar, Mutex};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 
-/// The `--all` run's fixed inputs, shared by the workers.
-struct AllRun<'a> {
-    a: &'a Args,
-    cfg: &'a PpoConfig,
-    params: VehicleParams,
-    rev: &'a str,
-    modes: &'a [usize],
-}
-
-/// The modes still to train, the results so far and how many are training.
-struct Queue {
-    pending: Vec<usize>,
-    done: Vec<ModeResult>,
-    running: usize,
-    failed: Option<String>,
-}
-
-/// What a worker does next.
-enum Next {
-    /// Train this mode from this start.
-    Train(usize, Init),
-    /// Nothing can start until a running mode ends.
-    Wait,
-    /// All done, or another worker failed: clear the bar and end.
-    Stop,
-    /// This worker set `failed`: wake the others and end.
-    Fail,
-}
-
-impl Queue {
-    /// Takes the first pending mode that can start now (a scratch mode, or one with a trained
-    /// neighbour in this run or on disk) with its start.
-    fn next(&mut self, r: &AllRun) -> Next {
-        let (a, cfg) = (r.a, r.cfg);
-        let warm = cfg.warm_start.enabled;
-        if self.failed.is_some() || self.pending.is_empty() {
-            return Next::Stop;
-        }
-        let ready = self.pending.iter().position(|&k| {
-            a.refine
-                || a.from.is_some()
-                || !warm
-                || cfg.warm_start.scratch_modes.contains(&k)
-                || self.done.iter().any(|d| hamming(d.mode, k) == 1)
-                || existing_neighbour(&a.out, k, r.modes).is_some()
-        });
-        let Some(i) = ready else {
-            if self.running == 0 {
-                self.failed = Some("no mode can start: warm-start graph has no trained neighbour".into());
-                return Next::Fail;
-            }
-            return Next::Wait;
-        };
-        let k = self.pending.remove(i);
-        match self.start(r, k) {
-            Ok(init) => {
-                self.running += 1;
-                Next::Train(k, init)
-            }
-            Err(e) => {
-                self.failed = Some(e);
-                Next::Fail
-            }
-        }
-    }
-
-    /// Mode `k`'s start: `--refine`/`--from`, scratch, or the best trained neighbour of this run
-    /// (else one on disk).
-    fn start(&self, r: &AllRun, k: usize) -> Result<Init, String> {
-        let (a, cfg) = (r.a, r.cfg);
-        let load = |f: usize| PolicyFile::load(&crate::ppo::run::policy_path(&a.out, f));
-        if a.refine || a.from.is_some() {
-            let f = a.from.unwrap_or(k);
-            return match load(f) {
-                Ok(file) => Ok(Init::WarmStart { from: f, file: Box::new(file) }),
-                Err(e) => Err(format!("warm start from mode {f}: {e}")),
-            };
-        }
-        if !cfg.warm_start.enabled || cfg.warm_start.scratch_modes.contains(&k) {
-            return Ok(Init::Scratch);
-        }
-        let from = self
-            .done
-            .iter()
-            .filter(|d| hamming(d.mode, k) == 1)
-            .max_by(|x, y| x.nominal.total_cmp(&y.nominal))
-            .map(|d| d.mode)
-            .or_else(|| existing_neighbour(&a.out, k, r.modes));
-        match from.map(|f| (f, load(f))) {
-            Some((f, Ok(file))) => Ok(Init::WarmStart { from: f, file: Box::new(file) }),
-            Some((_, Err(e))) => Err(e.to_string()),
-            None => Ok(Init::Scratch),
-        }
+fn stage(name: &str, modes: Vec<usize>, init: StageInit, steps: u64, from: BTreeMap<String, usize>) -> StageSpec {
+    StageSpec {
+        name: name.into(),
+        modes: ModeSet::List(modes),
+        init,
+        steps,
+        lr: None,
+        from,
+        randomise: true,
+        curriculum: None,
+        select_missions: Vec::new(),
     }
 }
 
-impl AllRun<'_> {
-    /// Mode `k`'s training job from `init`.
-    fn job(&self, k: usize, init: Init) -> ModeJob {
-        let (a, cfg) = (self.a, self.cfg);
-        let steps = match init {
-            Init::Scratch => a.steps.unwrap_or(cfg.steps),
-            Init::WarmStart { .. } => a.warm_steps.unwrap_or(cfg.warm_start.steps),
-        };
-        ModeJob {
-            mode: k,
-            cfg: cfg.clone(),
-            params: self.params,
-            steps,
-            seed: a.seed + k as u64,
-            out_dir: a.out.clone(),
-            init,
-            resume: a.resume,
-            source_revision: self.rev.to_string(),
-            keep_better: a.keep_better,
-            rescore: None,
-        }
-    }
-}
-
-/// One `--all` worker: takes modes from the queue and trains each on a one-thread pool.
-fn worker(r: &AllRun, q: &Mutex<Queue>, cv: &Condvar, mp: &MultiProgress) {
-    let pool = match rayon::ThreadPoolBuilder::new().num_threads(1).build() {
-        Ok(p) => p,
-        Err(e) => {
-            q.lock().map(|mut g| g.failed = Some(e.to_string())).ok();
-            cv.notify_all();
-            return;
-        }
+/// The stages `--all` trains `modes` in (see the module docs).
+///
+/// # Errors
+/// Modes that no neighbour reaches, in the run or in `--out`.
+pub(super) fn all_stages(a: &Args, cfg: &PpoConfig, modes: &[usize]) -> Result<Vec<StageSpec>, String> {
+    let scratch_steps = a.steps.unwrap_or(cfg.steps);
+    let warm_steps = a.warm_steps.unwrap_or(cfg.warm_start.steps);
+    // Warm starts keep the config's curriculum (the plan runner's own default for them is 0).
+    let warm = |mut st: StageSpec| {
+        st.curriculum = cfg.randomise.as_ref().map(|r| r.curriculum);
+        st
     };
-    let b = bar(mp, 1);
-    loop {
-        let (k, init) = {
-            let Ok(mut g) = q.lock() else { return };
-            loop {
-                match g.next(r) {
-                    Next::Train(k, init) => break (k, init),
-                    Next::Stop => {
-                        b.finish_and_clear();
-                        return;
-                    }
-                    Next::Fail => {
-                        cv.notify_all();
-                        return;
-                    }
-                    Next::Wait => {
-                        g = match cv.wait(g) {
-                            Ok(g) => g,
-                            Err(_) => return,
-                        }
-                    }
-                }
-            }
-        };
-        let job = r.job(k, init);
-        b.reset();
-        let res = pool.install(|| train_mode(&job, &|p| report(&b, &p)));
-        let Ok(mut g) = q.lock() else { return };
-        g.running -= 1;
-        match res {
-            Ok(res) => {
-                b.println(format!(
-                    "mode {:2}: nominal {:.2}, {} crashes in {} random starts, {:.0} s",
-                    res.mode, res.nominal, res.random.crashes, res.random.episodes, res.seconds
-                ));
-                g.done.push(res);
-            }
-            Err(e) => g.failed = Some(format!("mode {k}: {e}")),
-        }
-        cv.notify_all();
+    if a.refine || a.from.is_some() {
+        let from = a.from.map(|f| modes.iter().map(|k| (k.to_string(), f)).collect()).unwrap_or_default();
+        return Ok(vec![warm(stage("file", modes.to_vec(), StageInit::File, warm_steps, from))]);
     }
+    let ws = &cfg.warm_start;
+    let (scratch, mut pending): (Vec<usize>, Vec<usize>) =
+        modes.iter().partition(|k| !ws.enabled || ws.scratch_modes.contains(k));
+    let (mut reached, mut neighbour, mut files) = (scratch.clone(), Vec::new(), BTreeMap::new());
+    while !pending.is_empty() {
+        if let Some(i) = pending.iter().position(|&k| reached.iter().any(|&f| hamming(f, k) == 1)) {
+            neighbour.push(pending[i]);
+            reached.push(pending.remove(i));
+            continue;
+        }
+        // No neighbour in the run reaches the rest: the first with a neighbour's file starts from it.
+        let found = pending.iter().enumerate().find_map(|(i, &k)| existing_neighbour(&a.out, k, modes).map(|f| (i, f)));
+        let Some((i, f)) = found else {
+            let out = a.out.display();
+            return Err(format!(
+                "no mode can start: modes {pending:?} have no trained neighbour in the run or in {out}"
+            ));
+        };
+        files.insert(pending[i].to_string(), f);
+        reached.push(pending.remove(i));
+    }
+    let mut stages = Vec::new();
+    if !scratch.is_empty() {
+        stages.push(stage("scratch", scratch, StageInit::Scratch, scratch_steps, BTreeMap::new()));
+    }
+    if !files.is_empty() {
+        let file_modes = files.keys().filter_map(|k| k.parse().ok()).collect();
+        stages.push(warm(stage("file", file_modes, StageInit::File, warm_steps, files)));
+    }
+    if !neighbour.is_empty() {
+        stages.push(warm(stage("neighbour", neighbour, StageInit::Neighbour, warm_steps, BTreeMap::new())));
+    }
+    Ok(stages)
 }
 
+/// Trains `modes` by the generated plan on the plan runner; the units' results in plan order.
+///
+/// # Errors
+/// No plan (see [`all_stages`]), or the first unit that failed.
 pub(super) fn train_all(
     a: &Args,
     cfg: &PpoConfig,
     params: VehicleParams,
     rev: &str,
     modes: &[usize],
-    mp: &MultiProgress,
-) -> anyhow::Result<Vec<ModeResult>> {
-    // Scratch modes first, then by distance to the nearest scratch mode.
-    let mut pending = modes.to_vec();
-    let dist = |k: usize| cfg.warm_start.scratch_modes.iter().map(|&s| hamming(k, s)).min().unwrap_or(0);
-    pending.sort_by_key(|&k| (dist(k), k));
-    let q = Mutex::new(Queue { pending, done: Vec::new(), running: 0, failed: None });
-    let cv = Condvar::new();
-    let run = AllRun { a, cfg, params, rev, modes };
-    std::thread::scope(|s| {
-        for _ in 0..a.jobs.max(1) {
-            s.spawn(|| worker(&run, &q, &cv, mp));
-        }
-    });
-    let g = q.into_inner().map_err(|_| anyhow::anyhow!("a training worker panicked"))?;
-    if let Some(e) = g.failed {
-        bail!("training failed: {e}");
+) -> anyhow::Result<Vec<UnitResult>> {
+    let stages = all_stages(a, cfg, modes).map_err(anyhow::Error::msg)?;
+    let description = "generated by `ccdrl train --all` from its flags".to_string();
+    let spec = PlanSpec { name: "all".into(), description, ppo: a.config.clone(), seed: a.seed, stages };
+    let mut plan = Plan::new(spec, cfg.clone()).map_err(|e| anyhow::anyhow!("train --all: {e}"))?;
+    for u in &mut plan.units {
+        u.seed = a.seed + u.mode as u64;
     }
-    Ok(g.done)
+    if !a.resume {
+        for u in &plan.units {
+            let _ = std::fs::remove_file(done_marker(&a.out, u));
+        }
+    }
+    let run = PlanRun {
+        plan: &plan,
+        plan_file: PathBuf::from("train --all"),
+        out: a.out.clone(),
+        jobs: a.jobs,
+        shard: (0, 1),
+        params,
+        source_revision: rev.to_string(),
+        poll: std::time::Duration::from_secs(5),
+        flat: true,
+        resume: a.resume,
+        keep_better: a.keep_better,
+    };
+    crate::cli::train_plan::run(&run, &|line| println!("{line}"))?;
+    Ok(plan.units.iter().filter_map(|u| read_done(&a.out, u)).collect())
 }
 
 /// A neighbour's policy file already on disk and not retrained in this run (for `--only`).

@@ -35,6 +35,24 @@ pub struct PlanRun<'a> {
     pub source_revision: String,
     /// How often to look for another shard's output.
     pub poll: Duration,
+    /// Units write straight into `out` (a plan that trains each mode once: `train --all`), not
+    /// into `<out>/stages/<stage>/`; their done markers stay there.
+    pub flat: bool,
+    /// Units continue from their checkpoints (`--plan` always; `--all` with `--resume`).
+    pub resume: bool,
+    /// A unit keeps the policy file it replaces if that scores better (`--keep-better`).
+    pub keep_better: bool,
+}
+
+impl PlanRun<'_> {
+    /// Where unit `u` writes its policy, curves and checkpoints.
+    fn dir(&self, u: &Unit) -> PathBuf {
+        if self.flat {
+            self.out.clone()
+        } else {
+            unit_dir(&self.out, u)
+        }
+    }
 }
 
 /// A unit's recorded result (its done marker).
@@ -50,6 +68,9 @@ pub struct UnitResult {
     pub nominal: f64,
     /// Crashes in the 20 random starts.
     pub random_crashes: usize,
+    /// Lowest reward of the 20 random starts.
+    #[serde(default)]
+    pub random_min: f64,
     /// Crashes in the robustness cells, of `robust_cells`.
     pub robust_crashes: usize,
     /// Robustness cells flown.
@@ -68,13 +89,15 @@ pub struct UnitResult {
 }
 
 impl UnitResult {
-    fn of(u: &Unit, r: &ModeResult) -> Self {
+    /// The record of `r`, trained in stage `stage`.
+    pub fn of(stage: &str, r: &ModeResult) -> Self {
         UnitResult {
-            stage: u.stage_name.clone(),
-            mode: u.mode,
+            stage: stage.to_string(),
+            mode: r.mode,
             from: r.warm_start_from,
             nominal: r.nominal,
             random_crashes: r.random.crashes,
+            random_min: r.random.min_reward,
             robust_crashes: r.robust.crashes,
             robust_cells: r.robust.cells,
             robust_min: r.robust.min_reward,
@@ -86,7 +109,7 @@ impl UnitResult {
     }
 }
 
-fn read_done(out: &Path, u: &Unit) -> Option<UnitResult> {
+pub(crate) fn read_done(out: &Path, u: &Unit) -> Option<UnitResult> {
     let text = std::fs::read_to_string(done_marker(out, u)).ok()?;
     serde_json::from_str(&text).ok()
 }
@@ -177,7 +200,7 @@ fn worker(r: &PlanRun<'_>, board: &Mutex<Board>, cv: &Condvar, log: &(dyn Fn(Str
                 let ready = b.pending.iter().position(|&i| {
                     let u = &plan.units[i];
                     let source = match u.init {
-                        UnitInit::Scratch => true,
+                        UnitInit::Scratch | UnitInit::File { .. } => true,
                         UnitInit::From { unit, .. } => done(unit),
                     };
                     source && u.blend_set.is_none_or(|set| set.iter().all(|&j| done(j)))
@@ -232,13 +255,16 @@ fn train_unit(r: &PlanRun<'_>, u: &Unit) -> anyhow::Result<UnitResult> {
             cfg.lr_critic = u.lr;
             Init::Scratch
         }
-        UnitInit::From { unit, mode } => {
+        UnitInit::From { mode, .. } | UnitInit::File { mode } => {
             cfg.warm_start.lr = u.lr;
             // A warm start already flies: the randomised world is at full range from its start.
             if let Some(rz) = cfg.randomise.as_mut() {
                 rz.curriculum = 0.0;
             }
-            let src = policy_path(&unit_dir(&r.out, &plan.units[unit]), mode);
+            let src = match u.init {
+                UnitInit::From { unit, .. } => policy_path(&r.dir(&plan.units[unit]), mode),
+                _ => policy_path(&r.out, mode),
+            };
             let file = PolicyFile::load(&src).with_context(|| format!("warm start of mode {}", u.mode))?;
             Init::WarmStart { from: mode, file: Box::new(file) }
         }
@@ -255,16 +281,17 @@ fn train_unit(r: &PlanRun<'_>, u: &Unit) -> anyhow::Result<UnitResult> {
         params: r.params,
         steps: u.steps,
         seed: u.seed,
-        out_dir: unit_dir(&r.out, u),
+        out_dir: r.dir(u),
         init,
-        resume: true,
+        resume: r.resume,
         source_revision: r.source_revision.clone(),
-        keep_better: false,
+        keep_better: r.keep_better,
         rescore: crate::ppo::blend_select::rescore_of(&r.out, r.plan, u, &r.params)?,
     };
     let res = train_mode(&job, &|_| {})?;
-    let done = UnitResult::of(u, &res);
+    let done = UnitResult::of(&u.stage_name, &res);
     let marker = done_marker(&r.out, u);
+    std::fs::create_dir_all(unit_dir(&r.out, u))?;
     let tmp = marker.with_extension("json.tmp");
     std::fs::write(&tmp, serde_json::to_string_pretty(&done)?).with_context(|| format!("writing {}", tmp.display()))?;
     std::fs::rename(&tmp, &marker).with_context(|| format!("writing {}", marker.display()))?;
@@ -286,14 +313,15 @@ fn assemble(r: &PlanRun<'_>, res: &[UnitResult]) -> anyhow::Result<()> {
             lines.push(format!("| {k} | - | - | not trained by this plan | | | |"));
             continue;
         };
-        let u = &plan.units[ui];
-        let d = unit_dir(&r.out, u);
-        std::fs::copy(policy_path(&d, k), policy_path(&r.out, k))
-            .with_context(|| format!("copying mode {k}'s policy from {}", d.display()))?;
-        for ext in ["csv", "png"] {
-            let src = curve_path(&d, k).with_extension(ext);
-            if src.exists() {
-                std::fs::copy(&src, curve_path(&r.out, k).with_extension(ext))?;
+        let d = r.dir(&plan.units[ui]);
+        if !r.flat {
+            std::fs::copy(policy_path(&d, k), policy_path(&r.out, k))
+                .with_context(|| format!("copying mode {k}'s policy from {}", d.display()))?;
+            for ext in ["csv", "png"] {
+                let src = curve_path(&d, k).with_extension(ext);
+                if src.exists() {
+                    std::fs::copy(&src, curve_path(&r.out, k).with_extension(ext))?;
+                }
             }
         }
         let x = &res[ui];
@@ -320,58 +348,5 @@ fn assemble(r: &PlanRun<'_>, res: &[UnitResult]) -> anyhow::Result<()> {
         "units": res,
     });
     std::fs::write(r.out.join("plan.json"), serde_json::to_string_pretty(&json)?)?;
-    Ok(())
-}
-
-/// What `ccdrl train --plan FILE` takes from the command line.
-pub struct PlanArgs {
-    /// `--out`.
-    pub out: PathBuf,
-    /// `--jobs`.
-    pub jobs: usize,
-    /// `--shard I/N`.
-    pub shard: Option<String>,
-    /// The vehicle.
-    pub params: VehicleParams,
-    /// The source revision recorded in the plan's JSON.
-    pub source_revision: String,
-}
-
-/// `ccdrl train --plan FILE` with the command's arguments; `plot` draws the curves of a
-/// complete plan.
-pub fn run_args(a: &PlanArgs, plan_file: &Path, plot: &dyn Fn(&Path) -> anyhow::Result<()>) -> anyhow::Result<()> {
-    let plan = crate::ppo::plan::Plan::load(plan_file)?;
-    let shard = shard_of(a.shard.as_deref())?;
-    let params = a.params;
-    let plan_run = PlanRun {
-        plan: &plan,
-        plan_file: plan_file.to_path_buf(),
-        out: a.out.clone(),
-        jobs: a.jobs,
-        shard,
-        params,
-        source_revision: a.source_revision.clone(),
-        poll: std::time::Duration::from_secs(5),
-    };
-    println!(
-        "plan `{}`: {} units, {:.1}M env steps, {} at a time, shard {}/{}, into {}",
-        plan.spec.name,
-        plan.units.len(),
-        plan.total_steps() as f64 / 1e6,
-        a.jobs,
-        shard.0,
-        shard.1,
-        a.out.display()
-    );
-    let t0 = std::time::Instant::now();
-    let assembled = run(&plan_run, &|line| println!("{line}"))?;
-    let wall = t0.elapsed().as_secs_f64();
-    if assembled {
-        print!("{}", std::fs::read_to_string(a.out.join("summary.md")).unwrap_or_default());
-        if plan.complete() {
-            plot(&a.out)?;
-        }
-        println!("wrote {}/mode01..16.safetensors, summary.md, plan.json in {wall:.0} s wall", a.out.display());
-    }
     Ok(())
 }

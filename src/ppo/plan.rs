@@ -9,7 +9,9 @@
 //!   the plan visits modes (stage by stage, breadth first from the stage's already-trained modes);
 //! - `self`: a refinement of the mode's own policy from the previous stage that trained it. The
 //!   starting policy is one of the candidates, so a refinement never ships a worse policy
-//!   (`--keep-better`).
+//!   (`--keep-better`);
+//! - `file`: a warm start from a policy file already in the output folder when the run starts:
+//!   the mode's own, or the `from` table's mode (`ccdrl train --all` plans: `--refine`, `--from`).
 //!
 //! Each stage-mode is one [`Unit`]; units run in plan order, two at a time on 2 cores, a unit
 //! starting once its source is done. Its seed is `plan.seed + 100 * stage index + mode`. With
@@ -33,6 +35,8 @@ pub enum StageInit {
     /// A refinement of the mode's own policy from an earlier stage.
     #[serde(rename = "self")]
     Refine,
+    /// A warm start from a policy file in the output folder (the mode's own, or `from`'s).
+    File,
 }
 
 /// Which modes a stage trains.
@@ -149,6 +153,11 @@ pub enum UnitInit {
         /// Its mode.
         mode: usize,
     },
+    /// From mode `mode`'s policy file in the output folder as the run finds it.
+    File {
+        /// The file's mode.
+        mode: usize,
+    },
 }
 
 /// A checked plan: its PPO config and its units in run order.
@@ -229,6 +238,15 @@ impl Plan {
                     }
                 }
                 StageInit::Neighbour => lay.neighbours(&modes, &explicit, &unit).map_err(at)?,
+                StageInit::File => {
+                    for &k in &modes {
+                        let f = explicit.get(&k).copied().unwrap_or(k);
+                        if !(1..=16).contains(&f) {
+                            return Err(at(format!("from: mode {f} is out of 1..=16")));
+                        }
+                        lay.push(unit(k, UnitInit::File { mode: f }));
+                    }
+                }
             }
         }
         Ok(Plan { spec, ppo, units: lay.units, final_unit: lay.latest })
@@ -348,8 +366,8 @@ fn stage_from(st: &StageSpec) -> Result<BTreeMap<usize, usize>, String> {
         .iter()
         .map(|(k, v)| k.parse::<usize>().map(|k| (k, *v)).map_err(|_| format!("from: `{k}` is not a mode")))
         .collect::<Result<_, _>>()?;
-    if st.init != StageInit::Neighbour && !explicit.is_empty() {
-        return Err("`from` is only for init = \"neighbour\"".into());
+    if !matches!(st.init, StageInit::Neighbour | StageInit::File) && !explicit.is_empty() {
+        return Err("`from` is only for init = \"neighbour\" or \"file\"".into());
     }
     Ok(explicit)
 }

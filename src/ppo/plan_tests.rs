@@ -17,6 +17,7 @@ fn the_shipped_plan_covers_all_16_modes_with_fixed_neighbour_sources() {
                 assert_eq!(p.units[unit].mode, mode);
                 assert!(mode == u.mode || hamming(mode, u.mode) == 1, "{u:?}");
             }
+            UnitInit::File { .. } => panic!("the shipped plan starts from no file: {u:?}"),
         }
         trained[u.mode - 1] = true;
     }
@@ -34,7 +35,7 @@ fn neighbour_sources_follow_the_plan_order_not_the_finish_order() {
         let u = p.units.iter().find(|u| u.mode == k && u.stage == 1).unwrap();
         match u.init {
             UnitInit::From { mode, .. } => mode,
-            UnitInit::Scratch => 0,
+            UnitInit::Scratch | UnitInit::File { .. } => 0,
         }
     };
     // Mode 2 (0001) has neighbours 1 (0000) and 4, 6, 10: the lowest trained one is 1.
@@ -98,4 +99,17 @@ fn a_blend_selected_stage_flies_beside_the_set_the_earlier_stages_left() {
     );
     let e = Plan::new(s, PpoConfig::default()).unwrap_err();
     assert!(e.contains("stage `a`") && e.contains("every mode trained by an earlier stage"), "{e}");
+}
+
+/// A `file` stage starts each mode from the output folder's file of that mode, or of the mode
+/// its `from` table names, whatever the Hamming distance (`ccdrl train --all --refine` and
+/// `--from K`). Breaks if `File` units take their own mode for a `from` entry (the `8` below).
+#[test]
+fn a_file_stage_starts_each_mode_from_its_own_file_or_the_named_one() {
+    let s = spec("[[stage]]\nname = \"f\"\nmodes = [3, 8]\ninit = \"file\"\nsteps = 10\nfrom = { \"8\" = 1 }\n");
+    let p = Plan::new(s, PpoConfig::default()).unwrap();
+    let inits: Vec<_> = p.units.iter().map(|u| (u.mode, u.init)).collect();
+    assert_eq!(inits, [(3, UnitInit::File { mode: 3 }), (8, UnitInit::File { mode: 1 })]);
+    let bad = spec("[[stage]]\nname = \"s\"\nmodes = [3]\ninit = \"scratch\"\nsteps = 10\nfrom = { \"3\" = 1 }\n");
+    assert!(Plan::new(bad, PpoConfig::default()).unwrap_err().contains("only for init"));
 }
