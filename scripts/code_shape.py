@@ -9,6 +9,8 @@ Reads every `.rs` file below each crate's `src/` (the workspace's three: `src/`,
   (or `#[cfg(all(test, ..))]`), a `#[test]` function, and a whole file declared as a
   `#[cfg(test)]` module (e.g. `service/config_tests.rs`);
 - every file longer than `--max-file` lines (400), test files included;
+- every module declared in a crate's `lib.rs` that its `//!` module map does not name (as
+  [`name`] or [`name`](..));
 - every import cycle between sibling modules of a crate (modules under the same parent, a file
   module standing for everything below it): `a` uses `b` when code of `a` outside its test items
   names a path (`use` or inline, through `crate::`, `super::` or `self::`) that resolves into
@@ -355,6 +357,13 @@ def main():
             bad += 1
         biggest = max((open(f, encoding="utf-8").read().count("\n"), f) for f in all_rs)
         print(f"  longest file: {biggest[1]} ({biggest[0]} lines)")
+        lib = open(os.path.join(src, "lib.rs"), encoding="utf-8").read()
+        doc = "\n".join(l for l in lib.splitlines() if l.startswith("//!"))
+        unmapped = [m[0] for m in mods if len(m) == 1 and not mods[m].is_test and f"[`{m[0]}`]" not in doc]
+        for m in unmapped:
+            print(f"  UNMAPPED module {m}: not in {src}/lib.rs's module map")
+        bad += len(unmapped)
+        print(f"  modules missing from the lib.rs module map: {len(unmapped)}")
         found = 0
         for parent, g in sorted(edges.items()):
             for comp in cycles(g):
