@@ -36,6 +36,25 @@ pub mod weights;
 pub use ccdrl_mav as mav;
 pub use ccdrl_sitl as sitl;
 
+/// An I/O error on a named file or folder: "reading X: ...", "writing X: ...", "creating X: ...".
+#[derive(Debug, thiserror::Error)]
+#[error("{what} {}: {cause}", path.display())]
+pub struct FileError {
+    /// "reading", "writing" or "creating".
+    pub what: &'static str,
+    /// The file or folder.
+    pub path: std::path::PathBuf,
+    /// The I/O error.
+    pub cause: std::io::Error,
+}
+
+impl FileError {
+    /// Wraps an I/O error of `what`-ing `path` (for `map_err`).
+    pub fn on<'a>(what: &'static str, path: &'a std::path::Path) -> impl FnOnce(std::io::Error) -> Self + 'a {
+        move |cause| FileError { what, path: path.to_path_buf(), cause }
+    }
+}
+
 /// serde's default for a boolean key that is on unless configured off.
 pub(crate) fn yes() -> bool {
     true

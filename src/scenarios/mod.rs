@@ -79,15 +79,8 @@ pub enum ScenarioError {
     #[error(transparent)]
     Controller(#[from] CatalogError),
     /// Reading, writing or creating a file or folder.
-    #[error("{what} {}: {cause}", path.display())]
-    Io {
-        /// "reading", "writing" or "creating".
-        what: &'static str,
-        /// The file or folder.
-        path: PathBuf,
-        /// The I/O error.
-        cause: std::io::Error,
-    },
+    #[error(transparent)]
+    Io(#[from] crate::FileError),
     /// A JSON line that is not a flight record (`at`: file:line).
     #[error("{at}: not a flight record of `ccdrl scenarios run`: {cause}")]
     Record {
@@ -122,7 +115,7 @@ pub enum ScenarioError {
 impl ScenarioError {
     /// An I/O error `what`-ing `path`.
     pub(crate) fn io<'a>(what: &'static str, path: &'a Path) -> impl FnOnce(std::io::Error) -> Self + 'a {
-        move |cause| ScenarioError::Io { what, path: path.to_path_buf(), cause }
+        move |cause| ScenarioError::Io(crate::FileError::on(what, path)(cause))
     }
 }
 

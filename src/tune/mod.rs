@@ -33,15 +33,8 @@ pub enum TuneError {
     #[error(transparent)]
     Controller(#[from] CatalogError),
     /// Reading, writing or creating the state file (or its folder).
-    #[error("{what} {}: {cause}", path.display())]
-    Io {
-        /// "reading", "writing" or "creating".
-        what: &'static str,
-        /// The file or folder.
-        path: PathBuf,
-        /// The I/O error.
-        cause: std::io::Error,
-    },
+    #[error(transparent)]
+    Io(#[from] crate::FileError),
     /// The state file does not parse, or does not serialise.
     #[error("{what} {}: {cause}", path.display())]
     State {
@@ -63,7 +56,7 @@ pub enum TuneError {
 }
 
 fn io<'a>(what: &'static str, path: &'a Path) -> impl FnOnce(std::io::Error) -> TuneError + 'a {
-    move |cause| TuneError::Io { what, path: path.to_path_buf(), cause }
+    move |cause| TuneError::Io(crate::FileError::on(what, path)(cause))
 }
 
 /// What to tune and with what budget (the state file records it; a resume must match).
