@@ -37,7 +37,9 @@ wind.sigma_g = 0.5
         v.push((r.report.reward.unwrap(), r.report.collisions, r.report.channel_passes, r.report.crashed));
     }
     assert_eq!((plain.len(), oracle.len()), (3, 3));
-    let sum = |v: &[(f64, usize, usize, bool)]| (v.iter().map(|x| x.0).sum::<f64>() / 3.0, v.iter().map(|x| x.1).sum::<usize>());
+    let sum = |v: &[(f64, usize, usize, bool)]| {
+        (v.iter().map(|x| x.0).sum::<f64>() / 3.0, v.iter().map(|x| x.1).sum::<usize>())
+    };
     let ((rp, cp), (ro, co)) = (sum(&plain), sum(&oracle));
     eprintln!("gusts 0.5 N, tuned cascade: {rp:.2}, {cp} contacts; told the true gusts: {ro:.2}, {co} contacts");
     assert!(oracle.iter().all(|x| x.1 == 0 && x.2 == 4 && !x.3), "{oracle:?}");

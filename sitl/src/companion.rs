@@ -59,35 +59,25 @@
 //! With no latency and no lag estimated (the nominal world) and no noise told, the wrapper is the
 //! inner controller, tick for tick.
 use crate::controller::Measurement;
-use crate::lag_robust::RobustLag;
+use crate::lag_select::LagSelect;
 use crate::mass::{hub_inertia, mass_props};
 use crate::params::VehicleParams;
 use crate::predict::History;
-use crate::rotor_lag::{lead, HoldResponse, LagEstimator};
+use crate::rotor_lag::{lead, HoldResponse};
 use crate::scenario::SensorSpec;
 use crate::scenario::MIN_MOTOR_TAU;
-use crate::state_filter::{steady_gain, ProcessNoise, StateFilter};
+use crate::state_filter::{ProcessNoise, StateFilter};
 use crate::trajectory::RefPoint;
 use crate::vehicle::{Command, Vehicle};
 use nalgebra::{Matrix3, Vector3};
 
-/// Largest latency considered, control steps (MODEL.md: d = 0, 1, 2).
-pub const MAX_LATENCY: usize = 2;
-
-/// How far (1 sigma, rad/s) the rotor model's one-hold prediction may be off.
-pub const ROTOR_MODEL_SIGMA: f64 = 2.0;
-
-/// A first-order fit's residual (rad/s, per rotor sample) above this means noisy telemetry.
-pub const NOISE_FLOOR: f64 = 0.05;
-
-/// With noisy telemetry, a longer latency must halve the shorter one's residual score.
-pub const ROBUST_MARGIN: f64 = 0.5;
+pub use crate::lag_select::MAX_LATENCY;
 
 /// The smoothing of the exact-sensor disturbance estimate per control step (gusts change over
 /// tau_g = 1 s, ten steps).
 pub const DIST_GAIN: f64 = 0.5;
 
-/// How far (s) the lag estimate moves before [`Controller::status`] reports it again.
+/// How far (s) the lag estimate moves before [`crate::controller::Controller::status`] reports it again.
 pub const REPORT_TAU_STEP: f64 = 0.005;
 
 /// The front end's state: the lag and latency fits, the observer, the commands sent.
@@ -95,16 +85,10 @@ pub const REPORT_TAU_STEP: f64 = 0.005;
 pub struct Companion {
     params: VehicleParams,
     j_hub: Matrix3<f64>,
-    /// One estimator per candidate latency d = 0..=MAX_LATENCY.
-    fits: [LagEstimator; MAX_LATENCY + 1],
-    /// The same candidates fitted for noisy telemetry.
-    robust: [RobustLag; MAX_LATENCY + 1],
+    /// The latency and motor-lag fits of the rotor feedback.
+    lag: LagSelect,
     /// The commands sent and the rotor reports, for a stamped late state.
     history: History,
-    /// The profile's lag (tau, decay per hold), assumed while nothing is known.
-    prior: (f64, f64),
-    /// Noisy telemetry: the rotor speeds as the first-order model and the reports estimate them.
-    rotor_est: Option<[f64; 4]>,
     /// The commands sent, newest first (c_{k-1}, c_{k-2}, ...).
     sent: Vec<[f64; 4]>,
     /// The estimates last reported by [`Companion::status`] (latency, tau).
@@ -147,14 +131,10 @@ impl Companion {
     /// The front end of a controller flying the vehicle it believes in, `params` (its motor_tau
     /// is the lag prior).
     pub fn new(params: VehicleParams) -> Self {
-        let fit = LagEstimator::new(params.motor_tau, params.control_dt);
         Companion {
             j_hub: hub_inertia(&params),
-            fits: std::array::from_fn(|_| fit.clone()),
-            robust: std::array::from_fn(|_| RobustLag::new(params.control_dt, 0.0)),
+            lag: LagSelect::new(&params),
             history: History::new(),
-            prior: (fit.tau(), fit.decay()),
-            rotor_est: None,
             sent: Vec::with_capacity(MAX_LATENCY + 1),
             reported: (0, 0.0),
             params,
@@ -207,10 +187,8 @@ impl Companion {
 
     /// Forgets the flight (a new one starts).
     pub fn reset(&mut self) {
-        self.fits.iter_mut().for_each(LagEstimator::reset);
-        self.robust.iter_mut().for_each(RobustLag::reset);
+        self.lag.reset();
         self.history.clear();
-        self.rotor_est = None;
         self.sent.clear();
         self.reported = (0, 0.0);
         self.prev = None;
@@ -230,10 +208,9 @@ impl Companion {
     /// point `r` (the estimate, predicted to now; with a motor lag the lead state and the
     /// reference advanced by tau). Call [`Companion::back`] with the controller's rotor speeds.
     pub fn front(&mut self, m: &Measurement, r: &RefPoint) -> (Measurement, RefPoint) {
-        self.fits.iter_mut().for_each(|f| f.observe(m));
-        self.robust.iter_mut().for_each(|f| f.observe(m));
-        let (d, tau, decay) = self.lag();
-        let filtered = if self.noisy() { Some(self.filter_rotors(m, d, decay)) } else { None };
+        self.lag.observe(m);
+        let (d, tau, decay) = self.lag.lag();
+        let filtered = if self.lag.noisy() { Some(self.lag.filter_rotors(m, self.sent.get(d), decay)) } else { None };
         let raw = *m;
         let m = filtered.unwrap_or(raw);
         let aged = m.ages.state > 0.0;
@@ -280,18 +257,7 @@ impl Companion {
         // Candidate d pairs this measurement with the command that moves its rotors next, c_{k-d}.
         self.sent.insert(0, cmd);
         self.sent.truncate(MAX_LATENCY + 1);
-        for (d, (f, r)) in self.fits.iter_mut().zip(self.robust.iter_mut()).enumerate() {
-            match self.sent.get(d) {
-                Some(c) => {
-                    f.record(&raw, c);
-                    r.record(&raw, c);
-                }
-                None => {
-                    f.skip();
-                    r.skip();
-                }
-            }
-        }
+        self.lag.record(&raw, &self.sent);
         if let Some(t) = aged {
             self.history.sent(t, Command { rotors: cmd, arm_setpoints: raw.arms });
         }
@@ -346,71 +312,12 @@ impl Companion {
 
     /// The latency estimated so far, control steps.
     pub fn latency_estimate(&self) -> usize {
-        self.lag().0
+        self.lag.lag().0
     }
 
     /// The motor time constant estimated so far, s (0: ideal motors).
     pub fn motor_tau_estimate(&self) -> f64 {
-        self.lag().1
-    }
-
-    /// True when the rotor telemetry is noisy (see the module docs): every exact candidate has
-    /// rejected more rotor movement than it explained, or even the best pooled first-order fit
-    /// of the candidates fitted so far leaves a residual above [`NOISE_FLOOR`] (the right one
-    /// on exact telemetry leaves only f32 rounding, from its first tick).
-    fn noisy(&self) -> bool {
-        if self.fits.iter().all(|f| f.evidence() < 0.0) {
-            return true;
-        }
-        // Candidates not fitted yet have an infinite residual; none fitted: not known yet.
-        let best = self.robust.iter().map(RobustLag::residual_var).fold(f64::INFINITY, f64::min);
-        best.is_finite() && best > NOISE_FLOOR * NOISE_FLOOR
-    }
-
-    /// The latency (control steps), tau (s) and decay per hold estimated so far.
-    fn lag(&self) -> (usize, f64, f64) {
-        let mut best = 0;
-        for d in 1..=MAX_LATENCY {
-            if self.fits[d].evidence() > self.fits[best].evidence() {
-                best = d;
-            }
-        }
-        if !self.noisy() {
-            let f = &self.fits[best];
-            return (best, f.tau(), f.decay());
-        }
-        if !self.robust.iter().all(|f| f.score().is_finite()) {
-            return (0, self.prior.0, self.prior.1); // not enough ticks yet: the profile's lag
-        }
-        // A longer latency only when it explains the rotors clearly better (noise alone makes
-        // the scores of a steady flight nearly equal).
-        let mut d = 0;
-        for k in 1..=MAX_LATENCY {
-            if self.robust[k].score() < ROBUST_MARGIN * self.robust[d].score() {
-                d = k;
-            }
-        }
-        (d, self.robust[d].tau(), self.robust[d].decay())
-    }
-
-    /// Noisy telemetry: the reported rotor speeds `m.rotors` (latency `d`, decay `decay` per
-    /// hold) corrected from the first-order model's prediction, n = c + (n_prev - c) e with c the
-    /// command that moved them, by the steady-state gain ([`steady_gain`]) for the noise the
-    /// robust fit measured and a model error of [`ROTOR_MODEL_SIGMA`] per hold.
-    fn filter_rotors(&mut self, m: &Measurement, d: usize, decay: f64) -> Measurement {
-        let noise = self.robust.iter().map(RobustLag::residual_var).fold(f64::INFINITY, f64::min).sqrt();
-        let est = match (self.rotor_est, self.sent.get(d)) {
-            (Some(prev), Some(c)) if noise.is_finite() => {
-                let k = steady_gain(ROTOR_MODEL_SIGMA, noise);
-                std::array::from_fn(|i| {
-                    let pred = c[i] + (prev[i] - c[i]) * decay;
-                    pred + k * (m.rotors[i] - pred)
-                })
-            }
-            _ => m.rotors,
-        };
-        self.rotor_est = Some(est);
-        Measurement { rotors: est, ..*m }
+        self.lag.lag().1
     }
 
     /// The stamped late state of `m` predicted to `m.t` (see the module docs); the rotor speeds

@@ -21,7 +21,8 @@
 //!   stepped by the training environment too; [`compensate`]: it wrapped around any controller;
 //!   [`oracle`]: a controller told what a cell hides (the true gust force), to bound the cell
 //! - [`predict`], [`timesync`], [`lag_robust`]: a late state predicted to its actuation time, the
-//!   vehicle clock from TIMESYNC, the rotor-lag fit for noisy telemetry (issue 20)
+//!   vehicle clock from TIMESYNC, the rotor-lag fit for noisy telemetry (issue 20); [`lag_select`]:
+//!   the candidate latencies' fits and the choice among them
 //! - [`node`]: the SITL vehicle as a pure state machine (`VehicleNode`) under `ccdrl-sitl`'s shell
 //! - [`wire`]: f32 quantisation exactly as on MAVLink
 //! - [`config_file`], [`error`]: the one config loader (`load::<T>`: read, parse, validate,
@@ -48,6 +49,7 @@ pub mod geometric;
 pub mod hover_thrust;
 pub mod lag_estimate;
 pub mod lag_robust;
+pub mod lag_select;
 pub mod mass;
 pub mod metrics;
 pub mod mission;

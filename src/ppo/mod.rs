@@ -9,7 +9,8 @@
 //! - [`curve`]: the reward-curve CSV and PNG (Fig. 5).
 //! - [`eval`]: nominal reward, seeded random starts and flight metrics of a controller.
 //! - [`plan`]: training plans (stages, warm-start graph, seeds, shards) for `ccdrl train --plan`.
-//! - [`run`]: training one mode end to end (evaluation, best pick, checkpoints, curve);
+//! - [`run`]: training one mode end to end (evaluation, checkpoints, curve); [`select`]: the pick
+//!   of the shipped policy among its candidates;
 //!   [`job`]: what it is given and gives back.
 //! - [`sitl_env`]: the simulator's batch environment behind that interface.
 //! - [`trainer`]: rollout collection and the K-epoch minibatch update.
@@ -25,6 +26,7 @@ pub mod job;
 pub mod loss;
 pub mod plan;
 pub mod run;
+pub mod select;
 pub mod sitl_env;
 pub mod toy;
 pub mod trainer;

@@ -6,16 +6,17 @@
 //! the one with the highest nominal reward that has no crash in 20 seeded random starts (the
 //! fewest crashes if all crash); with `selection = "robust"`, the one with the fewest crashes
 //! over the robustness cells ([`super::eval::robust_score`]) and the random starts, then the
-//! highest nominal reward. Every candidate is scored by the same deterministic episodes.
+//! highest nominal reward; with `selection = "sensing"`, the fewest crashes, then a nominal reward
+//! of at least 182.0, then the highest mean reward over the robustness cells. Every candidate is
+//! scored by the same deterministic episodes ([`super::select`]).
 //! A refinement (a warm start of a mode from its own earlier policy, `ccdrl train --refine`) also
 //! counts the starting policy as a candidate, so refining never ships a worse policy.
 
-use super::config::{PpoConfig, Selection, SENSING_FLOOR};
+use super::config::PpoConfig;
 use super::curve::{plot_png, read_csv, write_csv, CurvePoint};
-use super::eval::{nominal_reward, random_starts, robust_score, RandomStarts, RobustScore};
 use super::sitl_env::SitlVecEnv;
 use super::trainer::{LrSchedule, Real, Trainer, UpdateStats};
-use crate::policy::actor_net::{ActorCritic, PolicyNet};
+use crate::policy::actor_net::ActorCritic;
 use crate::policy::file::{OptState, PolicyFile, PolicyMeta};
 use ccdrl_sitl::env::EnvConfig;
 use ccdrl_sitl::hover_speeds;
@@ -23,37 +24,10 @@ use ccdrl_sitl::VehicleParams;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// Seed of the 20 random evaluation starts (fixed, so every report uses the same starts).
-pub const EVAL_SEED: u64 = 2024;
-/// Number of seeded random evaluation starts.
-pub const EVAL_STARTS: usize = 20;
-/// Seeds of each random robustness cell (noise, gusts) in the selection.
-pub const ROBUST_SEEDS: u64 = 3;
-
 use super::job::ckpt_path;
 pub use super::job::{curve_path, policy_path, Init, ModeJob, ModeResult, Progress, Rescore, RunError};
-
-fn deterministic(ac: &ActorCritic<Real>, cfg: &PpoConfig) -> PolicyNet {
-    PolicyNet::new(&ac.actor, ac.obs_norm(cfg.obs_norm, cfg.obs_clip))
-}
-
-/// Snapshots kept per ranking for the final pick.
-const TOP_K: usize = 3;
-
-/// Offers a snapshot to a list of the [`TOP_K`] best, kept best first by `order` (`Less`: the
-/// first key is better); the networks are copied only when they enter.
-fn offer<K>(
-    top: &mut Vec<(K, ActorCritic<Real>)>,
-    key: K,
-    ac: &ActorCritic<Real>,
-    order: impl Fn(&K, &K) -> std::cmp::Ordering,
-) {
-    if top.len() < TOP_K || top.iter().any(|(b, _)| order(&key, b).is_lt()) {
-        top.push((key, ac.clone()));
-        top.sort_by(|x, y| order(&x.0, &y.0));
-        top.truncate(TOP_K);
-    }
-}
+use super::select::{pick, Candidates, Snapshots};
+pub use super::select::{EVAL_SEED, EVAL_STARTS, ROBUST_SEEDS};
 
 /// The networks as a policy file stores them (without observation normalisation, unit
 /// statistics).
@@ -64,110 +38,6 @@ fn as_shipped(ac: &ActorCritic<Real>, cfg: &PpoConfig) -> ActorCritic<Real> {
         out.obs_rms.var = [1.0 - 1e-8; crate::policy::batched_mlp::IN];
     }
     out
-}
-
-/// Evaluations between two robustness (and rescore) scorings of a snapshot (~25 ms each).
-const ROBUST_EVERY: usize = 5;
-
-/// The snapshots kept for the final pick (the module doc says how it picks).
-struct Snapshots {
-    /// The TOP_K best snapshots by deterministic nominal reward.
-    best: Vec<(f64, ActorCritic<Real>)>,
-    /// With robust selection, also the TOP_K best by (crashes in the robustness cells, nominal
-    /// reward), scored every ROBUST_EVERY-th evaluation: the snapshots that survive the cells are
-    /// rarely the ones with the best nominal reward, so the nominal top-K alone would hand the
-    /// final pick only policies that crash.
-    robust_best: Vec<((usize, f64), ActorCritic<Real>)>,
-    /// With a rescore, the TOP_K best snapshots by it, scored every ROBUST_EVERY-th evaluation.
-    rescored_best: Vec<(f64, ActorCritic<Real>)>,
-    evals: usize,
-}
-
-/// A candidate's rescore (the job's [`Rescore`], if it has one) from its networks and nominal reward.
-type RescoreFn<'a> = dyn Fn(&ActorCritic<Real>, f64) -> Option<f64> + 'a;
-
-impl Snapshots {
-    fn new() -> Self {
-        let n = TOP_K + 1;
-        Snapshots {
-            best: Vec::with_capacity(n),
-            robust_best: Vec::with_capacity(n),
-            rescored_best: Vec::with_capacity(n),
-            evals: 0,
-        }
-    }
-
-    /// Scores `ac`'s deterministic policy on the nominal episode (and every ROBUST_EVERY-th time
-    /// in the robustness cells and by the rescore) and offers it to each list; returns the
-    /// nominal reward.
-    fn evaluate(&mut self, ac: &ActorCritic<Real>, cfg: &PpoConfig, env_cfg: &EnvConfig, rescore: &RescoreFn) -> f64 {
-        let net = deterministic(ac, cfg);
-        let r = nominal_reward(env_cfg, |o| net.mean_action(o));
-        offer(&mut self.best, r, ac, |a, b| b.total_cmp(a));
-        self.evals += 1;
-        if cfg.selection != Selection::Nominal && self.evals.is_multiple_of(ROBUST_EVERY) {
-            let rob = robust_score(env_cfg, ROBUST_SEEDS, |o| net.mean_action(o));
-            // Sensing: the floor, then the cells' mean reward (as the final pick ranks).
-            let key = match cfg.selection {
-                Selection::Sensing => (rob.crashes + usize::from(r < SENSING_FLOOR), rob.mean_reward),
-                _ => (rob.crashes, r),
-            };
-            offer(&mut self.robust_best, key, ac, |a, b| a.0.cmp(&b.0).then(b.1.total_cmp(&a.1)));
-        }
-        if self.evals.is_multiple_of(ROBUST_EVERY) {
-            if let Some(x) = rescore(ac, r) {
-                offer(&mut self.rescored_best, x, ac, |a, b| b.total_cmp(a));
-            }
-        }
-        r
-    }
-
-    /// The final networks then every kept snapshot, none of them the existing file.
-    fn candidates(self, last: &ActorCritic<Real>) -> Vec<(ActorCritic<Real>, bool)> {
-        let mut cands = vec![(last.clone(), false)];
-        cands.extend(self.best.into_iter().map(|(_, b)| (b, false)));
-        cands.extend(self.robust_best.into_iter().map(|(_, b)| (b, false)));
-        cands.extend(self.rescored_best.into_iter().map(|(_, b)| (b, false)));
-        cands
-    }
-}
-
-/// The picked candidate: (rank key: lower is better, nominal, random starts, robustness,
-/// (candidate, is the existing file), rescore, the score that ranks equal keys).
-type Pick = (usize, f64, RandomStarts, RobustScore, (ActorCritic<Real>, bool), Option<f64>, f64);
-
-/// The shipped policy among `cands`, every one scored by the same deterministic episodes.
-fn pick(
-    cands: Vec<(ActorCritic<Real>, bool)>,
-    cfg: &PpoConfig,
-    env_cfg: &EnvConfig,
-    rescore: &RescoreFn,
-) -> Result<Pick, RunError> {
-    let mut pick: Option<Pick> = None;
-    for ac in cands {
-        let net = deterministic(&ac.0, cfg);
-        let nom = nominal_reward(env_cfg, |o| net.mean_action(o));
-        let rs = random_starts(env_cfg, EVAL_STARTS, EVAL_SEED, |o| net.mean_action(o));
-        let rob = robust_score(env_cfg, ROBUST_SEEDS, |o| net.mean_action(o));
-        let key = match cfg.selection {
-            Selection::Nominal => usize::from(rs.crashes > 0),
-            Selection::Robust => rs.crashes + rob.crashes,
-            // Below the floor ranks after every crash count above it.
-            Selection::Sensing => (rs.crashes + rob.crashes) * 2 + usize::from(nom < SENSING_FLOOR),
-        };
-        // Equal keys: the rescore if there is one, else (sensing) the cells' mean reward, else
-        // the nominal reward.
-        let score = if cfg.selection == Selection::Sensing { rob.mean_reward } else { nom };
-        let x = rescore(&ac.0, nom);
-        let better = match &pick {
-            None => true,
-            Some((pk, .., px, ps)) => key < *pk || (key == *pk && x.zip(*px).map_or(score > *ps, |(a, b)| a > b)),
-        };
-        if better {
-            pick = Some((key, nom, rs, rob, ac, x, score));
-        }
-    }
-    pick.ok_or_else(|| RunError::Output("no candidate policy".into()))
 }
 
 /// The output folders exist, and a warm start does not widen the policy's input.
@@ -263,27 +133,19 @@ pub fn training_env(cfg: &PpoConfig, params: &VehicleParams, mode: usize, seed: 
     (env_cfg, venv)
 }
 
-/// Trains one mode; `progress` is called after every update.
-///
-/// # Errors
-/// [`RunError`] for unwritable outputs or unreadable checkpoints.
-pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result<ModeResult, RunError> {
+/// The learning-rate schedule of `job`: the config's from scratch, `warm_start.lr` when warm
+/// started; decaying to 0 over the job's steps.
+fn schedule(job: &ModeJob, warm: bool) -> LrSchedule {
     let cfg = &job.cfg;
-    let out = &job.out_dir;
-    check_outputs(job)?;
-    let (env_cfg, venv) = training_env(cfg, &job.params, job.mode, job.seed);
-    let hover = hover_speeds(&job.params, &env_cfg.arms).map(|n| n / job.params.n_max);
-    let warm_from = match &job.init {
-        Init::Scratch => None,
-        Init::WarmStart { from, .. } => Some(*from),
-    };
-    let schedule = match warm_from {
-        None => LrSchedule { lr_actor: cfg.lr_actor, lr_critic: cfg.lr_critic, decay_steps: job.steps },
-        Some(_) => LrSchedule { lr_actor: cfg.warm_start.lr, lr_critic: cfg.warm_start.lr, decay_steps: job.steps },
-    };
-    let ckpt = ckpt_path(out, job.mode);
-    let (mut tr, mut curve) = start(job, venv, schedule, hover)?;
-    let meta = |steps: u64, reward: f64| PolicyMeta {
+    let (lr_actor, lr_critic) =
+        if warm { (cfg.warm_start.lr, cfg.warm_start.lr) } else { (cfg.lr_actor, cfg.lr_critic) };
+    LrSchedule { lr_actor, lr_critic, decay_steps: job.steps }
+}
+
+/// The metadata a policy file of `job` carries after `steps` steps, scored `reward`.
+fn policy_meta(job: &ModeJob, env_cfg: &EnvConfig, warm_from: Option<usize>, steps: u64, reward: f64) -> PolicyMeta {
+    let cfg = &job.cfg;
+    PolicyMeta {
         mode: job.mode,
         arms: env_cfg.arms,
         n_max: job.params.n_max,
@@ -295,7 +157,44 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
         warm_start_from: warm_from,
         hyperparameters: serde_json::to_string(cfg).unwrap_or_default(),
         variant: cfg.obs_variant,
-    };
+    }
+}
+
+/// The final pick's candidates: the snapshots and the final networks `last`, a refinement's
+/// starting policy, and with `keep_better` the existing `file` (returned too).
+fn final_candidates(
+    job: &ModeJob,
+    snaps: Snapshots,
+    last: &ActorCritic<Real>,
+    file: &Path,
+) -> Result<(Candidates, Option<PolicyFile>), RunError> {
+    let mut cands = snaps.candidates(last);
+    if let Init::WarmStart { from, file } = &job.init {
+        if *from == job.mode {
+            cands.push((file.ac.clone(), false));
+        }
+    }
+    let existing = if job.keep_better && file.exists() { Some(PolicyFile::load(file)?) } else { None };
+    if let Some(f) = &existing {
+        cands.push((f.ac.clone(), true));
+    }
+    Ok((cands, existing))
+}
+
+/// Trains one mode; `progress` is called after every update.
+///
+/// # Errors
+/// [`RunError`] for unwritable outputs or unreadable checkpoints.
+pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result<ModeResult, RunError> {
+    let cfg = &job.cfg;
+    let out = &job.out_dir;
+    check_outputs(job)?;
+    let (env_cfg, venv) = training_env(cfg, &job.params, job.mode, job.seed);
+    let hover = hover_speeds(&job.params, &env_cfg.arms).map(|n| n / job.params.n_max);
+    let warm_from = if let Init::WarmStart { from, .. } = &job.init { Some(*from) } else { None };
+    let ckpt = ckpt_path(out, job.mode);
+    let (mut tr, mut curve) = start(job, venv, schedule(job, warm_from.is_some()), hover)?;
+    let meta = |steps: u64, reward: f64| policy_meta(job, &env_cfg, warm_from, steps, reward);
     // With `keep_better` the existing policy's curve stays in place until this run replaces it.
     let run_curve =
         if job.keep_better { curve_path(out, job.mode).with_extension("run.csv") } else { curve_path(out, job.mode) };
@@ -335,17 +234,8 @@ pub fn train_mode(job: &ModeJob, progress: &(dyn Fn(Progress) + Sync)) -> Result
     }
     save_checkpoint(&tr, &ckpt, meta(tr.steps_done, last_eval.unwrap_or(f64::NAN)))?;
     // Pick the shipped policy.
-    let mut cands = snaps.candidates(&tr.ac);
-    if let Init::WarmStart { from, file } = &job.init {
-        if *from == job.mode {
-            cands.push((file.ac.clone(), false));
-        }
-    }
     let file = policy_path(out, job.mode);
-    let existing = if job.keep_better && file.exists() { Some(PolicyFile::load(&file)?) } else { None };
-    if let Some(f) = &existing {
-        cands.push((f.ac.clone(), true));
-    }
+    let (cands, existing) = final_candidates(job, snaps, &tr.ac, &file)?;
     let (_, nominal, random, robust, (ac, kept), rescored, _) = pick(cands, cfg, &env_cfg, &rescore)?;
     let curve_err = |e| RunError::Output(format!("curve of mode {}: {e}", job.mode));
     write_csv(&run_curve, &curve).map_err(curve_err)?;
