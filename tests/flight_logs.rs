@@ -102,20 +102,31 @@ async fn idle_time_is_not_logged() {
     let _ = std::fs::remove_dir_all(dir);
 }
 
-/// A real-time SITL and service flying the hover mission, flight logs in `dir`.
-async fn realtime_rig(p: &VehicleParams, dir: &Path, policy: Policy) -> (SitlTask, ServiceTask, Gcs) {
+/// A lockstep SITL and service flying the hover mission, flight logs in `dir`, the ground
+/// station's forwarded telemetry off (at the lockstep's speed it would bury the STATUSTEXTs the
+/// test collects). A lockstep run ends with its mission, so each flight gets a fresh SITL
+/// ([`next_vehicle`]).
+async fn lockstep_rig(p: &VehicleParams, dir: &Path, policy: Policy) -> (SitlTask, ServiceTask, Gcs) {
     let m = hover(p);
-    let mut cfg = sitl_config(p, &m);
-    cfg.node.lockstep = false;
-    cfg.node.record = false;
-    let sitl = SitlTask::start(cfg).await;
+    let sitl = SitlTask::start(sitl_config(p, &m)).await;
     let mut gcs = Gcs::bind().await;
     let mut plan = ServicePlan::new(*p, m.clone(), sitl.addr, PeerMode::Fixed(gcs.addr()));
-    plan.flight.lockstep = false;
     plan.flights = Some(flights_cfg(dir, &m.name, policy));
     let svc = ServiceTask::start(plan).await;
     gcs.peer = Some(svc.gcs_addr);
+    until_vehicle_time(&mut gcs, 0.0, 10 * S).await.expect("vehicle telemetry forwarded");
+    gcs.quiet().await;
     (sitl, svc, gcs)
+}
+
+/// The last flight's SITL stopped and a fresh one on its address (time starts again at 0); the
+/// companion says so before the next MISSION_START.
+async fn next_vehicle(p: &VehicleParams, sitl: SitlTask, gcs: &mut Gcs) -> SitlTask {
+    let addr = sitl.addr;
+    let _ = sitl.stop().await;
+    let sitl = SitlTask::start_at(sitl_config(p, &hover(p)), addr).await;
+    gcs.statustext("time went back", 10 * S).await.expect("the companion sees the new vehicle");
+    sitl
 }
 
 /// MISSION_START (until accepted: the service needs a state first), then the STATUSTEXTs until
@@ -131,7 +142,7 @@ async fn fly_hover(gcs: &mut Gcs, removed: &mut Vec<String>) {
     }
     assert!(ok, "MISSION_START accepted");
     let end = gcs
-        .until(15 * S, |g| match &g.msg {
+        .until(30 * S, |g| match &g.msg {
             MavMessage::STATUSTEXT(s) => {
                 let t = ccdrl::mav::messages::text_of(s);
                 if t.starts_with("log cap: removed") {
@@ -145,24 +156,49 @@ async fn fly_hover(gcs: &mut Gcs, removed: &mut Vec<String>) {
     assert!(end.is_some(), "the mission completes");
 }
 
-/// Collects "log cap: removed" STATUSTEXTs for `d`.
-async fn collect_removed(gcs: &mut Gcs, d: Duration, removed: &mut Vec<String>) {
-    let _ = gcs
-        .until(d, |g| match &g.msg {
-            MavMessage::STATUSTEXT(s) => {
-                let t = ccdrl::mav::messages::text_of(s);
-                if t.starts_with("log cap: removed") {
-                    removed.push(t);
-                }
-                None::<()>
+/// Collects "log cap: removed" STATUSTEXTs until the flight folder `name` says it is complete
+/// (closed after its tail; the log thread may lag the links on a loaded machine), and 0.5 s more.
+async fn until_closed(gcs: &mut Gcs, dir: &Path, name: &str, removed: &mut Vec<String>) {
+    let mut collect = |g: &Got| {
+        if let MavMessage::STATUSTEXT(s) = &g.msg {
+            let t = ccdrl::mav::messages::text_of(s);
+            if t.starts_with("log cap: removed") {
+                removed.push(t);
             }
-            _ => None,
-        })
-        .await;
+        }
+        None::<()>
+    };
+    for _ in 0..100 {
+        if read_report(&dir.join(name)).is_ok_and(|r| r.complete) {
+            let _ = gcs.until(S / 2, &mut collect).await;
+            return;
+        }
+        let _ = gcs.until(S / 5, &mut collect).await;
+    }
+    panic!("flight {name} not closed within 20 s of its end");
+}
+
+/// The newest flight folder once it is not one of `seen` (the log thread may lag the links).
+async fn new_folder(dir: &Path, seen: &[String]) -> String {
+    for _ in 0..100 {
+        if let Some(n) = folders(dir).last().filter(|n| !seen.contains(n)) {
+            return n.clone();
+        }
+        tokio::time::sleep(S / 10).await;
+    }
+    panic!("no new flight folder in 10 s: {:?} (seen {seen:?})", folders(dir));
 }
 
 /// The total cap removes the oldest flights first, says so in a STATUSTEXT, and never touches
-/// the flight in progress (real time, the 5 s hover mission, flown 4 times from the hold).
+/// the flight in progress (the 5 s hover mission flown 4 times, cap at 2.5 flights).
+///
+/// Simulated time: each flight is a lockstep flight from the ground (a fresh SITL), so its log
+/// is the same size on a loaded machine as on an idle one (the real-time version sized its
+/// cap from a probe flight whose size varied with the load: the real-time SITL publishes per
+/// timer tick, and a loaded machine drops ticks). What is left to the wall clock is the
+/// companion's and the vehicle's 1 Hz messages in the 0.5 s tail, a few frames.
+/// Broken by letting `evict` remove the newest folder too (`|| Some(&s.name) == newest` dropped
+/// from its skip): only the last flight is left (a flight that has just closed is lost).
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_cap_removes_the_oldest_flight_and_never_the_current_one() {
     let p = VehicleParams::paper();
@@ -171,9 +207,10 @@ async fn the_cap_removes_the_oldest_flight_and_never_the_current_one() {
 
     // One flight without a cap: its size on disk.
     let probe = temp_dir("flightlog-probe");
-    let (sitl, svc, mut gcs) = realtime_rig(&p, &probe, policy).await;
+    let (sitl, svc, mut gcs) = lockstep_rig(&p, &probe, policy).await;
     fly_hover(&mut gcs, &mut removed).await;
-    tokio::time::sleep(1500 * S / 1000).await;
+    let name = new_folder(&probe, &[]).await;
+    until_closed(&mut gcs, &probe, &name, &mut removed).await;
     let _ = svc.stop().await;
     let _ = sitl.stop().await;
     let one = list_stored(&probe).unwrap();
@@ -184,23 +221,31 @@ async fn the_cap_removes_the_oldest_flight_and_never_the_current_one() {
     // Cap at 2.5 flights; fly 4.
     let dir = temp_dir("flightlog-cap");
     let cap = flight_bytes * 5 / 2;
-    let (sitl, svc, mut gcs) = realtime_rig(&p, &dir, Policy { max_total_bytes: cap, ..policy }).await;
+    // The cap is checked at each open and close and every eighth of the cap written (256 KB at
+    // most; docs/reliability.md): in between, a flight in progress may pass it by that much.
+    let check_every = (cap / 8).min(256 << 10);
+    let (mut sitl, svc, mut gcs) = lockstep_rig(&p, &dir, Policy { max_total_bytes: cap, ..policy }).await;
     let mut seen: Vec<String> = Vec::new();
+    let mut sizes = Vec::new();
     for k in 0..4 {
+        if k > 0 {
+            sitl = next_vehicle(&p, sitl, &mut gcs).await;
+        }
         fly_hover(&mut gcs, &mut removed).await;
-        // In its tail this flight is the current one: it has its folder, the newest.
-        let now = folders(&dir);
-        let newest = now.last().cloned().expect("the current flight has a folder");
-        assert!(!seen.contains(&newest), "flight {k} has a new folder: {now:?}");
-        seen.push(newest);
+        // While it is open this flight is the current one: it has its folder, the newest.
+        let newest = new_folder(&dir, &seen).await;
         let total: u64 = list_stored(&dir).unwrap().iter().map(|s| s.bytes).sum();
-        assert!(k < 3 || total <= cap + flight_bytes / 5, "flight {k}: {total} B stored, cap {cap} B");
-        collect_removed(&mut gcs, 1500 * S / 1000, &mut removed).await;
+        assert!(k < 3 || total <= cap + check_every + 300, "flight {k}: {total} B stored, cap {cap} B");
+        until_closed(&mut gcs, &dir, &newest, &mut removed).await;
+        assert!(folders(&dir).contains(&newest), "flight {k} closed is kept: {:?}", folders(&dir));
+        sizes.push(list_stored(&dir).unwrap().iter().find(|s| s.name == newest).map_or(0, |s| s.bytes));
+        seen.push(newest);
     }
     let _ = svc.stop().await;
     let _ = sitl.stop().await;
+    eprintln!("probe flight {flight_bytes} B, cap {cap} B, flights {sizes:?} B, removed {removed:?}");
     let left = folders(&dir);
-    assert_eq!(left, seen[2..].to_vec(), "the two oldest flights went, the newest stayed (cap {cap} B)");
+    assert_eq!(left, seen[2..].to_vec(), "the two oldest flights went, the newest stayed (cap {cap} B, {sizes:?})");
     let total: u64 = list_stored(&dir).unwrap().iter().map(|s| s.bytes).sum();
     assert!(total <= cap, "{total} > {cap}");
     for name in &left {
@@ -210,7 +255,15 @@ async fn the_cap_removes_the_oldest_flight_and_never_the_current_one() {
         assert_eq!(recs.len() as u64, r.frames, "{name} is whole");
         assert!(r.statustexts.iter().any(|t| t.contains("mission hover started")), "{name}: {:?}", r.statustexts);
     }
-    assert!(!removed.is_empty(), "the ground station was told");
+    // Each removal told: "log cap: removed NAME", or "log cap: removed N flights" for several.
+    let told: usize = removed
+        .iter()
+        .map(|t| match t.strip_suffix(" flights") {
+            Some(n) => n.rsplit(' ').next().and_then(|n| n.parse().ok()).unwrap_or(0),
+            None => usize::from(seen[..2].iter().any(|name| t.ends_with(name.as_str()))),
+        })
+        .sum();
+    assert_eq!(told, 2, "the ground station was told of both removals: {removed:?}");
     assert!(removed.iter().all(|t| t.len() <= 50), "{removed:?}");
     let _ = std::fs::remove_dir_all(probe);
     let _ = std::fs::remove_dir_all(dir);

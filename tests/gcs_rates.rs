@@ -1,8 +1,12 @@
 //! Rates per link (issue 10): a pymavlink ground station (`tests/py/gcs_rates.py`) receives
 //! every message of MAVLINK.md's "What real ground stations need" list at its rate, within
-//! ±20 %, in lockstep (counted in simulated time) and in real time; SET_MESSAGE_INTERVAL sent to
-//! the vehicle changes them. A lockstep demo does not flood a ground station with the default
-//! socket buffer: it receives every STATUSTEXT of the flight.
+//! ±20 %, in lockstep and in real time; SET_MESSAGE_INTERVAL sent to the vehicle changes them.
+//! A lockstep demo does not flood a ground station with the default socket buffer: it receives
+//! every STATUSTEXT of the flight.
+//!
+//! Both modes count the rates in the messages' own time stamps (the vehicle's clock), not in
+//! the reader's arrival times, which a loaded machine bunches; in real time the vehicle's clock
+//! is held to the wall clock once, as a ratio over the 8 s window (within 10 %).
 mod gcs_support;
 
 use std::net::SocketAddr;
@@ -87,6 +91,11 @@ async fn in_real_time_the_rates_hold_on_the_wall_clock_and_set_message_interval_
 
     let bad = rate_errors(&s["rates"], &GCS_RATES, 0.2);
     assert!(bad.is_empty(), "real-time rates off:\n{}", bad.join("\n"));
+    // The vehicle's clock runs at the wall clock's speed (its stamps span the arrivals' span).
+    // Broken by stepping the real-time SITL by its nominal period whatever the gap (`dt =
+    // rt_period` in vehicle.rs): on a loaded machine that drops ticks the clock runs slow.
+    let ratio = s["clock_ratio"].as_f64().expect("clock_ratio");
+    assert!((0.9..=1.1).contains(&ratio), "the vehicle clock ran at {ratio:.3} x the wall clock");
     // SET_MESSAGE_INTERVAL to 1/1: ATTITUDE (the vehicle's stream) 5 Hz, ATTITUDE_QUATERNION (the
     // state message the companion forwards) 2 Hz; the others keep theirs; the controller's own
     // stream is whole (the flight is the usual one).

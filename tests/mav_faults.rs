@@ -26,6 +26,19 @@ fn short_mission(p: &VehicleParams, duration: f64) -> ccdrl::sitl::mission::Miss
 
 async fn start_mission(gcs: &mut Gcs) {
     until_vehicle_time(gcs, 0.0, 5 * S).await.expect("vehicle telemetry forwarded");
+    mission_start(gcs).await;
+}
+
+/// A lockstep flight's start: the forwarded telemetry off first (at the lockstep's speed a
+/// loaded machine's slow reader would overflow this ground station's socket and lose the
+/// STATUSTEXTs the test waits for; the crash-distance test lost one so).
+async fn start_quiet_mission(gcs: &mut Gcs) {
+    until_vehicle_time(gcs, 0.0, 5 * S).await.expect("vehicle telemetry forwarded");
+    gcs.quiet().await;
+    mission_start(gcs).await;
+}
+
+async fn mission_start(gcs: &mut Gcs) {
     assert_eq!(gcs.command(MavCmd::MAV_CMD_MISSION_START, p7(0.0, 0.0)).await, Some(MavResult::MAV_RESULT_ACCEPTED));
 }
 
@@ -37,7 +50,7 @@ fn assert_flew(events: &[String], controller: &str) {
 
 /// The companion's HEARTBEAT system_status, next one.
 async fn companion_status(gcs: &mut Gcs) -> Option<MavState> {
-    gcs.until(3 * S, |g| match &g.msg {
+    gcs.until(5 * S, |g| match &g.msg {
         MavMessage::HEARTBEAT(h) if g.header.component_id == 191 => Some(h.system_status),
         _ => None,
     })
@@ -56,13 +69,13 @@ async fn a_paused_sitl_makes_the_service_fail_safe_and_say_so_then_it_recovers_a
     let m = short_mission(&p, 6.0);
     let (sitl, gate, svc, mut gcs) = rig_gated_with(&p, &m, None, controller).await;
     gate.close_at(2.0);
-    start_mission(&mut gcs).await;
-    let text = gcs.statustext("stale", 3 * S).await.expect("the service says the state is stale");
+    start_quiet_mission(&mut gcs).await;
+    let text = gcs.statustext("stale", 10 * S).await.expect("the service says the state is stale");
     assert!(text.contains("not commanding"), "{text}");
     assert_eq!(companion_status(&mut gcs).await, Some(MavState::MAV_STATE_CRITICAL));
     tokio::time::sleep(S).await;
     gate.set_open(true);
-    gcs.statustext("fresh again", 3 * S).await.expect("the service says it commands again");
+    gcs.statustext("fresh again", 10 * S).await.expect("the service says it commands again");
     gcs.statustext("mission complete", 30 * S).await.expect("the mission completes after the pause");
     let svc = svc.stop().await;
     let sim = sitl.stop().await;
@@ -85,8 +98,8 @@ async fn a_killed_sitl_makes_the_service_stop_commanding_and_a_restarted_one_fli
     let (sitl, gate, svc, mut gcs) = rig_gated_with(&p, &m, Some(tlog.clone()), controller).await;
     let addr = sitl.addr;
     gate.close_at(1.0);
-    start_mission(&mut gcs).await;
-    gcs.statustext("stale", 3 * S).await.expect("the service says the state is stale");
+    start_quiet_mission(&mut gcs).await;
+    gcs.statustext("stale", 10 * S).await.expect("the service says the state is stale");
     let flown = sitl.stop().await.steps;
     assert_eq!(companion_status(&mut gcs).await, Some(MavState::MAV_STATE_CRITICAL));
     tokio::time::sleep(S).await;
@@ -94,8 +107,8 @@ async fn a_killed_sitl_makes_the_service_stop_commanding_and_a_restarted_one_fli
     // A new simulator on the same port: time starts again at 0.
     let sitl = SitlTask::start_at(sitl_config(&p, &m), addr).await;
     gate.set_open(true);
-    gcs.statustext("went back", 3 * S).await.expect("the service notices the restart");
-    start_mission(&mut gcs).await;
+    gcs.statustext("went back", 10 * S).await.expect("the service notices the restart");
+    mission_start(&mut gcs).await;
     gcs.statustext("mission complete", 30 * S).await.expect("the second flight completes");
     let svc = svc.stop().await;
     let sim = sitl.stop().await;
@@ -154,12 +167,12 @@ async fn exceeding_the_crash_distance_aborts_to_the_recovery_hold_which_holds_to
         })
         .await;
     assert_eq!(echo, Some(0.05), "PARAM_VALUE echoes the new crash distance");
-    start_mission(&mut gcs).await;
-    let text = gcs.statustext("recovery", 10 * S).await.expect("abort announced");
+    start_quiet_mission(&mut gcs).await;
+    let text = gcs.statustext("recovery", 30 * S).await.expect("abort announced");
     assert!(text.contains("0.05"), "{text}");
     // Lockstep: the run goes on under the recovery hold until the mission's time is over, then
     // stops there (a run never continues past the mission).
-    gcs.statustext("mission time over", 10 * S).await.expect("the hold flies to the mission's end");
+    gcs.statustext("mission time over", 30 * S).await.expect("the hold flies to the mission's end");
     let svc = svc.stop().await;
     let sim = sitl.stop().await;
     assert!(!sim.report.crashed, "the hold did not crash: {:?}", sim.report);

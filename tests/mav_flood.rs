@@ -101,6 +101,22 @@ async fn flood(to: SocketAddr, seed: u64, progress: Arc<AtomicUsize>, over: Arc<
     sent
 }
 
+/// The kernel's receive queue (bytes) and drop count of the UDP socket bound to 127.0.0.1:`port`
+/// (`/proc/net/udp`): what a loaded machine's kernel dropped before the socket's owner could
+/// read it, so the test accounts for every datagram thrown instead of allowing a margin.
+fn udp_queue_and_drops(port: u16) -> Option<(u64, u64)> {
+    let table = std::fs::read_to_string("/proc/net/udp").ok()?;
+    let want = format!("0100007F:{port:04X}");
+    table.lines().skip(1).find_map(|l| {
+        let f: Vec<&str> = l.split_whitespace().collect();
+        if f.get(1) != Some(&want.as_str()) {
+            return None;
+        }
+        let rx = u64::from_str_radix(f.get(4)?.split(':').nth(1)?, 16).ok()?;
+        Some((rx, f.last()?.parse().ok()?))
+    })
+}
+
 /// The process-wide log capture (one global subscriber per test binary).
 fn log_capture() -> &'static Capture {
     static LOG: std::sync::OnceLock<Capture> = std::sync::OnceLock::new();
@@ -149,6 +165,17 @@ async fn ten_thousand_bad_datagrams_at_each_port_are_counted_and_logged_and_the_
         sent.push(f.await.unwrap());
     }
     eprintln!("datagrams thrown per port when the mission completed: {at_end:?}");
+    // Every datagram thrown was read or dropped by the kernel: wait for the queues to empty.
+    let ports = [sitl.addr.port(), svc.vehicle_addr.port(), svc.gcs_addr.port()];
+    let mut drops = [0u64; 3];
+    for _ in 0..500 {
+        let q: Vec<_> = ports.iter().map(|&p| udp_queue_and_drops(p).expect("the socket in /proc/net/udp")).collect();
+        drops = std::array::from_fn(|i| q[i].1);
+        if q.iter().all(|&(rx, _)| rx == 0) {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
     let svc = svc.stop().await;
     let sim = sitl.stop().await;
     assert!(
@@ -162,12 +189,18 @@ async fn ten_thousand_bad_datagrams_at_each_port_are_counted_and_logged_and_the_
     // stops only after "mission complete" (`over`).
 
     let counted = [sim.stats.bad_datagrams, svc.vehicle.bad_datagrams, svc.gcs.bad_datagrams];
-    eprintln!("sent {sent:?} bad datagrams; counted (sitl, service vehicle port, service gcs port) {counted:?}");
-    for (i, (&s, &c)) in sent.iter().zip(&counted).enumerate() {
+    eprintln!(
+        "sent {sent:?} bad datagrams; counted (sitl, service vehicle port, service gcs port) {counted:?}; \
+         dropped by the kernel {drops:?}"
+    );
+    for (i, ((&s, &c), &d)) in sent.iter().zip(&counted).zip(&drops).enumerate() {
         assert!(s >= N, "port {i}: {s} sent, fewer than {N}");
-        // Every datagram that reached the socket is counted as bad (none of them is valid); a
-        // loaded machine may drop a few in the kernel before they arrive.
-        assert!(c as usize <= s && c as usize >= s * 95 / 100, "port {i}: counted {c} of {s}");
+        // Every datagram that reached the socket is counted as bad (none of them is valid); the
+        // ones a loaded machine's kernel dropped before they arrived are in its drop count (which
+        // may also hold a dropped valid datagram: the lockstep vehicle then sends its state again).
+        // Broken by not counting bad datagrams under 20 bytes (`if !rej.is_clean() && n >= 20` in
+        // mav/src/link.rs): see the report of this change for what it gave.
+        assert!(c as usize <= s && c as usize + d as usize >= s, "port {i}: counted {c} + dropped {d} of {s}");
     }
     let text = String::from_utf8_lossy(&log.0.lock().unwrap()).into_owned();
     for link in ["sitl", "vehicle", "gcs"] {

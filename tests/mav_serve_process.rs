@@ -17,10 +17,22 @@ const S: Duration = Duration::from_secs(1);
 
 /// Writes a service config for this test and starts `ccdrl serve` on it, flying `controller`.
 fn serve(dir: &Path, sitl: SocketAddr, gcs: SocketAddr, lockstep: bool, controller: &str) -> Child {
+    serve_bound(dir, sitl, gcs, lockstep, controller, "127.0.0.1:0".parse().unwrap())
+}
+
+/// As [`serve`], its vehicle link bound to `bind`.
+fn serve_bound(
+    dir: &Path,
+    sitl: SocketAddr,
+    gcs: SocketAddr,
+    lockstep: bool,
+    controller: &str,
+    bind: SocketAddr,
+) -> Child {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let cfg = format!(
         "mission = {:?}\nvehicle = {:?}\nautostart = true\n[controller]\nkind = {controller:?}\npolicies = {:?}\n\
-         [sim]\naddress = \"{sitl}\"\nbind = \"127.0.0.1:0\"\nlockstep = {lockstep}\n\
+         [sim]\naddress = \"{sitl}\"\nbind = \"{bind}\"\nlockstep = {lockstep}\n\
          [gcs]\naddress = \"{gcs}\"\nbind = \"127.0.0.1:0\"\nmode = \"client\"\n\
          [log]\ntlog = \"service.tlog\"\ncsv = \"service.csv\"\n",
         root.join("config/missions/figure8.toml"),
@@ -154,7 +166,10 @@ async fn a_killed_service_makes_the_realtime_sitl_hover_then_descend_and_say_so(
     cfg.node.record = false;
     let sitl = SitlTask::start(cfg).await;
     let mut gcs = Gcs::bind().await;
-    let child = serve(&dir, sitl.addr, gcs.addr(), false, controller);
+    // The service's vehicle port, known, so that the test can take it over once the service is
+    // dead and hear the SITL (which keeps sending there) say it landed.
+    let port = std::net::UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap();
+    let child = serve_bound(&dir, sitl.addr, gcs.addr(), false, controller, port);
     let started = gcs.statustext("mission figure8 started", 20 * S).await.expect("autostart");
     assert!(started.contains(&format!("started: {controller},")), "{started}");
     gcs.statustext("armed", 20 * S).await.expect("the SITL follows the service's commands");
@@ -163,9 +178,16 @@ async fn a_killed_service_makes_the_realtime_sitl_hover_then_descend_and_say_so(
     let (status, _) = wait(child);
     assert!(!status.success());
     // 0.5 s to notice, 0.5 s hover, then descent at 0.4 m/s from about 0 m to the ground at
-    // -1.5 m (under 4 s), and a margin.
-    tokio::time::sleep(Duration::from_millis(7500)).await;
+    // -1.5 m (under 4 s): waited for as the SITL's own "flight over" STATUSTEXT (not a fixed
+    // sleep, which a loaded machine's slow real-time SITL could outlast), at most 30 s.
+    let ear = tokio::net::UdpSocket::bind(port).await.expect("the dead service's vehicle port");
+    let over = until_raw(&ear, 30 * S, |id, _, pl| {
+        let text = String::from_utf8_lossy(pl.get(1..).unwrap_or_default()).into_owned();
+        (id == 253 && text.contains("flight over")).then_some(text)
+    })
+    .await;
     let r = sitl.stop().await;
+    assert!(over.is_some(), "the SITL did not say its flight is over within 30 s: {:?}", r.events);
     assert_eq!(r.failsafes, 1, "{:?}", r.events);
     let pos = |needle: &str| r.events.iter().position(|e| e.contains(needle));
     let (fs, landed) = (pos("failsafe: no command"), pos("flight over: landed"));

@@ -15,7 +15,7 @@ use tokio::net::UdpSocket;
 
 /// The companion's next SYS_STATUS: (load ‰, drop rate c%, errors_comm).
 async fn next_sys_status(gcs: &mut Gcs) -> (u16, u16, u16) {
-    gcs.until(Duration::from_secs(3), |g| match &g.msg {
+    gcs.until(Duration::from_secs(5), |g| match &g.msg {
         MavMessage::SYS_STATUS(s) if g.header.component_id == 191 => Some((s.load, s.drop_rate_comm, s.errors_comm)),
         _ => None,
     })
@@ -53,24 +53,32 @@ async fn sys_status_measures_the_drop_rate_and_the_load() {
     // The flood runs until the test has seen its whole window (not for a fixed wall time, which a
     // loaded machine's late SYS_STATUS could outlast).
     let (stop_flood, flooding) = tokio::sync::watch::channel(true);
-    let flood = tokio::spawn(async move {
-        let mut sent_bad = 0u64;
-        while *flooding.borrow() {
-            for _ in 0..3 {
-                sender.send_to(&bad, to).await.unwrap();
-                sent_bad += 1;
+    let sent_so_far = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let flood = tokio::spawn({
+        let sent_so_far = sent_so_far.clone();
+        async move {
+            let mut sent_bad = 0u64;
+            while *flooding.borrow() {
+                for _ in 0..3 {
+                    sender.send_to(&bad, to).await.unwrap();
+                    sent_bad += 1;
+                }
+                sent_so_far.store(sent_bad, std::sync::atomic::Ordering::Relaxed);
+                sender.send_to(good.as_slice(), to).await.unwrap();
+                tokio::time::sleep(Duration::from_millis(2)).await;
             }
-            sender.send_to(good.as_slice(), to).await.unwrap();
-            tokio::time::sleep(Duration::from_millis(2)).await;
+            sent_bad
         }
-        sent_bad
     });
     next_sys_status(&mut gcs).await; // its window began before the flood
     let (_, drop, errors) = next_sys_status(&mut gcs).await;
+    let sent_then = sent_so_far.load(std::sync::atomic::Ordering::Relaxed);
     stop_flood.send(false).unwrap();
-    eprintln!("flood: drop rate {drop} c%, errors {errors}");
+    eprintln!("flood: drop rate {drop} c%, errors {errors} of {sent_then} sent by then");
     assert!((7000..=8000).contains(&drop), "drop rate {drop} c% for 3 bad datagrams in 4");
-    assert!(errors > 300, "errors_comm {errors}");
+    // A running count: at least the window's own (a loaded machine may flood slowly, so no
+    // fixed number), at most what was sent; exactly what was sent once the flood is over (below).
+    assert!(errors >= 3 && u64::from(errors) <= sent_then, "errors_comm {errors} of {sent_then} sent");
     let sent_bad = flood.await.unwrap();
     next_sys_status(&mut gcs).await; // its window ended the flood
     let (_, drop, errors) = next_sys_status(&mut gcs).await;

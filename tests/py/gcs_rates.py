@@ -13,10 +13,14 @@ ccdrl companion. Run by tests/gcs_rates.rs, in one of two modes:
     gcs_rates.py realtime --port PORT
         Real time: connects udpout to the companion's ground-station port (server mode), starts
         the mission with MAV_CMD_MISSION_START sent to the vehicle (1/1, which hands it to the
-        companion and relays the ack), measures the rates on the wall clock for 8 s of flight,
-        then sets ATTITUDE to 5 Hz and ATTITUDE_QUATERNION to 2 Hz with SET_MESSAGE_INTERVAL to
-        the vehicle and measures 4 s more. Also checks AUTOPILOT_VERSION's capabilities, the FTP
-        NAK, the 3D fix, HOME_POSITION and the SYS_STATUS bits.
+        companion and relays the ack), measures the rates for 8 s of flight, then sets ATTITUDE
+        to 5 Hz and ATTITUDE_QUATERNION to 2 Hz with SET_MESSAGE_INTERVAL to the vehicle and
+        measures 4 s more. The rates count in the messages' own time stamps, as in `listen`
+        (a loaded machine that schedules this reader late bunches the arrivals, not the
+        stamps); that the vehicle's clock keeps to the wall clock is measured once, as the
+        ratio of ATTITUDE's stamp span to its arrival span over the 8 s (`clock_ratio`). Also
+        checks AUTOPILOT_VERSION's capabilities, the FTP NAK, the 3D fix, HOME_POSITION and the
+        SYS_STATUS bits.
 
 The last stdout line is a JSON summary; failures exit nonzero with a message.
 """
@@ -119,12 +123,40 @@ def recv(conn, want, timeout, seen):
     return None
 
 
-def wall_rates(seen, t0, t1):
-    times = {}
+def stamp_of(m, boot):
+    """(the message's own time stamp in s or None, the boot clock after it), as `listen` counts."""
+    t = m.get_type()
+    if t in BOOT_STAMPED:
+        boot = m.time_boot_ms * 1e-3
+        return boot, boot
+    if t == "GPS_RAW_INT":
+        boot = m.time_usec * 1e-6
+        return boot, boot
+    if t in STATE_STAMPED:
+        stamp = getattr(m, STATE_STAMPED[t]) * (1e-3 if STATE_STAMPED[t] == "time_boot_ms" else 1e-6)
+        return (stamp if stamp > 0.0 else None), boot
+    return boot, boot
+
+
+def stamped_rates(seen, t0, t1):
+    """The rates of the vehicle's messages that arrived in [t0, t1], on their own stamps."""
+    times, boot = {}, None
     for at, m in seen:
-        if t0 <= at <= t1 and m.get_srcComponent() == 1 and m.get_type() in MEASURED:
-            times.setdefault(m.get_type(), []).append(at)
+        if m.get_srcComponent() != 1 or m.get_type() not in MEASURED:
+            continue
+        stamp, boot = stamp_of(m, boot)
+        if t0 <= at <= t1 and stamp is not None:
+            times.setdefault(m.get_type(), []).append(stamp)
     return rates(times)
+
+
+def clock_ratio(seen, t0, t1):
+    """ATTITUDE's stamp span over its arrival span in [t0, t1]: the vehicle clock's speed."""
+    att = [(at, m.time_boot_ms * 1e-3) for at, m in seen
+           if t0 <= at <= t1 and m.get_srcComponent() == 1 and m.get_type() == "ATTITUDE"]
+    if len(att) < 2 or att[-1][0] <= att[0][0]:
+        return None
+    return (att[-1][1] - att[0][1]) / (att[-1][0] - att[0][0])
 
 
 def realtime(a):
@@ -162,7 +194,8 @@ def realtime(a):
         hb()
         recv(conn, lambda m: False, 1.0, seen)
     t1 = time.time()
-    normal = wall_rates(seen, t0, t1)
+    normal = stamped_rates(seen, t0, t1)
+    ratio = clock_ratio(seen, t0, t1)
     acks = {}
     for mid, us in ((30, 200000), (31, 500000)):
         conn.mav.command_long_send(1, 1, M.MAV_CMD_SET_MESSAGE_INTERVAL, 0, mid, us, 0, 0, 0, 0, 0)
@@ -172,7 +205,7 @@ def realtime(a):
     while time.time() < t2 + 4.0:
         hb()
         recv(conn, lambda m: False, 1.0, seen)
-    changed = wall_rates(seen, t2, time.time())
+    changed = stamped_rates(seen, t2, time.time())
     last = {}
     for _, m in seen:
         if m.get_srcComponent() == 1:
@@ -190,7 +223,7 @@ def realtime(a):
         "landed_state": last["EXTENDED_SYS_STATE"].landed_state,
     })
     print(json.dumps({"ok": True, "rates": normal, "rates_after_set": changed, "set_acks": acks,
-                      "checks": checks}))
+                      "clock_ratio": ratio, "checks": checks}))
 
 
 def main():
