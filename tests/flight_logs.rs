@@ -197,8 +197,8 @@ async fn new_folder(dir: &Path, seen: &[String]) -> String {
 /// cap from a probe flight whose size varied with the load: the real-time SITL publishes per
 /// timer tick, and a loaded machine drops ticks). What is left to the wall clock is the
 /// companion's and the vehicle's 1 Hz messages in the 0.5 s tail, a few frames.
-/// Broken by letting `evict` remove the newest folder too (`|| Some(&s.name) == newest` dropped
-/// from its skip): only the last flight is left (a flight that has just closed is lost).
+/// Broken by `evict` taking the newest flights first (its sort reversed, `b.name.cmp(&a.name)`):
+/// flights 1 and 2 were removed and flight 0 kept (2026-12-22).
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_cap_removes_the_oldest_flight_and_never_the_current_one() {
     let p = VehicleParams::paper();

@@ -6,7 +6,7 @@
 //!
 //! Both modes count the rates in the messages' own time stamps (the vehicle's clock), not in
 //! the reader's arrival times, which a loaded machine bunches; in real time the vehicle's clock
-//! is held to the wall clock once, as a ratio over the 8 s window (within 10 %).
+//! is held to the wall clock once, as a ratio over the 8 s window (0.85 to 1.1).
 mod gcs_support;
 
 use std::net::SocketAddr;
@@ -92,10 +92,13 @@ async fn in_real_time_the_rates_hold_on_the_wall_clock_and_set_message_interval_
     let bad = rate_errors(&s["rates"], &GCS_RATES, 0.2);
     assert!(bad.is_empty(), "real-time rates off:\n{}", bad.join("\n"));
     // The vehicle's clock runs at the wall clock's speed (its stamps span the arrivals' span).
-    // Broken by stepping the real-time SITL by its nominal period whatever the gap (`dt =
-    // rt_period` in vehicle.rs): on a loaded machine that drops ticks the clock runs slow.
+    // A gap over 100 ms (a stalled process) is not simulated, so a heavily loaded machine's
+    // vehicle clock runs a few % slow: 0.96 with two busy loops on both cores, about 0.93 once
+    // under heavier load (2026-12-22).
+    // Broken by stepping the real-time SITL by 0.8 of each wall-clock gap (`dt.as_secs_f64() *
+    // 0.8` in mav/src/vehicle.rs): 0.741, under load.
     let ratio = s["clock_ratio"].as_f64().expect("clock_ratio");
-    assert!((0.9..=1.1).contains(&ratio), "the vehicle clock ran at {ratio:.3} x the wall clock");
+    assert!((0.85..=1.1).contains(&ratio), "the vehicle clock ran at {ratio:.3} x the wall clock");
     // SET_MESSAGE_INTERVAL to 1/1: ATTITUDE (the vehicle's stream) 5 Hz, ATTITUDE_QUATERNION (the
     // state message the companion forwards) 2 Hz; the others keep theirs; the controller's own
     // stream is whole (the flight is the usual one).

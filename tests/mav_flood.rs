@@ -199,7 +199,7 @@ async fn ten_thousand_bad_datagrams_at_each_port_are_counted_and_logged_and_the_
         // ones a loaded machine's kernel dropped before they arrived are in its drop count (which
         // may also hold a dropped valid datagram: the lockstep vehicle then sends its state again).
         // Broken by not counting bad datagrams under 20 bytes (`if !rej.is_clean() && n >= 20` in
-        // mav/src/link.rs): see the report of this change for what it gave.
+        // mav/src/link.rs): "port 0: counted 8916 + dropped 0 of 10000" (2026-12-22).
         assert!(c as usize <= s && c as usize + d as usize >= s, "port {i}: counted {c} + dropped {d} of {s}");
     }
     let text = String::from_utf8_lossy(&log.0.lock().unwrap()).into_owned();

@@ -113,11 +113,12 @@ async fn live_heap_per_mission(missions: usize) -> (Vec<isize>, ccdrl::service::
 
 /// 40 missions; from the 10th to the 40th the live heap may grow by what the service keeps on
 /// purpose (its last 1,000 STATUSTEXTs and acks: about 0.3 kB a mission) and by a channel's
-/// spare blocks after a burst (about 19 kB each, a few at most), not by 2 kB a mission.
-/// Measured on 2026-12-22 (heaptrack on this binary, exited at the last mission): +27 kB over
-/// the 30 missions, of it one 19 kB step (a tokio channel block) and the kept STATUSTEXTs.
+/// block (about 19 kB), not by 2 kB a mission. Measured on 2026-12-22, idle and with both cores
+/// loaded alike: +27 kB over the 30 missions (933 B a mission), of it one 19 kB step at the 29th
+/// mission (heaptrack on this binary, exited there: a tokio channel's block of 32 frames) and
+/// the kept STATUSTEXTs.
 /// Broken by not clearing the per-tick log at a mission start (`self.report.log.clear()` in
-/// `Autopilot::start_mission`): see the report of this change for the slope it gave.
+/// `Autopilot::start_mission`): 56,639 B a mission (2026-12-22).
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_services_live_heap_is_flat_over_many_missions() {
     let n = 40;
