@@ -37,6 +37,10 @@ fn flights_cfg(dir: &Path, mission: &str, policy: Policy) -> FlightLogConfig {
 /// Real time, the 5 s hover mission: nothing is written while idle; MISSION_START opens a
 /// folder that closes `tail` after "mission complete" although the vehicle keeps holding in
 /// the air; the hold after it is not logged; a second MISSION_START opens a second folder.
+/// The close is waited for and the flight's length is held to this run's own MISSION_START ->
+/// "mission complete" span plus the tail, so a loaded machine's slow flight does not fail it.
+/// Broken by a tail twice as long in the tracker (`> 2 * self.policy.tail_us`): 6.10 s for a
+/// span of 5.10 s (2026-12-22).
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn idle_time_is_not_logged() {
     let p = VehicleParams::paper();
@@ -68,11 +72,14 @@ async fn idle_time_is_not_logged() {
     assert_eq!(gcs.command(MavCmd::MAV_CMD_MISSION_START, [0.0; 7]).await, Some(MavResult::MAV_RESULT_ACCEPTED));
     gcs.statustext("mission complete", 15 * S).await.expect("the hover mission completes");
     let done_us = ccdrl::mav::link::unix_us();
-    // The tail (0.5 s), the tick (0.5 s) and a margin; the vehicle holds in the air meanwhile.
-    tokio::time::sleep(1500 * S / 1000).await;
+    // The tail (0.5 s) and the tick (0.5 s), waited for (the log thread may lag the links on a
+    // loaded machine); the vehicle holds in the air meanwhile.
+    let f = new_folder(&dir, &[]).await;
+    let one = dir.join(&f);
+    let mut removed = Vec::new();
+    until_closed(&mut gcs, &dir, &f, &mut removed).await;
     let f = folders(&dir);
     assert_eq!(f.len(), 1, "{f:?}");
-    let one = dir.join(&f[0]);
     assert!(f[0].ends_with("_hover"), "{f:?}");
     let r = read_report(&one).unwrap();
     assert!(r.complete, "closed after the tail: {r:?}");
@@ -86,7 +93,10 @@ async fn idle_time_is_not_logged() {
     let (first, last) = (recs[0].0, recs.last().unwrap().0);
     assert!(first + 2_000 >= sent_us, "the flight starts at MISSION_START, not before ({first} < {sent_us})");
     assert!(last <= done_us + 1_200_000, "and ends with the tail ({last} vs {done_us})");
-    assert!(r.duration_s() > 4.5 && r.duration_s() < 8.0, "{}", r.duration_s());
+    // From MISSION_START to "mission complete" as this ground station saw them, plus the tail:
+    // the flight's length in this run, however slow a loaded machine made it.
+    let span = (done_us - sent_us) as f64 * 1e-6;
+    assert!(r.duration_s() > 4.5 && r.duration_s() < span + 0.55, "{} s, span {span:.2} s", r.duration_s());
     assert!(r.csv_rows >= 45, "the mission's ticks in the CSV: {}", r.csv_rows);
     assert!(r.statustexts.iter().any(|t| t.contains("mission hover started")), "{:?}", r.statustexts);
 

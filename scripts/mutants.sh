@@ -1,0 +1,140 @@
+#!/usr/bin/env bash
+# Mutation testing of the core (issue 22 item 3; docs/reliability.md "Mutation testing"):
+# cargo-mutants over the physics, reward, metrics, weights, compensation, observer, recovery and
+# autopilot, each group with the tests that hold it, and the missed fraction over all of them.
+#
+#   scripts/mutants.sh [--group NAME]... [--file FILE]... [-j N] [--timeout S] [--out DIR]
+#                      [--list] [--no-baseline] [--shard K/N]
+#
+# Groups (default: all), each run as its own cargo-mutants run:
+#   physics    sitl/src/dynamics.rs sitl/src/reward.rs sitl/src/metrics.rs
+#              tested by the ccdrl-sitl package (its unit tests and sitl/tests/*)
+#   observer   sitl/src/compensate.rs sitl/src/state_filter.rs sitl/src/recovery.rs
+#              tested by both crates' unit tests, sitl/tests/{predict_age,recovery_any_attitude,
+#              recovery_motor_lag,determinism}.rs and tests/compensation.rs
+#   weights    src/weights/*.rs
+#              tested by the root crate's unit tests and tests/weights_*.rs
+#   autopilot  src/autopilot/*.rs
+#              tested by the root crate's unit tests, tests/faults_controller.rs,
+#              tests/state_age.rs and tests/controller_reuse.rs
+# --file FILE runs the named file(s) only, with the tests of the group that holds them (e.g.
+# `--file sitl/src/reward.rs -j 1` to try the script on one small file). --shard K/N runs the
+# K-th of N slices of each group's mutants (cargo-mutants' own sharding), to split a long run.
+#
+# The mutants are applied in place (`--in-place`: the release build in target/ is reused, no
+# copy of the tree is built from scratch), so do not edit the tree while it runs; cargo-mutants
+# puts each file back after its mutant. Results: OUT/<group>/mutants.out/ (outcomes.json,
+# caught.txt, missed.txt, timeout.txt, unviable.txt) and OUT/summary.txt, whose last line is
+# the missed fraction: missed / (caught + missed + timeout), unviable mutants (that do not
+# build) left out. The goal is under 10 %; every missed mutant is killed by a new test or
+# justified in docs/reliability.md.
+#
+# Needs cargo-mutants (`CARGO_BUILD_JOBS=1 cargo install cargo-mutants --locked`).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+groups=()
+files=()
+jobs=1
+timeout=""
+out="out/mutants"
+list=false
+baseline=()
+shard=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --group) groups+=("$2"); shift 2 ;;
+    --file) files+=("$2"); shift 2 ;;
+    -j|--jobs) jobs="$2"; shift 2 ;;
+    --timeout) timeout="$2"; shift 2 ;;
+    --out) out="$2"; shift 2 ;;
+    --list) list=true; shift ;;
+    --no-baseline) baseline=(--baseline skip); shift ;;
+    --shard) shard=(--shard "$2"); shift 2 ;;
+    -h|--help) sed -n '2,34p' "$0"; exit 0 ;;
+    *) echo "mutants.sh: unknown argument $1" >&2; exit 2 ;;
+  esac
+done
+cargo mutants --version >/dev/null 2>&1 || {
+  echo "mutants.sh: cargo-mutants missing; CARGO_BUILD_JOBS=1 cargo install cargo-mutants --locked" >&2
+  exit 2
+}
+
+# The files of each group, and the cargo-mutants arguments that choose its tests.
+group_files() {
+  case "$1" in
+    physics) echo sitl/src/dynamics.rs sitl/src/reward.rs sitl/src/metrics.rs ;;
+    observer) echo sitl/src/compensate.rs sitl/src/state_filter.rs sitl/src/recovery.rs ;;
+    weights) ls src/weights/*.rs ;;
+    autopilot) ls src/autopilot/*.rs ;;
+    *) echo "mutants.sh: unknown group $1" >&2; exit 2 ;;
+  esac
+}
+group_tests() {
+  case "$1" in
+    physics) echo "--test-package ccdrl-sitl" ;;
+    observer) echo "--test-package ccdrl-sitl --test-package ccdrl -- --lib --test predict_age --test recovery_any_attitude --test recovery_motor_lag --test determinism --test compensation" ;;
+    weights) echo "--test-package ccdrl -- --lib --test weights_properties --test weights_continuity --test weights_global_optimality --test weights_cli" ;;
+    autopilot) echo "--test-package ccdrl -- --lib --test faults_controller --test state_age --test controller_reuse" ;;
+  esac
+}
+group_of() {
+  for g in physics observer weights autopilot; do
+    for f in $(group_files "$g"); do
+      [ "$f" = "$1" ] && { echo "$g"; return; }
+    done
+  done
+  echo "mutants.sh: $1 is in no group" >&2
+  exit 2
+}
+
+# What to run: (group, files) pairs.
+declare -A run
+if [ ${#files[@]} -gt 0 ]; then
+  for f in "${files[@]}"; do
+    g=$(group_of "$f")
+    run[$g]="${run[$g]:-} $f"
+  done
+else
+  [ ${#groups[@]} -gt 0 ] || groups=(physics observer weights autopilot)
+  for g in "${groups[@]}"; do
+    run[$g]=$(group_files "$g" | tr '\n' ' ')
+  done
+fi
+
+mkdir -p "$out"
+summary="$out/summary.txt"
+: > "$summary"
+tot_caught=0; tot_missed=0; tot_timeout=0; tot_unviable=0
+for g in "${!run[@]}"; do
+  args=(mutants --in-place --profile release --no-shuffle -j "$jobs" --output "$out/$g")
+  for f in ${run[$g]}; do args+=(--file "$f"); done
+  [ -n "$timeout" ] && args+=(--timeout "$timeout")
+  args+=("${baseline[@]}" "${shard[@]}")
+  read -r -a tests <<< "$(group_tests "$g")"
+  if $list; then
+    echo "== $g: cargo ${args[*]} --list"
+    cargo "${args[@]}" --list
+    continue
+  fi
+  echo "== $g: cargo ${args[*]} ${tests[*]}" | tee -a "$summary"
+  set +e
+  cargo "${args[@]}" "${tests[@]}"
+  rc=$?
+  set -e
+  d="$out/$g/mutants.out"
+  count() { [ -f "$d/$1.txt" ] && grep -c . "$d/$1.txt" || echo 0; }
+  c=$(count caught); m=$(count missed); t=$(count timeout); u=$(count unviable)
+  echo "$g: exit $rc; caught $c, missed $m, timeout $t, unviable $u" | tee -a "$summary"
+  [ "$m" -gt 0 ] && sed 's/^/  missed: /' "$d/missed.txt" | tee -a "$summary"
+  tot_caught=$((tot_caught + c)); tot_missed=$((tot_missed + m))
+  tot_timeout=$((tot_timeout + t)); tot_unviable=$((tot_unviable + u))
+done
+$list && exit 0
+viable=$((tot_caught + tot_missed + tot_timeout))
+if [ "$viable" -gt 0 ]; then
+  pct=$(awk -v m="$tot_missed" -v v="$viable" 'BEGIN { printf "%.1f", 100 * m / v }')
+else
+  pct="n/a"
+fi
+echo "missed $tot_missed of $viable viable mutants ($pct %); caught $tot_caught, timeout $tot_timeout, unviable $tot_unviable" | tee -a "$summary"
