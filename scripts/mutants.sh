@@ -21,9 +21,10 @@
 # `--file sitl/src/reward.rs -j 1` to try the script on one small file). --shard K/N runs the
 # K-th of N slices of each group's mutants (cargo-mutants' own sharding), to split a long run.
 #
-# The mutants are applied in place (`--in-place`: the release build in target/ is reused, no
-# copy of the tree is built from scratch), so do not edit the tree while it runs; cargo-mutants
-# puts each file back after its mutant. Results: OUT/<group>/mutants.out/ (outcomes.json,
+# With -j 1 (the default) the mutants are applied in place (`--in-place`: the release build in
+# target/ is reused, no copy of the tree is built from scratch), so do not edit the tree while
+# it runs; cargo-mutants puts each file back after its mutant. With -j N > 1 each job builds in
+# a copy of the tree (cargo-mutants does not run in place with several jobs). Results: OUT/<group>/mutants.out/ (outcomes.json,
 # caught.txt, missed.txt, timeout.txt, unviable.txt) and OUT/summary.txt, whose last line is
 # the missed fraction: missed / (caught + missed + timeout), unviable mutants (that do not
 # build) left out. The goal is under 10 %; every missed mutant is killed by a new test or
@@ -51,7 +52,7 @@ while [ $# -gt 0 ]; do
     --list) list=true; shift ;;
     --no-baseline) baseline=(--baseline skip); shift ;;
     --shard) shard=(--shard "$2"); shift 2 ;;
-    -h|--help) sed -n '2,34p' "$0"; exit 0 ;;
+    -h|--help) awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0"; exit 0 ;;
     *) echo "mutants.sh: unknown argument $1" >&2; exit 2 ;;
   esac
 done
@@ -107,7 +108,13 @@ summary="$out/summary.txt"
 : > "$summary"
 tot_caught=0; tot_missed=0; tot_timeout=0; tot_unviable=0
 for g in "${!run[@]}"; do
-  args=(mutants --in-place --profile release --no-shuffle -j "$jobs" --output "$out/$g")
+  # In place for one job (cargo-mutants refuses --in-place with --jobs); with more, each job
+  # builds in its own copy of the tree (a full build each the first time).
+  if [ "$jobs" -le 1 ]; then
+    args=(mutants --workspace --in-place --profile release --no-shuffle --output "$out/$g")
+  else
+    args=(mutants --workspace --profile release --no-shuffle -j "$jobs" --output "$out/$g")
+  fi
   for f in ${run[$g]}; do args+=(--file "$f"); done
   [ -n "$timeout" ] && args+=(--timeout "$timeout")
   args+=("${baseline[@]}" "${shard[@]}")
@@ -123,7 +130,7 @@ for g in "${!run[@]}"; do
   rc=$?
   set -e
   d="$out/$g/mutants.out"
-  count() { [ -f "$d/$1.txt" ] && grep -c . "$d/$1.txt" || echo 0; }
+  count() { if [ -f "$d/$1.txt" ]; then grep -c . "$d/$1.txt" || true; else echo 0; fi; }
   c=$(count caught); m=$(count missed); t=$(count timeout); u=$(count unviable)
   echo "$g: exit $rc; caught $c, missed $m, timeout $t, unviable $u" | tee -a "$summary"
   [ "$m" -gt 0 ] && sed 's/^/  missed: /' "$d/missed.txt" | tee -a "$summary"

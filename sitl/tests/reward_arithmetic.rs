@@ -16,6 +16,17 @@ fn a_running_step_earns_survival_minus_the_weighted_norms() {
     assert!((r.reward(&S, &U, StepKind::Running) - 0.789).abs() < 1e-12);
 }
 
+/// |u| over all four rotors: U leaves rotors 3 and 4 at rest, so these speeds (the same norm,
+/// 500) give every rotor its own term. Seen to fail (2026-12-22) with each mutant cargo-mutants
+/// found missed in `running_cost`'s norm (`scripts/mutants.sh --file sitl/src/reward.rs`):
+/// the last `+` as `-` (a NaN cost) or `*`, the third `+` as `-`, `u[2] * u[2]` as `u[2] + u[2]`.
+#[test]
+fn the_rotor_term_is_the_norm_of_all_four_speeds() {
+    let r = RewardParams::default();
+    let all = [100.0, 200.0, 200.0, 400.0];
+    assert!((r.running_cost(&S, &all) - 0.211).abs() < 1e-12, "{}", r.running_cost(&S, &all));
+}
+
 #[test]
 fn the_final_step_subtracts_ten_times_the_position_error() {
     let r = RewardParams::default();
