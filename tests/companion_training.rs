@@ -18,15 +18,7 @@ use std::path::Path;
 
 fn flight(pol: &Policy, p: &VehicleParams, sc: Scenario) -> f64 {
     let arms = ArmPlan::Fixed { lengths: pol.meta.arms };
-    let mission = Mission {
-        name: "figure8".into(),
-        description: String::new(),
-        duration: 20.0,
-        home: Default::default(),
-        reference: Default::default(),
-        channels: Vec::new(),
-        arms: arms.clone(),
-    };
+    let mission = Mission::figure8("figure8".into(), pol.meta.arms);
     let c = Compensated::new(pol.clone(), *p).with_sensor_noise(&sc.sensor);
     let opts = FlyOptions { scenario: sc, ..Default::default() };
     fly(&mission, p, &arms, Box::new(c), &opts).report.reward

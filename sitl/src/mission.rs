@@ -251,6 +251,20 @@ impl ConfigFile for Mission {
 }
 
 impl Mission {
+    /// A mode's own task as a mission: the figure-8 (the default reference) for 20 s with the
+    /// arms fixed at `lengths`, no channels (what `ccdrl eval` flies as the companion would).
+    pub fn figure8(name: String, lengths: [f64; 4]) -> Mission {
+        Mission {
+            name,
+            description: String::new(),
+            duration: 20.0,
+            home: Home::default(),
+            reference: Reference::default(),
+            channels: Vec::new(),
+            arms: ArmPlan::Fixed { lengths },
+        }
+    }
+
     /// Reads and validates a mission file against the vehicle's limits.
     ///
     /// # Errors

@@ -145,15 +145,7 @@ impl Evaluation {
 fn served_cells(pol: &Policy, params: &crate::sitl::VehicleParams) -> Vec<(String, f64, bool)> {
     use crate::sitl::mission::{ArmPlan, Mission};
     let arms = ArmPlan::Fixed { lengths: pol.meta.arms };
-    let mission = Mission {
-        name: format!("figure8 mode {}", pol.meta.mode),
-        description: String::new(),
-        duration: 20.0,
-        home: Default::default(),
-        reference: Default::default(),
-        channels: Vec::new(),
-        arms: arms.clone(),
-    };
+    let mission = Mission::figure8(format!("figure8 mode {}", pol.meta.mode), pol.meta.arms);
     robustness_cells(ROBUST_SEEDS)
         .into_iter()
         .map(|(name, scenario)| {

@@ -25,6 +25,10 @@ pub struct Gcs {
     pub peer: Option<SocketAddr>,
     seq: u8,
     pub signing: Option<SigningData>,
+    /// The STATUSTEXTs an `until` read past without taking them, oldest first: a text that
+    /// arrives while a test waits for something else (a COMMAND_ACK) is still there for
+    /// [`Gcs::statustext`] (a fast abort can beat the MISSION_START's ack).
+    backlog: Vec<String>,
 }
 
 /// A received frame.
@@ -48,7 +52,7 @@ impl Gcs {
         s.set_nonblocking(true).unwrap();
         s.bind(&SocketAddr::from(([127, 0, 0, 1], 0)).into()).unwrap();
         let sock = UdpSocket::from_std(s.into()).unwrap();
-        Gcs { sock, peer: None, seq: 0, signing: None }
+        Gcs { sock, peer: None, seq: 0, signing: None, backlog: Vec::new() }
     }
 
     pub fn addr(&self) -> SocketAddr {
@@ -86,7 +90,10 @@ impl Gcs {
                     return;
                 }
                 if let Ok(msg) = fr.msg {
-                    out = f(&Got { header: fr.header, msg, signature: fr.signature });
+                    out = f(&Got { header: fr.header, msg: msg.clone(), signature: fr.signature });
+                    if let (None, MavMessage::STATUSTEXT(t)) = (&out, &msg) {
+                        self.backlog.push(ccdrl::mav::messages::text_of(t));
+                    }
                 }
             });
             if out.is_some() {
@@ -97,6 +104,12 @@ impl Gcs {
 
     /// Waits for a STATUSTEXT containing `needle`.
     pub async fn statustext(&mut self, needle: &str, timeout: Duration) -> Option<String> {
+        // One read past already (the backlog, oldest first), else the next to arrive; either way
+        // the backlog up to the match is spent.
+        if let Some(i) = self.backlog.iter().position(|t| t.contains(needle)) {
+            return Some(self.backlog.drain(..=i).last().unwrap_or_default());
+        }
+        self.backlog.clear();
         self.until(timeout, |g| match &g.msg {
             MavMessage::STATUSTEXT(s) => {
                 let t = ccdrl::mav::messages::text_of(s);
