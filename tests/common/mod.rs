@@ -107,7 +107,7 @@ impl Gcs {
         // One read past already (the backlog, oldest first), else the next to arrive; either way
         // the backlog up to the match is spent.
         if let Some(i) = self.backlog.iter().position(|t| t.contains(needle)) {
-            return Some(self.backlog.drain(..=i).last().unwrap_or_default());
+            return self.backlog.drain(..=i).next_back();
         }
         self.backlog.clear();
         self.until(timeout, |g| match &g.msg {
