@@ -100,11 +100,10 @@ pub struct Companion {
     accel: Vector3<f64>,
     /// What [`Companion::back`] needs of the tick [`Companion::front`] began.
     pending: Option<Pending>,
-    /// The disturbance feedforward is on; its exact-sensor estimate (m/s^2, world) and the last
-    /// measurement it was predicted from.
+    /// The disturbance feedforward is on, and its exact-sensor estimate (m/s^2, world; predicted
+    /// from `prev`, which the observer does not use without a noise).
     feedforward: bool,
     dist: Vector3<f64>,
-    last: Option<Measurement>,
 }
 
 /// One tick between [`Companion::front`] and [`Companion::back`].
@@ -144,7 +143,6 @@ impl Companion {
             pending: None,
             feedforward: false,
             dist: Vector3::zeros(),
-            last: None,
         }
     }
 
@@ -167,12 +165,11 @@ impl Companion {
     /// The exact sensor's disturbance estimate: the velocity the believed vehicle's prediction
     /// from the last measurement (with the command that moved it, latency `d`) missed.
     fn track_disturbance(&mut self, m: &Measurement, d: usize, tau: f64) {
-        if let (Some(prev), Some(c)) = (&self.last, self.sent.get(d)) {
-            let predicted = self.on_model(prev, std::iter::once(c), m.arms, tau).state;
+        if let Some(predicted) = self.one_step(m, d, tau) {
             let a = (m.state.v - predicted.v) / self.params.control_dt;
             self.dist += (a - self.dist) * DIST_GAIN;
         }
-        self.last = Some(*m);
+        self.prev = Some(*m);
     }
 
     /// Told the sensor's `noise` (its `latency` is not used: it is estimated): the observer
@@ -195,13 +192,6 @@ impl Companion {
         self.accel = Vector3::zeros();
         self.pending = None;
         self.dist = Vector3::zeros();
-        self.last = None;
-    }
-
-    /// The observer's estimate of the unmodelled acceleration (world frame, m/s^2; zero without
-    /// an observer).
-    pub fn accel_estimate(&self) -> Vector3<f64> {
-        self.accel
     }
 
     /// The first half of a tick: what the controller is given for measurement `m` and reference
@@ -295,16 +285,20 @@ impl Companion {
         v
     }
 
+    /// The believed vehicle's state one step on from the last estimate `prev`, moved by the
+    /// command c_{k-1-d} (latency `d`) toward `m`'s arm setpoints; none before the first.
+    fn one_step(&self, m: &Measurement, d: usize, tau: f64) -> Option<crate::state::State> {
+        let (prev, c) = (self.prev.as_ref()?, self.sent.get(d)?);
+        Some(self.on_model(prev, std::iter::once(c), m.arms, tau).state)
+    }
+
     /// The measurement `m` as the observer estimates it (`m` itself without one). With latency
     /// `d`, the command that moved the vehicle since the last measurement is c_{k-1-d}.
     fn estimate(&mut self, m: &Measurement, d: usize, tau: f64) -> Measurement {
         let Some(f) = self.filter else { return *m };
-        let est = match (&self.prev, self.sent.get(d)) {
-            (Some(prev), Some(c)) => {
-                let predicted = self.on_model(prev, std::iter::once(c), m.arms, tau).state;
-                Measurement { state: f.correct(&m.state, &predicted, &mut self.accel), ..*m }
-            }
-            _ => *m,
+        let est = match self.one_step(m, d, tau) {
+            Some(predicted) => Measurement { state: f.correct(&m.state, &predicted, &mut self.accel), ..*m },
+            None => *m,
         };
         self.prev = Some(est);
         est

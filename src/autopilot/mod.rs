@@ -97,7 +97,7 @@ pub struct Autopilot {
 }
 
 /// STATUSTEXTs kept in [`ControlReport::events`].
-pub const EVENTS_KEPT: usize = 1000;
+pub const EVENTS_KEPT: usize = 256;
 
 impl Autopilot {
     /// An idle autopilot for `setup`.
@@ -112,7 +112,8 @@ impl Autopilot {
             arms: ArmAnnouncer::default(),
             stale: false,
             age: age::AgeWatch::default(),
-            report: ControlReport::default(),
+            // Held at its full size from the start: a long-running service's list never reallocates.
+            report: ControlReport { events: Vec::with_capacity(EVENTS_KEPT), ..ControlReport::default() },
             out: Vec::new(),
             next: None,
             replanned: None,
