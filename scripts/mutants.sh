@@ -4,7 +4,7 @@
 # autopilot, each group with the tests that hold it, and the missed fraction over all of them.
 #
 #   scripts/mutants.sh [--group NAME]... [--file FILE]... [-j N] [--timeout S] [--out DIR]
-#                      [--list] [--no-baseline] [--shard K/N]
+#                      [--list] [--no-baseline] [--shard K/N] [--sample N]
 #
 # Groups (default: all), each run as its own cargo-mutants run:
 #   physics    sitl/src/dynamics.rs sitl/src/reward.rs sitl/src/metrics.rs
@@ -20,6 +20,9 @@
 # --file FILE runs the named file(s) only, with the tests of the group that holds them (e.g.
 # `--file sitl/src/reward.rs -j 1` to try the script on one small file). --shard K/N runs the
 # K-th of N slices of each group's mutants (cargo-mutants' own sharding), to split a long run.
+# --sample N runs every N-th mutant of each group (`--shard 0/N --sharding round-robin`: a
+# systematic sample spread over every file and function, for a missed-fraction estimate when
+# the whole run does not fit; docs/reliability.md gives the one it reported).
 #
 # With -j 1 (the default) the mutants are applied in place (`--in-place`: the release build in
 # target/ is reused, no copy of the tree is built from scratch), so do not edit the tree while
@@ -52,6 +55,7 @@ while [ $# -gt 0 ]; do
     --list) list=true; shift ;;
     --no-baseline) baseline=(--baseline skip); shift ;;
     --shard) shard=(--shard "$2"); shift 2 ;;
+    --sample) shard=(--shard "0/$2" --sharding round-robin); shift 2 ;;
     -h|--help) awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0"; exit 0 ;;
     *) echo "mutants.sh: unknown argument $1" >&2; exit 2 ;;
   esac

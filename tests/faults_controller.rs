@@ -14,12 +14,12 @@ use std::sync::Arc;
 use ccdrl::autopilot::Tunables;
 use ccdrl::autopilot::{Autopilot, ControlSetup, FlightMode, Out};
 use ccdrl::flight::{fly, FlyOptions};
+use ccdrl::sitl::command_wire::controls_in_range;
 use ccdrl::sitl::controller::{Controller, Measurement};
 use ccdrl::sitl::mission::Mission;
 use ccdrl::sitl::scenario::Scenario;
 use ccdrl::sitl::stepper::Stepper;
 use ccdrl::sitl::trajectory::RefPoint;
-use ccdrl::sitl::wire::controls_in_range;
 use ccdrl::sitl::{wire, VehicleParams};
 use common::*;
 

@@ -13,7 +13,7 @@ use std::time::Duration;
 use ccdrl::flight::FlyOptions;
 use ccdrl::mav::codec;
 use ccdrl::mav::msgs::*;
-use ccdrl::mav::telemetry;
+use ccdrl::mav::{command_msg, telemetry};
 use ccdrl::sitl::VehicleParams;
 use common::*;
 use mavlink::MavHeader;
@@ -72,7 +72,7 @@ async fn flood(to: SocketAddr, seed: u64, progress: Arc<AtomicUsize>, over: Arc<
     let h = MavHeader { system_id: 1, component_id: 1, sequence: 0 };
     let frames: Vec<Vec<u8>> = [
         telemetry::odometry(&w),
-        telemetry::actuator_controls(1_000_000, &[0.5; 8], true, true),
+        command_msg::actuator_controls(1_000_000, &[0.5; 8], true, true),
         MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
             command: MavCmd::MAV_CMD_MISSION_START,
             target_system: 1,

@@ -12,10 +12,10 @@ use ccdrl::mav::link::PeerMode;
 use ccdrl::mav::msgs::*;
 use ccdrl::mav::telemetry;
 use ccdrl::service::ServicePlan;
+use ccdrl::sitl::command_wire::{self, controls_in_range};
 use ccdrl::sitl::controller::Measurement;
 use ccdrl::sitl::scenario::Scenario;
 use ccdrl::sitl::stepper::Stepper;
-use ccdrl::sitl::wire::controls_in_range;
 use ccdrl::sitl::wire::{self, WireState};
 use ccdrl::sitl::VehicleParams;
 use common::*;
@@ -91,7 +91,7 @@ async fn nan_or_degenerate_state_stops_the_commands_with_a_statustext_and_valid_
     assert_eq!(gcs.command(MavCmd::MAV_CMD_MISSION_START, p7(0.0, 0.0)).await, Some(MavResult::MAV_RESULT_ACCEPTED));
     let mut k = 0;
     let fly_one = |st: &mut Stepper, c: [f32; 8]| {
-        st.step(&wire::decode_command(&c, &p).unwrap());
+        st.step(&command_wire::decode_command(&c, &p).unwrap());
     };
     let c = veh.controls_for(state(&v, 0).time_usec, Duration::from_secs(3)).await.expect("first command");
     fly_one(&mut v, c);

@@ -103,7 +103,7 @@ pub fn state_assembler(data: &[u8]) {
             let m = ccdrl_sitl::wire::decode_state(&w);
             for o in ap.on_state(m, w.time_usec, now, &tun) {
                 if let ccdrl::autopilot::Out::Actuate { controls, .. } = o {
-                    let ok = ccdrl_sitl::wire::controls_in_range(&controls);
+                    let ok = ccdrl_sitl::command_wire::controls_in_range(&controls);
                     assert!(ok, "actuator controls out of range: {controls:?}");
                 }
             }

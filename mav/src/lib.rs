@@ -7,7 +7,8 @@
 //! - [`param_protocol`]: a typed parameter table and the parameter protocol.
 //! - [`ops_machine`]: a command read once ([`ops_machine::Command`]) and the command rules the
 //!   vehicle and the companion share, as a pure decision.
-//! - [`messages`], [`telemetry`]: message builders; state messages <-> `ccdrl_sitl::wire`.
+//! - [`messages`], [`telemetry`], [`command_msg`]: message builders; the state messages <->
+//!   `ccdrl_sitl::wire`, the command's HIL_ACTUATOR_CONTROLS <- `ccdrl_sitl::command_wire`.
 //! - [`vehicle`]: the simulated vehicle on MAVLink (`run_sitl`): a thin async shell around the
 //!   pure `ccdrl_sitl::node::VehicleNode`; [`vehicle_gcs`]: its ground-station side.
 //! - [`streams`]: per-link message rates; [`gcs_telemetry`], [`geo`]: what a ground station
@@ -16,6 +17,7 @@
 //!   [`mission_wire`]: its messages coded from raw payloads (extension fields).
 #![deny(rustdoc::broken_intra_doc_links)]
 pub mod codec;
+pub mod command_msg;
 pub mod fence;
 pub mod gcs_telemetry;
 pub mod geo;

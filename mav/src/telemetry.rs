@@ -1,13 +1,12 @@
-//! The state and actuator messages of MAVLINK.md, built from and read back into
-//! [`ccdrl_sitl::wire::WireState`] and the HIL_ACTUATOR_CONTROLS array, so the SITL encoder and the
-//! service decoder use the same quantisation as the in-process flight.
+//! The vehicle's state messages of MAVLINK.md (ODOMETRY, ACTUATOR_OUTPUT_STATUS, the
+//! LOCAL_POSITION_NED + ATTITUDE_QUATERNION fallback, the TIMESYNC that stamps them), built from
+//! and read back into [`ccdrl_sitl::wire::WireState`], so the SITL encoder and the service decoder
+//! use the same quantisation as the in-process flight. The command's message, the other
+//! direction, is [`crate::command_msg`].
 use mavlink::dialects::common::*;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 use ccdrl_sitl::wire::WireState;
-
-/// HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP.
-pub const FLAG_LOCKSTEP: u64 = 1;
 
 /// ODOMETRY (331): position, attitude, body velocity and body rates (LOCAL_NED / BODY_FRD).
 pub fn odometry(w: &WireState) -> MavMessage {
@@ -96,23 +95,6 @@ pub fn attitude(w: &WireState) -> MavMessage {
         rollspeed: w.rates_frd[0],
         pitchspeed: w.rates_frd[1],
         yawspeed: w.rates_frd[2],
-    })
-}
-
-/// HIL_ACTUATOR_CONTROLS for the interval starting at `time_usec` (controls from
-/// [`ccdrl_sitl::wire::encode_command`]). `armed` sets MAV_MODE_FLAG_SAFETY_ARMED.
-pub fn actuator_controls(time_usec: u64, controls: &[f32; 8], armed: bool, lockstep: bool) -> MavMessage {
-    let mut c = [0.0f32; 16];
-    c[..8].copy_from_slice(controls);
-    MavMessage::HIL_ACTUATOR_CONTROLS(HIL_ACTUATOR_CONTROLS_DATA {
-        time_usec,
-        flags: HilActuatorControlsFlags::from_bits_truncate(if lockstep { FLAG_LOCKSTEP } else { 0 }),
-        controls: c,
-        mode: if armed {
-            MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED | MavModeFlag::MAV_MODE_FLAG_HIL_ENABLED
-        } else {
-            MavModeFlag::MAV_MODE_FLAG_HIL_ENABLED
-        },
     })
 }
 

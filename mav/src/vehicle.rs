@@ -29,7 +29,7 @@ use ccdrl_sitl::node::{NodeConfig, NodeOut, Phase, Sample, VehicleNode};
 use ccdrl_sitl::scenario::Scenario;
 use ccdrl_sitl::sensor::Sensor;
 use ccdrl_sitl::stepper::Stepper;
-use ccdrl_sitl::{wire, State, VehicleParams};
+use ccdrl_sitl::{command_wire, wire, State, VehicleParams};
 use mavlink::dialects::common::*;
 use tokio::net::UdpSocket;
 use tokio::time::Instant;
@@ -343,7 +343,7 @@ impl Shell {
         match msg {
             MavMessage::HIL_ACTUATOR_CONTROLS(c) => {
                 let armed = c.mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED);
-                let cmd = wire::decode_command(&c.controls[..8], &self.node.vehicle().params);
+                let cmd = command_wire::decode_command(&c.controls[..8], &self.node.vehicle().params);
                 let now = self.secs(Instant::now());
                 let t_us = c.time_usec.saturating_sub(self.cfg.clock_offset_us);
                 let outs = self.node.on_controls(armed, t_us, cmd, now);

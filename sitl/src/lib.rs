@@ -24,7 +24,8 @@
 //!   vehicle clock from TIMESYNC, the rotor-lag fit for noisy telemetry (issue 20); [`lag_select`]:
 //!   the candidate latencies' fits and the choice among them
 //! - [`node`]: the SITL vehicle as a pure state machine (`VehicleNode`) under `ccdrl-sitl`'s shell
-//! - [`wire`]: f32 quantisation exactly as on MAVLink
+//! - [`wire`], [`command_wire`]: the state's and the command's f32 quantisation exactly as on
+//!   MAVLink
 //! - [`config_file`], [`error`]: the one config loader (`load::<T>`: read, parse, validate,
 //!   resolve relative paths) and the crate's one error type (configuration and input files)
 //! - [`lag_estimate`]: the online estimate of the rotors' time constant; [`rotor_lag`]: the
@@ -37,6 +38,7 @@
 
 pub mod batch;
 pub mod cascade;
+pub mod command_wire;
 pub mod companion;
 pub mod compensate;
 pub mod config_file;

@@ -1,12 +1,11 @@
-//! The f32 quantisation of state and commands exactly as they cross MAVLink (MAVLINK.md):
-//! ODOMETRY in LOCAL_NED / BODY_FRD, ACTUATOR_OUTPUT_STATUS, HIL_ACTUATOR_CONTROLS. The SITL
-//! encoder, the service decoder and the in-process flight all go through these functions, so a
-//! flight over MAVLink and an in-process flight with quantisation are the same computation.
+//! The vehicle state's f32 quantisation exactly as it crosses MAVLink (MAVLINK.md): ODOMETRY in
+//! LOCAL_NED / BODY_FRD and ACTUATOR_OUTPUT_STATUS (the command's way back is
+//! [`crate::command_wire`]). The SITL encoder, the service decoder and the in-process flight all
+//! go through these functions, so a flight over MAVLink and an in-process flight with
+//! quantisation are the same computation.
 use crate::controller::{Ages, Measurement};
 use crate::frames::{enu_to_ned, flu_to_frd, frd_to_flu, ned_to_enu, quat_enu_to_ned, quat_from_wxyz, quat_ned_to_enu};
-use crate::params::VehicleParams;
 use crate::state::State;
-use crate::vehicle::Command;
 use nalgebra::{UnitQuaternion, Vector3};
 
 /// The vehicle state as carried on the wire.
@@ -107,47 +106,4 @@ impl WireState {
 /// A measurement after a round trip through the wire encoding.
 pub fn quantise_state(m: &Measurement) -> Measurement {
     decode_state(&encode_state(m)).unwrap_or(*m)
-}
-
-/// HIL_ACTUATOR_CONTROLS.controls[0..8]: rotors n_i / n_max in [0, 1], arm setpoints mapped
-/// linearly from [l_min, l_max] to [-1, 1]. Non-finite inputs become 0 rotor speed / l_min... they
-/// never reach the wire: every value is clamped into range.
-pub fn encode_command(c: &Command, p: &VehicleParams) -> [f32; 8] {
-    let mut out = [0.0f32; 8];
-    for i in 0..4 {
-        let n = c.rotors[i] / p.n_max;
-        out[i] = if n.is_finite() { n.clamp(0.0, 1.0) as f32 } else { 0.0 };
-        let a = 2.0 * (c.arm_setpoints[i] - p.l_min) / (p.l_max - p.l_min) - 1.0;
-        out[4 + i] = if a.is_finite() { a.clamp(-1.0, 1.0) as f32 } else { -1.0 };
-    }
-    out
-}
-
-/// Every control is finite, rotors in [0, 1] and arms in [-1, 1] (MAVLINK.md), the eight of
-/// HIL_ACTUATOR_CONTROLS (false when fewer are given).
-pub fn controls_in_range(c: &[f32]) -> bool {
-    c.len() >= 8
-        && c[..4].iter().all(|x| x.is_finite() && (0.0..=1.0).contains(x))
-        && c[4..8].iter().all(|x| x.is_finite() && (-1.0..=1.0).contains(x))
-}
-
-/// Decodes HIL_ACTUATOR_CONTROLS.controls back to a command. `None` if a value is not finite
-/// or outside its range ([`controls_in_range`]).
-pub fn decode_command(controls: &[f32], p: &VehicleParams) -> Option<Command> {
-    if !controls_in_range(controls) {
-        return None;
-    }
-    let mut rotors = [0.0; 4];
-    let mut arms = [0.0; 4];
-    for i in 0..4 {
-        let (n, a) = (controls[i] as f64, controls[4 + i] as f64);
-        rotors[i] = n * p.n_max;
-        arms[i] = p.l_min + (a + 1.0) / 2.0 * (p.l_max - p.l_min);
-    }
-    Some(Command { rotors, arm_setpoints: arms })
-}
-
-/// A command after a round trip through the wire encoding.
-pub fn quantise_command(c: &Command, p: &VehicleParams) -> Command {
-    decode_command(&encode_command(c, p), p).unwrap_or(*c)
 }

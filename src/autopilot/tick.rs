@@ -5,7 +5,7 @@ use ccdrl_sitl::metrics::tilt;
 use ccdrl_sitl::node::Severity;
 use ccdrl_sitl::recovery::{descent, Recovery, RecoveryGains};
 use ccdrl_sitl::trajectory::RefPoint;
-use ccdrl_sitl::{wire, Command};
+use ccdrl_sitl::{command_wire, Command};
 use nalgebra::Vector3;
 
 use super::age::Gate;
@@ -68,14 +68,9 @@ impl Autopilot {
                 None => return,
             },
         };
-        if let Err(fault) = check_output(&cmd.rotors, p.n_max) {
-            // The recovery controller itself failed: nothing better to hand over to.
-            self.report.withheld += 1;
-            self.say(Severity::Critical, format!("recovery {fault}: withheld"));
-            return;
-        }
-        // The range was checked above; the encoding clamps into the wire's ranges (MAVLINK.md).
-        let controls = wire::encode_command(&cmd, &p);
+        // The range was checked (the mission's by `Pilot::tick`, the recovery's in `recovery_cmd`);
+        // the encoding clamps into the wire's ranges (MAVLINK.md).
+        let controls = command_wire::encode_command(&cmd, &p);
         let out = Out::Actuate { t_us: l.t_us, cmd, controls, armed: true };
         self.sent_for = Some((l.t_us, out.clone()));
         self.out.push(out);
@@ -164,14 +159,21 @@ impl Autopilot {
             Active::Land { rec, from, t0, arms } => (rec, descent(*from, m.t - *t0, LAND_RATE), *arms),
             _ => return None,
         };
-        Some(Command { rotors: rec.update(&m, &r), arm_setpoints: arms })
+        let rotors = rec.update(&m, &r);
+        if let Err(fault) = check_output(&rotors, self.setup.params.n_max) {
+            // The recovery controller itself failed: nothing better to hand over to.
+            self.report.withheld += 1;
+            self.say(Severity::Critical, format!("recovery {fault}: withheld"));
+            return None;
+        }
+        Some(Command { rotors, arm_setpoints: arms })
     }
 
     /// Motors off and idle.
     pub(super) fn disarm(&mut self, t_us: u64) {
         let p = self.setup.params;
         let cmd = Command { rotors: [0.0; 4], arm_setpoints: self.arms.last().unwrap_or([p.l_min; 4]) };
-        let controls = wire::encode_command(&cmd, &p);
+        let controls = command_wire::encode_command(&cmd, &p);
         let out = Out::Actuate { t_us, cmd, controls, armed: false };
         self.sent_for = Some((t_us, out.clone()));
         self.out.push(out);

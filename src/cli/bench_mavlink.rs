@@ -22,7 +22,7 @@ use ccdrl_sitl::controller::Measurement;
 use ccdrl_sitl::mission::{ArmPlan, Mission};
 use ccdrl_sitl::scenario::Scenario;
 use ccdrl_sitl::stepper::Stepper;
-use ccdrl_sitl::{wire, VehicleParams};
+use ccdrl_sitl::{command_wire, wire, VehicleParams};
 use mavlink::MavHeader;
 
 use super::demo::{fly_over_mavlink, MavFlight};
@@ -174,7 +174,7 @@ fn fake_vehicle(sock: &StdUdp, svc: SocketAddr, p: &VehicleParams, m: &Mission, 
         if !c.mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED) {
             break; // mission complete: disarmed
         }
-        let Some(cmd) = wire::decode_command(&c.controls[..8], p) else {
+        let Some(cmd) = command_wire::decode_command(&c.controls[..8], p) else {
             bail!("the service sent an invalid actuator command at step {k}: {:?}", &c.controls[..8]);
         };
         if st.step(&cmd).end.is_over() {

@@ -1,6 +1,6 @@
 //! The in-process flight: the bundled vehicle ([`Stepper`], the plant under a scenario), its
 //! [`Sensor`] and the companion's [`Autopilot`] in one loop, optionally with the state and
-//! commands quantised exactly as on MAVLink (`ccdrl_sitl::wire`). It is the MAVLink lockstep
+//! commands quantised exactly as on MAVLink (`ccdrl_sitl::wire`, `command_wire`). It is the MAVLink lockstep
 //! flight without the sockets: the same start rule, the same stepper, the same sensor draws,
 //! the same autopilot decisions (aborts, recovery), so the two agree bit for bit.
 use super::log::LogRow;
@@ -11,7 +11,7 @@ use ccdrl_sitl::mission::{ArmPlan, Mission};
 use ccdrl_sitl::scenario::Scenario;
 use ccdrl_sitl::sensor::Sensor;
 use ccdrl_sitl::stepper::Stepper;
-use ccdrl_sitl::{wire, State, VehicleParams};
+use ccdrl_sitl::{command_wire, wire, State, VehicleParams};
 
 /// Options of an in-process flight (default: exact, the default scenario and tunables).
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -66,7 +66,7 @@ pub fn fly(
         });
         // No command (withheld) or motors off: the lockstep vehicle would not step either.
         let Some((cmd, controls, true)) = act else { break };
-        let cmd = if opts.quantise { wire::decode_command(&controls, params).unwrap_or(cmd) } else { cmd };
+        let cmd = if opts.quantise { command_wire::decode_command(&controls, params).unwrap_or(cmd) } else { cmd };
         ap.count_command();
         let (t, s0, arms0) = (st.t(), st.vehicle.state, st.vehicle.arms);
         let r = mission.reference.sample(t);

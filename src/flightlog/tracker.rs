@@ -295,9 +295,9 @@ mod tests {
         assert_eq!(cue_of(f.as_slice()), Cue::VehicleArmed(true));
         let f = codec::encode(h(191), &heartbeat(false, false, MavState::MAV_STATE_ACTIVE, 1), None);
         assert_eq!(cue_of(f.as_slice()), Cue::CompanionFlying(true));
-        let f = codec::encode(h(191), &ccdrl_mav::telemetry::actuator_controls(1, &[0.5; 8], true, true), None);
+        let f = codec::encode(h(191), &ccdrl_mav::command_msg::actuator_controls(1, &[0.5; 8], true, true), None);
         assert_eq!(cue_of(f.as_slice()), Cue::Commanding);
-        let f = codec::encode(h(191), &ccdrl_mav::telemetry::actuator_controls(1, &[0.0; 8], false, true), None);
+        let f = codec::encode(h(191), &ccdrl_mav::command_msg::actuator_controls(1, &[0.0; 8], false, true), None);
         assert_eq!(cue_of(f.as_slice()), Cue::None);
         let say = |comp, t: &str| {
             codec::encode(h(comp), &ccdrl_mav::messages::statustext(MavSeverity::MAV_SEVERITY_INFO, t), None)

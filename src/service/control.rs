@@ -6,9 +6,9 @@
 use std::sync::Arc;
 use std::time::Duration;
 
+use ccdrl_mav::command_msg;
 use ccdrl_mav::link::Link;
 use ccdrl_mav::messages::{mav_severity, statustext};
-use ccdrl_mav::telemetry;
 use ccdrl_sitl::timesync::ClockMap;
 use ccdrl_sitl::wire::{self, WireState};
 use mavlink::dialects::common::MavState;
@@ -241,7 +241,7 @@ impl Control {
                 }
                 Out::Note(text) => tracing::info!(target: "service", "{text}"),
                 Out::Actuate { t_us, controls, armed, .. } => {
-                    let msg = telemetry::actuator_controls(t_us, &controls, armed, lockstep);
+                    let msg = command_msg::actuator_controls(t_us, &controls, armed, lockstep);
                     if self.vehicle.send(&msg).await {
                         self.ap.count_command();
                     }
