@@ -14,7 +14,7 @@
 //!
 //! **Estimate.** Seen with latency d, the measured speeds at tick k are the rotors' response to
 //! the command of tick k-1-d: n_k - c = e (n_{k-1} - c) with c = c_{k-1-d} and e = exp(-T/tau)
-//! (e = 0 for ideal motors). One [`LagEstimator`] per candidate d fits that first-order response
+//! (e = 0 for ideal motors). One [`LagEstimator`](crate::lag_estimate::LagEstimator) per candidate d fits that first-order response
 //! with its own alignment of the commands; only the right d explains the ticks (to 0.1 %, the
 //! estimator's test), so the estimate is the candidate that has explained the most rotor
 //! movement (ties: the smaller d), and tau is its fit.
