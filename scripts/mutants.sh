@@ -24,7 +24,9 @@
 # systematic sample spread over every file and function, for a missed-fraction estimate when
 # the whole run does not fit; docs/reliability.md gives the one it reported).
 #
-# With -j 1 (the default) the mutants are applied in place (`--in-place`: the release build in
+# Builds use Cargo.toml's `mutants` profile (release at opt-level 1, incremental, no debuginfo;
+# dependencies optimised), in target/mutants.
+# With -j 1 (the default) the mutants are applied in place (`--in-place`: the build in
 # target/ is reused, no copy of the tree is built from scratch), so do not edit the tree while
 # it runs; cargo-mutants puts each file back after its mutant. With -j N > 1 each job builds in
 # a copy of the tree (cargo-mutants does not run in place with several jobs). Results: OUT/<group>/mutants.out/ (outcomes.json,
@@ -115,9 +117,9 @@ for g in "${!run[@]}"; do
   # In place for one job (cargo-mutants refuses --in-place with --jobs); with more, each job
   # builds in its own copy of the tree (a full build each the first time).
   if [ "$jobs" -le 1 ]; then
-    args=(mutants --workspace --in-place --profile release --no-shuffle --output "$out/$g")
+    args=(mutants --workspace --in-place --profile mutants --no-shuffle --output "$out/$g")
   else
-    args=(mutants --workspace --profile release --no-shuffle -j "$jobs" --output "$out/$g")
+    args=(mutants --workspace --profile mutants --no-shuffle -j "$jobs" --output "$out/$g")
   fi
   for f in ${run[$g]}; do args+=(--file "$f"); done
   [ -n "$timeout" ] && args+=(--timeout "$timeout")
