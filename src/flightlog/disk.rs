@@ -39,11 +39,13 @@ pub fn list_stored(dir: &Path) -> io::Result<Vec<Stored>> {
     Ok(out)
 }
 
-/// Writes `report.json` atomically (a temporary file, then a rename).
-pub(super) fn write_report(dir: &Path, r: &FlightReport) -> io::Result<()> {
+/// Writes `report.json` atomically (a temporary file, then a rename); returns its size.
+pub(super) fn write_report(dir: &Path, r: &FlightReport) -> io::Result<u64> {
     let tmp = dir.join("report.json.tmp");
-    fs::write(&tmp, serde_json::to_vec_pretty(r).map_err(io::Error::other)?)?;
-    fs::rename(tmp, dir.join("report.json"))
+    let json = serde_json::to_vec_pretty(r).map_err(io::Error::other)?;
+    fs::write(&tmp, &json)?;
+    fs::rename(tmp, dir.join("report.json"))?;
+    Ok(json.len() as u64)
 }
 
 /// Reads a segment's report; for a segment whose process was killed (`complete = false`), the

@@ -2,7 +2,12 @@
 //! `flight.tlog` (8-byte big-endian µs Unix time + raw frame, flushed per record), `flight.csv`
 //! (the companion's per-tick rows, flushed per row) and `report.json`. Every decision comes
 //! from the pure [`super::Tracker`] and [`super::evict`]; this file only opens, writes, lists and
-//! removes.
+//! removes. The directory is listed once, when the logger starts: from then on the logger keeps
+//! the stored segments and their sizes itself (`FlightLogger::stored`), so a mission start, a
+//! close or a cap check opens no directory. (Each open directory costs glibc a 32.8 kB buffer
+//! from the heap, two at once while a segment's folder is summed inside the listing, and those
+//! transient buffers at every mission start were the likeliest source of the service's RSS
+//! steps in the hour-long soak; docs/reliability.md.)
 use std::fs::{self, File};
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -10,7 +15,9 @@ use std::thread::JoinHandle;
 
 use ccdrl_mav::link::TapFrame;
 
-use super::{cue_of, evict, needs_new_part, part_name, segment_name, FlightReport, Kind, Policy, Step, Tracker};
+use super::{
+    cue_of, evict, needs_new_part, part_name, segment_name, FlightReport, Kind, Policy, Step, Stored, Tracker,
+};
 use crate::flight::LogRow;
 
 /// Where and how the service keeps its flight logs.
@@ -64,6 +71,15 @@ struct Open {
     csv: Option<Part>,
     last_report_us: u64,
     unchecked: u64,
+    /// The size of the last report.json written.
+    report_bytes: u64,
+}
+
+impl Open {
+    /// The segment's bytes on disk: its .tlog and .csv parts and its report.json.
+    fn bytes(&self) -> u64 {
+        self.report.tlog_bytes + self.report.csv_bytes + self.report_bytes
+    }
 }
 
 /// The flight logger: the log thread's state.
@@ -74,6 +90,10 @@ pub struct FlightLogger {
     notices: Box<dyn FnMut(String) + Send>,
     frames: u64,
     warned_current: bool,
+    /// The stored segments (the open one included) and their sizes: listed from the directory
+    /// at start, kept by the logger from then on (the open one's as of the last cap check). A
+    /// folder another process adds later is not counted until the next start.
+    stored: Vec<Stored>,
 }
 
 /// How often (bytes written) the total cap is checked while a flight grows.
@@ -87,7 +107,12 @@ impl FlightLogger {
     /// The directory cannot be created.
     pub fn new(cfg: FlightLogConfig, notices: Box<dyn FnMut(String) + Send>) -> io::Result<Self> {
         fs::create_dir_all(&cfg.dir)?;
+        let stored = list_stored(&cfg.dir).unwrap_or_else(|e| {
+            tracing::error!("flight log: cannot list {}: {e}", cfg.dir.display());
+            Vec::new()
+        });
         let mut l = FlightLogger {
+            stored,
             tracker: Tracker::new(cfg.policy),
             cfg,
             open: None,
@@ -97,6 +122,18 @@ impl FlightLogger {
         };
         l.enforce_cap();
         Ok(l)
+    }
+
+    /// The stored segments and their sizes as the logger counts them, the open one's as of now
+    /// (the cap checks see it as of their own time).
+    pub fn stored(&self) -> Vec<Stored> {
+        let mut s = self.stored.clone();
+        if let Some(o) = &self.open {
+            if let Some(e) = s.iter_mut().find(|e| e.name == o.report.name) {
+                e.bytes = o.bytes();
+            }
+        }
+        s
     }
 
     /// Frames written so far.
@@ -165,7 +202,8 @@ impl FlightLogger {
             None
         };
         tracing::info!(target: "flightlog", "log {} opened: {}", if kind == Kind::Flight { "flight" } else { "idle segment" }, dir.display());
-        self.open = Some(Open { dir, report, tlog, csv, last_report_us: t_us, unchecked: 0 });
+        self.stored.push(Stored { name, bytes: 0 });
+        self.open = Some(Open { dir, report, tlog, csv, last_report_us: t_us, unchecked: 0, report_bytes: 0 });
         self.warned_current = false;
         self.write_report()?;
         self.enforce_cap();
@@ -179,7 +217,11 @@ impl FlightLogger {
             c.out.flush()?;
         }
         o.report.complete = true;
-        write_report(&o.dir, &o.report)?;
+        o.report_bytes = write_report(&o.dir, &o.report)?;
+        let bytes = o.bytes();
+        if let Some(s) = self.stored.iter_mut().find(|s| s.name == o.report.name) {
+            s.bytes = bytes;
+        }
         tracing::info!(
             target: "flightlog",
             "log {} closed: {:.1} s, {} frames, {} bytes",
@@ -248,25 +290,24 @@ impl FlightLogger {
     }
 
     fn write_report(&mut self) -> io::Result<()> {
-        match &self.open {
-            Some(o) => write_report(&o.dir, &o.report),
-            None => Ok(()),
+        if let Some(o) = &mut self.open {
+            o.report_bytes = write_report(&o.dir, &o.report)?;
         }
+        Ok(())
     }
 
     /// Removes the oldest stored segments beyond the total cap (never the open one), and says
     /// so in the log and to the ground station.
     fn enforce_cap(&mut self) {
-        let stored = match list_stored(&self.cfg.dir) {
-            Ok(s) => s,
-            Err(e) => {
-                tracing::error!("flight log: cannot list {}: {e}", self.cfg.dir.display());
-                return;
+        if let Some(o) = &self.open {
+            let bytes = o.bytes();
+            if let Some(s) = self.stored.iter_mut().find(|s| s.name == o.report.name) {
+                s.bytes = bytes;
             }
-        };
-        let current = self.open.as_ref().map(|o| o.report.name.clone());
+        }
+        let current = self.open.as_ref().map(|o| o.report.name.as_str());
         let max = self.cfg.policy.max_total_bytes;
-        let gone = evict(&stored, current.as_deref(), max);
+        let gone = evict(&self.stored, current, max);
         let mut removed = Vec::new();
         for name in gone {
             match fs::remove_dir_all(self.cfg.dir.join(&name)) {
@@ -274,14 +315,20 @@ impl FlightLogger {
                     tracing::warn!(target: "flightlog", "log cap ({max} bytes in total): removed the oldest flight {name}");
                     removed.push(name);
                 }
+                Err(e) if e.kind() == io::ErrorKind::NotFound => {
+                    tracing::warn!(target: "flightlog", "flight log: {name} was already gone");
+                    self.stored.retain(|s| s.name != name);
+                }
                 Err(e) => tracing::error!("flight log: cannot remove {name}: {e}"),
             }
         }
         if !removed.is_empty() {
+            self.stored.retain(|s| !removed.contains(&s.name));
             (self.notices)(super::eviction_text(&removed));
         }
-        let total: u64 = stored.iter().filter(|s| !removed.contains(&s.name)).map(|s| s.bytes).sum();
-        if total > max && current.is_some() && !self.warned_current {
+        let current = self.open.is_some();
+        let total: u64 = self.stored.iter().map(|s| s.bytes).sum();
+        if total > max && current && !self.warned_current {
             self.warned_current = true;
             tracing::warn!(target: "flightlog", "the flight in progress alone exceeds the log cap ({total} > {max} bytes); it is kept whole");
         }

@@ -119,3 +119,44 @@ fn the_total_cap_removes_the_oldest_flight_says_so_and_keeps_the_current_one() {
     assert_eq!(read_report(&cur).unwrap().frames, 400, "closed, newest: still kept");
     let _ = fs::remove_dir_all(dir);
 }
+
+/// The logger lists the directory only at start; the sizes it keeps must be what is on disk.
+/// Seen to fail: leaving report.json out of `Open::bytes` (every entry short by its report),
+/// and not dropping evicted folders from the list (the oldest names stayed).
+#[test]
+fn the_kept_sizes_are_the_directory_listing_after_every_event() {
+    let dir = std::env::temp_dir().join(format!("ccdrl-fl-ledger-{}", std::process::id()));
+    let _ = fs::remove_dir_all(&dir);
+    fs::create_dir_all(dir.join("20261215T000000Z_before")).unwrap();
+    fs::write(dir.join("20261215T000000Z_before/flight.tlog"), [0u8; 700]).unwrap();
+    let policy = Policy { max_total_bytes: 9_000, max_file_bytes: 1_000, ..Policy::default() };
+    let cfg = FlightLogConfig { dir: dir.clone(), policy, csv: true, mission: "m".into() };
+    let mut l = FlightLogger::new(cfg, Box::new(|_| {})).unwrap();
+    let armed = frame(1, &heartbeat(true, true, MavState::MAV_STATE_ACTIVE, 0));
+    let disarmed = frame(1, &heartbeat(true, false, MavState::MAV_STATE_STANDBY, 0));
+    let on_disk = |l: &FlightLogger| {
+        let mut kept = l.stored();
+        kept.sort_by(|a, b| a.name.cmp(&b.name));
+        assert_eq!(kept, list_stored(&dir).unwrap());
+    };
+    on_disk(&l);
+    let mut evicted = false;
+    for k in 0..6u64 {
+        let t0 = 1_797_297_784_000_000 + k * 100_000_000;
+        for i in 0..80 {
+            l.on_event(at(armed, t0 + i * 100_000));
+            if i % 4 == 0 {
+                l.on_event(Event::Row(row(i as f64)));
+            }
+            on_disk(&l);
+        }
+        l.on_event(at(disarmed, t0 + 8_000_000));
+        l.on_event(Event::Tick(t0 + 13_000_000));
+        on_disk(&l);
+        evicted |= !dir.join("20261215T000000Z_before").exists();
+    }
+    assert!(evicted, "the cap removed the folder that was there before the start");
+    l.finish();
+    on_disk(&l);
+    let _ = fs::remove_dir_all(dir);
+}

@@ -140,3 +140,18 @@ impl CellTable {
 
 /// Stop scanning a cell's list when the next upper bound is below `best - STOP_SLACK`.
 pub const STOP_SLACK: f64 = TIE_TOL;
+
+#[cfg(test)]
+mod tests {
+    /// The cell table's bounds are the least f32 not below the f64 bound (a looser one would
+    /// still be safe, so only this test holds the tightness: `<=` for `<` went unnoticed by
+    /// every solver test in the mutation sample).
+    #[test]
+    fn round_up_f32_is_the_least_f32_not_below_x() {
+        for x in [1.0, 0.1, -0.1, 1e-30, 3.0e38, -2.5, 0.0] {
+            let y = super::round_up_f32(x);
+            assert!(f64::from(y) >= x, "{x}: {y}");
+            assert!(f64::from(y.next_down()) < x, "{x}: {y} is not the least");
+        }
+    }
+}

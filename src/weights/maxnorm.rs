@@ -184,6 +184,29 @@ mod tests {
         assert!(r.z[0] <= 0.5 && r.z.windows(2).all(|p| p[0] >= p[1]) && r.z[3] >= 0.0);
     }
 
+    /// R's five inequalities hold at its corners, and a point just outside one face breaks that
+    /// face's alone. (The disjointness certificates also drop every basis face 0 would, so
+    /// the candidate count did not notice `0.5 + z[0]` for `0.5 - z[0]` in the mutation sample.)
+    #[test]
+    fn r_is_where_its_five_inequalities_hold() {
+        for c in R_CORNERS {
+            assert!(r_constraints(&c).iter().all(|&g| g >= 0.0), "{c:?}");
+        }
+        let outside = [
+            [0.6, 0.0, 0.0, 0.0],
+            [0.2, 0.3, 0.0, 0.0],
+            [0.3, 0.2, 0.25, 0.0],
+            [0.3, 0.2, 0.1, 0.15],
+            [0.3, 0.2, 0.1, -0.05],
+        ];
+        for (face, z) in outside.iter().enumerate() {
+            let g = r_constraints(z);
+            for (c, v) in g.iter().enumerate() {
+                assert_eq!(*v < 0.0, c == face, "{z:?}: {g:?}");
+            }
+        }
+    }
+
     #[test]
     fn the_mode_map_is_a_permutation() {
         let m = Reduction::of(&[0.9, 0.2, 0.6, 0.45]).mode_map();
