@@ -10,13 +10,14 @@
 #   physics    sitl/src/dynamics.rs sitl/src/reward.rs sitl/src/metrics.rs
 #              tested by the ccdrl-sitl package (its unit tests and sitl/tests/*)
 #   observer   sitl/src/compensate.rs sitl/src/state_filter.rs sitl/src/recovery.rs
-#              tested by both crates' unit tests, sitl/tests/{predict_age,recovery_any_attitude,
-#              recovery_motor_lag,determinism}.rs and tests/compensation.rs
+#              tested by the ccdrl-sitl package (its unit tests and sitl/tests/*: cargo takes
+#              one --test list for every package, so the root's tests/compensation.rs cannot
+#              join them)
 #   weights    src/weights/*.rs
 #              tested by the root crate's unit tests and tests/weights_*.rs
 #   autopilot  src/autopilot/*.rs
 #              tested by the root crate's unit tests, tests/faults_controller.rs,
-#              tests/state_age.rs and tests/controller_reuse.rs
+#              tests/state_age.rs, tests/controller_reuse.rs and tests/scheduler_plans.rs
 # --file FILE runs the named file(s) only, with the tests of the group that holds them (e.g.
 # `--file sitl/src/reward.rs -j 1` to try the script on one small file). --shard K/N runs the
 # K-th of N slices of each group's mutants (cargo-mutants' own sharding), to split a long run.
@@ -78,9 +79,9 @@ group_files() {
 group_tests() {
   case "$1" in
     physics) echo "--test-package ccdrl-sitl" ;;
-    observer) echo "--test-package ccdrl-sitl --test-package ccdrl -- --lib --test predict_age --test recovery_any_attitude --test recovery_motor_lag --test determinism --test compensation" ;;
+    observer) echo "--test-package ccdrl-sitl" ;;
     weights) echo "--test-package ccdrl -- --lib --test weights_properties --test weights_continuity --test weights_global_optimality --test weights_cli" ;;
-    autopilot) echo "--test-package ccdrl -- --lib --test faults_controller --test state_age --test controller_reuse" ;;
+    autopilot) echo "--test-package ccdrl -- --lib --test faults_controller --test state_age --test controller_reuse --test scheduler_plans" ;;
   esac
 }
 group_of() {

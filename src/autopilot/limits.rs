@@ -253,5 +253,14 @@ mod tests {
         assert!(t.force_pid);
         assert_eq!(t.value(Param::CtrlKind), Some(1.0));
         assert!((t.value(Param::MaxTilt).unwrap() - 30.0).abs() < 1e-12);
+        // Every parameter in its declared unit both ways (FS_STATE_AGE is ms, the field s: the
+        // mutation sample's `+ 1e3` for `* 1e3` passed the test above without this).
+        for (p, v) in
+            [(Param::StateAge, 50.0), (Param::ArmRate, 0.05), (Param::StateTimeout, 0.5), (Param::MaxRate, 6.0)]
+        {
+            t.set(p, v);
+            assert!((t.value(p).unwrap() - v).abs() < 1e-9, "{p:?}: {:?}", t.value(p));
+        }
+        assert!((t.max_state_age - 0.05).abs() < 1e-12);
     }
 }
