@@ -62,3 +62,23 @@ pub fn next_channel(mission: &Mission, t: f64) -> Option<usize> {
         })
         .map(|i| i + 1)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::ArmAnnouncer;
+
+    /// CC_ARM_RATE bounds each step both ways and passes a step within the bound unchanged.
+    /// (The mutation sample's `l + d` for `l - d`, which drives the arms out at the full rate
+    /// whatever is asked, passed every autopilot test without this.)
+    #[test]
+    fn the_rate_limit_bounds_each_step_both_ways() {
+        let a = ArmAnnouncer { last: Some([0.20; 4]), motion: None };
+        let mut sp = [0.15, 0.25, 0.201, 0.20];
+        a.limit(&mut sp, 0.05, 0.1);
+        let want = [0.195, 0.205, 0.201, 0.20];
+        assert!(sp.iter().zip(want).all(|(s, w)| (s - w).abs() < 1e-12), "{sp:?}");
+        let mut free = [0.15; 4];
+        a.limit(&mut free, 0.0, 0.1);
+        assert_eq!(free, [0.15; 4], "rate 0: no limit");
+    }
+}

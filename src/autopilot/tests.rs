@@ -89,3 +89,34 @@ fn the_vehicles_reason_for_ending_goes_to_the_log_and_a_short_statustext_to_the_
     assert_eq!(said(&outs), ["vehicle: flight over, motors off"]);
     assert_eq!(ap.mode(), FlightMode::Idle);
 }
+
+/// FS_STATE_AGE watches the states the autopilot flies on, not those it idles on: idle, a run of
+/// old states says nothing; in a mission the same run stops the commands and says so. Seen to
+/// fail with `&&` for the first `||` of `gated_tick`'s idle guard (the mutation sample's).
+#[test]
+fn an_old_state_stops_the_commands_in_flight_and_is_not_news_when_idle() {
+    let p = VehicleParams::paper();
+    let tun = Tunables { max_state_age: 0.03, ..Tunables::defaults() };
+    let old = |t: f64| Measurement {
+        t,
+        state: State::at_rest(Vector3::new(0.0, 0.0, 1.0)),
+        arms: [p.l_max; 4],
+        rotors: [0.0; 4],
+        ages: ccdrl_sitl::controller::Ages { state: 0.1, feedback: 0.0 },
+    };
+    let mut ap = Autopilot::new(setup()).with_controller(pid());
+    let mut idle = Vec::new();
+    for k in 0..10 {
+        let t = 0.01 * k as f64;
+        idle.extend(ap.on_state(Some(old(t)), wire::time_to_usec(t), t, &tun));
+    }
+    assert!(said(&idle).is_empty(), "idle: {idle:?}");
+    let (res, _) = ap.set_mode(FlightMode::Mission, &tun);
+    assert_eq!(res, Ok(()));
+    let mut flying = Vec::new();
+    for k in 10..20 {
+        let t = 0.01 * k as f64;
+        flying.extend(ap.on_state(Some(old(t)), wire::time_to_usec(t), t, &tun));
+    }
+    assert!(said(&flying).iter().any(|t| t.contains("FS_STATE_AGE")), "flying: {flying:?}");
+}
