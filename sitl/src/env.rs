@@ -110,7 +110,7 @@ impl EnvConfig {
 }
 
 /// One environment. Deterministic for a given seed. It steps through the one
-/// [`Stepper`](crate::stepper::Stepper), so training sees the same world as every flight.
+/// [`Stepper`], so training sees the same world as every flight.
 #[derive(Debug, Clone)]
 pub struct Env {
     pub cfg: EnvConfig,

@@ -29,7 +29,7 @@ pub struct RunArgs {
     /// Flights in parallel (0: one per core). The JSON lines do not depend on it.
     #[arg(long, default_value_t = 0)]
     pub jobs: usize,
-    /// Output folder (default: out/scenarios/<name>/).
+    /// Output folder (default: `out/scenarios/NAME/`).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Fly one slice: I/N (flights with index % N == I, 0-based), auto or auto/N (index from
