@@ -80,6 +80,13 @@ impl Open {
     fn bytes(&self) -> u64 {
         self.report.tlog_bytes + self.report.csv_bytes + self.report_bytes
     }
+
+    /// Sets this segment's entry in `stored` to its bytes now.
+    fn count_in(&self, stored: &mut [Stored]) {
+        if let Some(s) = stored.iter_mut().find(|s| s.name == self.report.name) {
+            s.bytes = self.bytes();
+        }
+    }
 }
 
 /// The flight logger: the log thread's state.
@@ -129,9 +136,7 @@ impl FlightLogger {
     pub fn stored(&self) -> Vec<Stored> {
         let mut s = self.stored.clone();
         if let Some(o) = &self.open {
-            if let Some(e) = s.iter_mut().find(|e| e.name == o.report.name) {
-                e.bytes = o.bytes();
-            }
+            o.count_in(&mut s);
         }
         s
     }
@@ -218,10 +223,7 @@ impl FlightLogger {
         }
         o.report.complete = true;
         o.report_bytes = write_report(&o.dir, &o.report)?;
-        let bytes = o.bytes();
-        if let Some(s) = self.stored.iter_mut().find(|s| s.name == o.report.name) {
-            s.bytes = bytes;
-        }
+        o.count_in(&mut self.stored);
         tracing::info!(
             target: "flightlog",
             "log {} closed: {:.1} s, {} frames, {} bytes",
@@ -300,10 +302,7 @@ impl FlightLogger {
     /// so in the log and to the ground station.
     fn enforce_cap(&mut self) {
         if let Some(o) = &self.open {
-            let bytes = o.bytes();
-            if let Some(s) = self.stored.iter_mut().find(|s| s.name == o.report.name) {
-                s.bytes = bytes;
-            }
+            o.count_in(&mut self.stored);
         }
         let current = self.open.as_ref().map(|o| o.report.name.as_str());
         let max = self.cfg.policy.max_total_bytes;
@@ -313,6 +312,7 @@ impl FlightLogger {
             match fs::remove_dir_all(self.cfg.dir.join(&name)) {
                 Ok(()) => {
                     tracing::warn!(target: "flightlog", "log cap ({max} bytes in total): removed the oldest flight {name}");
+                    self.stored.retain(|s| s.name != name);
                     removed.push(name);
                 }
                 Err(e) if e.kind() == io::ErrorKind::NotFound => {
@@ -323,12 +323,10 @@ impl FlightLogger {
             }
         }
         if !removed.is_empty() {
-            self.stored.retain(|s| !removed.contains(&s.name));
             (self.notices)(super::eviction_text(&removed));
         }
-        let current = self.open.is_some();
         let total: u64 = self.stored.iter().map(|s| s.bytes).sum();
-        if total > max && current && !self.warned_current {
+        if total > max && self.open.is_some() && !self.warned_current {
             self.warned_current = true;
             tracing::warn!(target: "flightlog", "the flight in progress alone exceeds the log cap ({total} > {max} bytes); it is kept whole");
         }
