@@ -4,7 +4,7 @@
 # autopilot, each group with the tests that hold it, and the missed fraction over all of them.
 #
 #   scripts/mutants.sh [--group NAME]... [--file FILE]... [-j N] [--timeout S] [--out DIR]
-#                      [--list] [--no-baseline] [--shard K/N] [--sample N]
+#                      [--list] [--no-baseline] [--shard K/N] [--sample N [--offset K]]
 #
 # Groups (default: all), each run as its own cargo-mutants run:
 #   physics    sitl/src/dynamics.rs sitl/src/reward.rs sitl/src/metrics.rs
@@ -23,7 +23,10 @@
 # K-th of N slices of each group's mutants (cargo-mutants' own sharding), to split a long run.
 # --sample N runs every N-th mutant of each group (`--shard 0/N --sharding round-robin`: a
 # systematic sample spread over every file and function, for a missed-fraction estimate when
-# the whole run does not fit; docs/reliability.md gives the one it reported).
+# the whole run does not fit; docs/reliability.md gives the one it reported). --offset K
+# (0 <= K < N, default 0) draws the K-th such sample instead (`--shard K/N`): a fresh sample,
+# disjoint from the others, to measure tests written after an earlier sample without the bias
+# of tests written for the mutants it drew.
 #
 # Builds use Cargo.toml's `mutants` profile (release at opt-level 1, incremental, no debuginfo;
 # dependencies optimised), in target/mutants.
@@ -48,6 +51,8 @@ out="out/mutants"
 list=false
 baseline=()
 shard=()
+sample=""
+offset=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --group) groups+=("$2"); shift 2 ;;
@@ -58,11 +63,18 @@ while [ $# -gt 0 ]; do
     --list) list=true; shift ;;
     --no-baseline) baseline=(--baseline skip); shift ;;
     --shard) shard=(--shard "$2"); shift 2 ;;
-    --sample) shard=(--shard "0/$2" --sharding round-robin); shift 2 ;;
+    --sample) sample="$2"; shift 2 ;;
+    --offset) offset="$2"; shift 2 ;;
     -h|--help) awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0"; exit 0 ;;
     *) echo "mutants.sh: unknown argument $1" >&2; exit 2 ;;
   esac
 done
+if [ -n "$sample" ]; then
+  [ "$offset" -ge 0 ] && [ "$offset" -lt "$sample" ] || { echo "mutants.sh: --offset $offset is not in 0..$sample" >&2; exit 2; }
+  shard=(--shard "$offset/$sample" --sharding round-robin)
+elif [ "$offset" != 0 ]; then
+  echo "mutants.sh: --offset needs --sample" >&2; exit 2
+fi
 cargo mutants --version >/dev/null 2>&1 || {
   echo "mutants.sh: cargo-mutants missing; CARGO_BUILD_JOBS=1 cargo install cargo-mutants --locked" >&2
   exit 2

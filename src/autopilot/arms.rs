@@ -65,7 +65,61 @@ pub fn next_channel(mission: &Mission, t: f64) -> Option<usize> {
 
 #[cfg(test)]
 mod tests {
-    use super::ArmAnnouncer;
+    use super::{next_channel, ArmAnnouncer};
+    use ccdrl_sitl::mission::Mission;
+    use ccdrl_sitl::VehicleParams;
+
+    fn mission(name: &str) -> Mission {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        Mission::load(&root.join(format!("config/missions/{name}.toml")), &VehicleParams::paper()).unwrap()
+    }
+
+    /// One text per movement: none for the first setpoints or a hold, one when the arms start
+    /// retracting or extending, none for the further steps of the same ramp.
+    #[test]
+    fn each_arm_movement_is_said_once_when_it_begins() {
+        let hover = mission("hover");
+        let mut a = ArmAnnouncer::default();
+        assert_eq!(a.sent(&[0.25; 4], 0.0, &hover), None, "the first setpoints are no movement");
+        assert_eq!(a.sent(&[0.25; 4], 0.1, &hover), None);
+        let r1 = [0.24, 0.25, 0.25, 0.25];
+        assert_eq!(a.sent(&r1, 0.2, &hover).as_deref(), Some("arms retracting: 0.24 0.25 0.25 0.25 m t=0.2s"));
+        assert_eq!(a.sent(&[0.23, 0.24, 0.25, 0.25], 0.3, &hover), None, "the same ramp");
+        let e = a.sent(&[0.24, 0.24, 0.25, 0.25], 0.4, &hover);
+        assert_eq!(e.as_deref(), Some("arms extending: 0.24 0.24 0.25 0.25 m t=0.4s"));
+        assert_eq!(a.sent(&[0.24, 0.24, 0.25, 0.25], 0.5, &hover), None, "a hold");
+        assert!(a.sent(&[0.25, 0.24, 0.25, 0.25], 0.6, &hover).is_some(), "a new movement after a hold");
+        assert_eq!(a.last(), Some([0.25, 0.24, 0.25, 0.25]));
+    }
+
+    /// The channel named is the one whose slot the reference enters first from then on, found
+    /// here by a finer scan of the reference than `next_channel`'s own.
+    #[test]
+    fn the_next_channel_is_the_one_the_reference_enters_first() {
+        let m = mission("paper_asym");
+        let inside = |t: f64| {
+            let p = m.reference.sample(t).p;
+            m.channels.iter().position(|c| {
+                (p.x - c.center[0]).abs() <= c.length / 2.0 && (p.z - c.center[2]).abs() <= c.height / 2.0
+            })
+        };
+        let entries: Vec<(f64, usize)> = (0..20_000)
+            .map(|k| k as f64 * 1e-3)
+            .filter_map(|t| inside(t).map(|c| (t, c + 1)))
+            .filter(|&(t, _)| inside(t - 1e-3).is_none())
+            .collect();
+        assert!(entries.len() >= 4, "the figure-8 enters the slots four times: {entries:?}");
+        for w in entries.windows(2) {
+            let (t0, c0) = w[0];
+            let (t1, c1) = w[1];
+            let mid = (t0 + t1) / 2.0;
+            if inside(mid).is_none() {
+                assert_eq!(next_channel(&m, mid), Some(c1), "between entries at {t0} and {t1}");
+            }
+            assert_eq!(next_channel(&m, t0 - 0.05), Some(c0), "just before {t0}");
+        }
+        assert_eq!(next_channel(&mission("hover"), 0.0), None, "no channels");
+    }
 
     /// CC_ARM_RATE bounds each step both ways and passes a step within the bound unchanged.
     /// (The mutation sample's `l + d` for `l - d`, which drives the arms out at the full rate

@@ -389,3 +389,5 @@ impl Autopilot {
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_modes;

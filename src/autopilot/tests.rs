@@ -12,14 +12,14 @@ use nalgebra::Vector3;
 
 use super::*;
 
-fn setup() -> ControlSetup {
+pub(super) fn setup() -> ControlSetup {
     let p = VehicleParams::paper();
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mission = Mission::load(&root.join("config/missions/hover.toml"), &p).expect("hover.toml");
     ControlSetup { params: p, plan: mission.arms.clone(), mission, lockstep: true, autostart: false }
 }
 
-fn pid() -> Box<dyn Controller> {
+pub(super) fn pid() -> Box<dyn Controller> {
     Box::new(GeometricPid::new(VehicleParams::paper(), PidGains::default()))
 }
 
@@ -35,7 +35,7 @@ fn state_at(ap: &mut Autopilot, t: f64) -> Vec<Out> {
     ap.on_state(Some(m), wire::time_to_usec(t), t, &Tunables::defaults())
 }
 
-fn said(outs: &[Out]) -> Vec<&str> {
+pub(super) fn said(outs: &[Out]) -> Vec<&str> {
     outs.iter().filter_map(|o| if let Out::Say(_, t) = o { Some(t.as_str()) } else { None }).collect()
 }
 

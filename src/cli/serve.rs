@@ -74,6 +74,34 @@ fn one_malloc_arena() {
     }
 }
 
+/// Heap touched at start and kept for the service's whole run, bytes ([`reserve_heap`]).
+pub const HEAP_RESERVE: usize = 4 << 20;
+
+/// The real-time Linux practice for a locked process (glibc): no trimming of the heap's top, no
+/// mmap for large blocks, and a reserve of [`HEAP_RESERVE`] grown and touched once at start, so
+/// the service's later allocations come from resident pages. Without it the heap's top grew
+/// at each new high-water mark of the transient allocations around a mission start (a
+/// blocking-pool thread, a flight folder, the report's strings), in steps of 44-120 kB at
+/// random missions of the idle soaks (docs/reliability.md), each step page faults in whichever
+/// thread allocated. After [`lock_memory`], so the reserve's pages are locked too.
+fn reserve_heap() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets allocator parameters; the block is written only within its
+    // length and freed once.
+    unsafe {
+        libc::mallopt(libc::M_TRIM_THRESHOLD, -1);
+        libc::mallopt(libc::M_MMAP_MAX, 0);
+        let p = libc::malloc(HEAP_RESERVE).cast::<u8>();
+        if !p.is_null() {
+            // Volatile: the writes (one per page) must not be optimised away with the block.
+            for off in (0..HEAP_RESERVE).step_by(4096) {
+                std::ptr::write_volatile(p.add(off), 1);
+            }
+            libc::free(p.cast());
+        }
+    }
+}
+
 pub fn run(a: Args) -> Result<()> {
     one_malloc_arena();
     let cfg = ServiceConfig::load(&a.config)?;
@@ -84,6 +112,7 @@ pub fn run(a: Args) -> Result<()> {
             Err(e) => eprintln!("ccdrl serve: memory not locked ({e}); page faults may delay ticks"),
         }
     }
+    reserve_heap();
     let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
     let report = rt.block_on(async {
         let (v, g) = bind(&cfg).await?;

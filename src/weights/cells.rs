@@ -154,4 +154,40 @@ mod tests {
             assert!(f64::from(y.next_down()) < x, "{x}: {y} is not the least");
         }
     }
+
+    /// Each cell's list is sorted by decreasing bound; at random points of `R` every listed
+    /// basis feasible there stays within its bound, and the best of them (with the Kuhn chain
+    /// that seeds the solve) is the brute-force optimum; and the table keeps `ENTRIES` of them.
+    /// A looser prune is still correct but slower, so only the count holds the pruning (the
+    /// `continue` of an infeasible basis removed, or the lower bound left at the Kuhn chain's,
+    /// each grows it). Seen to fail with the upper bound taken at the cube's centre (bounds
+    /// below the objective) and with the lists sorted ascending.
+    #[test]
+    fn each_cells_list_is_sorted_bounds_its_bases_and_holds_the_optimum() {
+        use super::super::{brute, maxnorm};
+        use super::*;
+        use rand::{Rng, SeedableRng};
+        const ENTRIES: usize = 304_483;
+        let (bases, t) = (maxnorm::candidates(), maxnorm::table());
+        for c in 0..GRID.pow(4) {
+            assert!(t.list(c).windows(2).all(|w| w[0].ub >= w[1].ub), "cell {c} not sorted");
+        }
+        let kuhn = Basis::new(KUHN).unwrap();
+        let objective = |b: &Basis, z: &[f64; 4]| b.feasible_weights(z).map(|w| w.iter().map(|x| x * x).sum::<f64>());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for _ in 0..3000 {
+            let mut z: [f64; 4] = std::array::from_fn(|_| rng.gen_range(0.0..=0.5));
+            z.sort_by(|a, b| b.total_cmp(a));
+            let mut reach = objective(&kuhn, &z).expect("the Kuhn chain is feasible on R");
+            for e in t.list(cell_of(&z)) {
+                if let Some(f) = objective(&bases[e.basis as usize], &z) {
+                    assert!(f <= f64::from(e.ub) + 1e-9, "{z:?}: basis {} reaches {f} > its bound {}", e.basis, e.ub);
+                    reach = reach.max(f);
+                }
+            }
+            let (_, best) = brute::solve_normalised(&z);
+            assert!((reach - best).abs() < 1e-9, "{z:?}: the cell reaches {reach}, the optimum is {best}");
+        }
+        assert_eq!(t.entries.len(), ENTRIES);
+    }
 }
