@@ -1,10 +1,10 @@
 //! The autopilot's modes and failsafes, driven as its shells drive it (states, timer ticks, mode
 //! requests), each outcome asserted to the text and the command it produces. Written after the
 //! first mutation sample (docs/reliability.md "Mutation testing") found the state machine held
-//! mostly by MAVLink tests outside the autopilot's group. Seen to fail by breaking the code:
-//! `>=` for `>` nowhere moves them, but `err > crash_distance` as `err < ...` (the first test),
-//! `k >= steps` as `k > steps` (the second), `now - l.at <= tmo` as `>=` (the timer test) and a
-//! `Restarted` verdict that keeps the mission (the monitor test) each fail one.
+//! mostly by MAVLink tests outside the autopilot's group. Seen to fail by breaking the code once
+//! each: `err > crash_distance` as `err < crash_distance` (the abort test), `k >= steps` as
+//! `k > steps` (the completion test), the timer's `now - l.at <= tmo` as `>=` (the real-time
+//! test) and a `Restarted` verdict that leaves the mode as it was (the monitor test).
 use ccdrl_sitl::controller::{Ages, Measurement};
 use ccdrl_sitl::mission::Mission;
 use ccdrl_sitl::node::Severity;
@@ -266,16 +266,16 @@ fn a_fence_that_cannot_be_planned_changes_nothing_and_a_planned_one_flies_from_t
     let plan = scheduler::plan_arms(&mission, &p).unwrap();
     let setup = ControlSetup { params: p, plan, mission, lockstep: true, autostart: false };
     let mut ap = Autopilot::new(setup).with_controller(pid());
-    let narrow = Channel { width: 0.1, ..Channel::paper(-0.7071) };
+    let narrow = Channel { width: 0.1, ..Channel::paper(-0.5) };
     let e = ap.set_channels(vec![narrow]).unwrap_err();
     assert!(e.starts_with("ch 1 too narrow"), "{e}");
     assert_eq!(ap.setup().mission.channels.len(), 2);
-    assert_eq!(ap.set_channels(vec![Channel::paper(0.7071)]), Ok(()));
+    assert_eq!(ap.set_channels(vec![Channel::paper(0.6)]), Ok(()));
     assert_eq!(ap.setup().mission.channels.len(), 2, "not before the next mission start");
     let _ = feed(&mut ap, 0.0, State::at_rest(Vector3::new(0.0, 0.0, 0.0)));
     let (res, outs) = ap.set_mode(FlightMode::Mission, &Tunables::defaults());
     assert!(res.is_ok() && said(&outs).contains(&"arms re-planned for 1 fence channels"), "{outs:?}");
-    assert_eq!(ap.setup().mission.channels, [Channel::paper(0.7071)]);
+    assert_eq!(ap.setup().mission.channels, [Channel::paper(0.6)]);
 }
 
 #[test]
@@ -290,7 +290,8 @@ fn an_output_is_checked_finite_and_within_n_max_to_a_relative_tolerance_of_1e_9(
     assert!(matches!(check_output(&[0.0, f64::INFINITY, 0.0, 0.0], n), Err(Fault::NonFinite(_))));
     assert_eq!(Fault::OutOfRange([-900.0, 0.0, 0.0, 850.0]).to_string(), "output -900 rad/s out of range");
     assert_eq!(Fault::NonFinite([f64::NAN; 4]).to_string(), "non-finite output");
-    for (v, m) in [(0.0, FlightMode::Idle), (1.0, FlightMode::Mission), (2.0, FlightMode::Hold), (3.0, FlightMode::Land)]
+    for (v, m) in
+        [(0.0, FlightMode::Idle), (1.0, FlightMode::Mission), (2.0, FlightMode::Hold), (3.0, FlightMode::Land)]
     {
         assert_eq!(FlightMode::from_param(v), Some(m));
         assert_eq!(m as u32 as f32, v, "custom_mode is the same number");

@@ -158,10 +158,10 @@ mod tests {
     /// Each cell's list is sorted by decreasing bound; at random points of `R` every listed
     /// basis feasible there stays within its bound, and the best of them (with the Kuhn chain
     /// that seeds the solve) is the brute-force optimum; and the table keeps `ENTRIES` of them.
-    /// A looser prune is still correct but slower, so only the count holds the pruning (the
-    /// `continue` of an infeasible basis removed, or the lower bound left at the Kuhn chain's,
-    /// each grows it). Seen to fail with the upper bound taken at the cube's centre (bounds
-    /// below the objective) and with the lists sorted ascending.
+    /// A looser prune is still correct but slower, so only the count holds the pruning. Seen to
+    /// fail with the infeasibility certificate never taken (`-1e9` for `-1e-9`), with the lower
+    /// bound left at the Kuhn chain's (304,762 entries), with the lists sorted ascending, and
+    /// with each upper bound the corners' minimum.
     #[test]
     fn each_cells_list_is_sorted_bounds_its_bases_and_holds_the_optimum() {
         use super::super::{brute, maxnorm};
