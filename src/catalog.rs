@@ -17,7 +17,9 @@
 //! or `single:1@out/train` fly that set instead of [`ControllerOpts::policies`] (so one sweep can
 //! compare two sets). The cascade names its gains file the same way:
 //! `cascade@config/gains/cascade.toml` ([`TUNED`]: the shipped tuned gains, `ccdrl tune`), and
-//! `geometric` likewise (`geometric@config/gains/geometric.toml`).
+//! `geometric` likewise (`geometric@config/gains/geometric.toml`). `ff:` before a cascade or
+//! geometric name flies the companion's disturbance estimate as its feedforward
+//! (`ccdrl_sitl::feedforward`; `ff:cascade@config/gains/cascade.toml`).
 use crate::policy::blend::{load_mode, BlendError, CcDrl};
 use crate::weights::BlendMethod;
 use ccdrl_sitl::cascade::{Cascade, CascadeGains};
@@ -141,7 +143,10 @@ pub fn compare_names() -> Vec<String> {
 
 /// Every accepted name pattern, for error messages.
 const KNOWN: &str =
-    "pid, cascade, cascade:noff, geometric, geometric:noff, recovery, single:K (K = 1..16), ccdrl, maxnorm, simplex, multilinear, nearest, slsqp";
+    "pid, cascade, cascade:noff, geometric, geometric:noff, ff:cascade, ff:geometric, recovery, single:K (K = 1..16), ccdrl, maxnorm, simplex, multilinear, nearest, slsqp";
+
+/// The prefix of a classical controller that flies the disturbance estimate as feedforward.
+pub const FF: &str = "ff:";
 
 /// The controller named `spec` for vehicle `params`.
 ///
@@ -187,6 +192,7 @@ impl BuildKey {
 
 /// The policy directory `spec` loads from, if it loads any.
 fn policy_dir(spec: &str, opts: &ControllerOpts) -> Option<PathBuf> {
+    let spec = spec.strip_prefix(FF).unwrap_or(spec);
     match spec.split_once('@') {
         Some((name, _)) if is_classical(name) => None,
         Some((_, dir)) => Some(Path::new(dir).to_path_buf()),
@@ -292,6 +298,12 @@ fn is_classical(name: &str) -> bool {
 
 /// The controller named `spec`, without the compensation.
 fn build_law(spec: &str, params: &VehicleParams, opts: &ControllerOpts) -> Result<Box<dyn Controller>, CatalogError> {
+    if let Some(inner) = spec.strip_prefix(FF) {
+        if Gains::built_in(inner.split_once('@').map_or(inner, |(n, _)| n)).is_none() {
+            return Err(invalid(spec, "`ff:` takes cascade or geometric (the controllers that fly the reference acceleration)"));
+        }
+        return Ok(Box::new(ccdrl_sitl::feedforward::EstimateFeedforward::new(build_law(inner, params, opts)?)));
+    }
     if let Some((name, dir)) = spec.split_once('@') {
         if Gains::built_in(name).is_some() && !dir.is_empty() {
             let o = ControllerOpts { gains: Some(PathBuf::from(dir)), ..opts.clone() };
@@ -361,20 +373,10 @@ impl Controller for Named {
     fn status(&self) -> Option<String> {
         self.inner.status()
     }
+    fn feeds_forward_acceleration(&self) -> bool {
+        self.inner.feeds_forward_acceleration()
+    }
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_policy_set_is_named_after_an_at_and_flown_under_that_name() {
-        let p = VehicleParams::paper();
-        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/config/policies");
-        let c = build(&format!("single:3@{dir}"), &p, &ControllerOpts::default()).unwrap();
-        assert_eq!(c.name(), format!("single:3@{dir}"));
-        let e = build("ccdrl@/nonexistent", &p, &ControllerOpts::default()).err().unwrap();
-        assert!(format!("{e:#}").contains("/nonexistent"), "{e:#}");
-        assert!(build("pid@x", &p, &ControllerOpts::default()).is_err());
-    }
-}
+mod tests;

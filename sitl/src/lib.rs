@@ -19,7 +19,8 @@
 //!   estimator; [`geometric`]: geometric tracking control on SE(3) with integral terms (issue 19)
 //! - [`companion`]: the companion's front end (observer, latency predictor, lag compensation),
 //!   stepped by the training environment too; [`compensate`]: it wrapped around any controller;
-//!   [`oracle`]: a controller told what a cell hides (the true gust force), to bound the cell
+//!   [`oracle`]: a controller told what a cell hides (the true gust force), to bound the cell;
+//!   [`feedforward`]: a classical controller told to fly the companion's disturbance estimate
 //! - [`predict`], [`timesync`], [`lag_robust`]: a late state predicted to its actuation time, the
 //!   vehicle clock from TIMESYNC, the rotor-lag fit for noisy telemetry (issue 20); [`lag_select`]:
 //!   the candidate latencies' fits and the choice among them
@@ -46,6 +47,7 @@ pub mod controller;
 pub mod dynamics;
 pub mod env;
 pub mod error;
+pub mod feedforward;
 pub mod frames;
 pub mod geometric;
 pub mod hover_thrust;
