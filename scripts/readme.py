@@ -178,11 +178,11 @@ def learned_vs_classical():
     return "\n".join(lines)
 
 
-def sensing():
-    """Issue 21's bar (config/scenarios/sensing.toml): per cell, each controller's mean reward,
-    wall contacts over the seeds and fewest passes, and whether cc-DRL meets the bar there
-    (0 crashes, 0 contacts, 4 of 4 passes, reward >= 180.0 on every flight)."""
-    ls = flights("sensing")
+def sensing(name="sensing"):
+    """Issue 21's bar (config/scenarios/sensing.toml; gusts_ff.toml likewise): per cell, each
+    controller's mean reward, wall contacts over the seeds and fewest passes, and whether cc-DRL
+    meets the bar there (0 crashes, 0 contacts, 4 of 4 passes, reward >= 180.0 on every flight)."""
+    ls = flights(name)
     names = list(dict.fromkeys(l["controller"] for l in ls))
     cells = list(dict.fromkeys(l["cell"] for l in ls))
     short = lambda n: n.split("@")[0] + (", tuned" if "@config/gains/" in n else "")
@@ -205,6 +205,7 @@ def sensing():
 
 GENERATORS = {
     "sensing": sensing,
+    "gusts_ff": lambda: sensing("gusts_ff"),
     "learned_vs_classical": learned_vs_classical,
     "compensation": compensation,
     "headline": headline,
