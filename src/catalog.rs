@@ -300,7 +300,10 @@ fn is_classical(name: &str) -> bool {
 fn build_law(spec: &str, params: &VehicleParams, opts: &ControllerOpts) -> Result<Box<dyn Controller>, CatalogError> {
     if let Some(inner) = spec.strip_prefix(FF) {
         if Gains::built_in(inner.split_once('@').map_or(inner, |(n, _)| n)).is_none() {
-            return Err(invalid(spec, "`ff:` takes cascade or geometric (the controllers that fly the reference acceleration)"));
+            return Err(invalid(
+                spec,
+                "`ff:` takes cascade or geometric (the controllers that fly the reference acceleration)",
+            ));
         }
         return Ok(Box::new(ccdrl_sitl::feedforward::EstimateFeedforward::new(build_law(inner, params, opts)?)));
     }
