@@ -148,6 +148,9 @@ mod tests {
     fn age_and_offset_are_said_at_the_start_and_when_they_move_by_their_steps() {
         let mut w = AgeWatch::default();
         assert_eq!(w.news(0.0), None, "nothing to say on an immediate state without a clock");
+        // A late state is said without a clock too (the second sample's `<` for `>` kept it quiet).
+        let mut late = AgeWatch::default();
+        assert_eq!(late.news(0.04).as_deref(), Some("state age 40 ms, clock offset unknown"));
         w.set_clock(Some(ClockMap { offset_s: 5.0, one_way_s: 1e-4 }));
         let t = w.news(0.03).unwrap();
         assert_eq!(t, "state age 30 ms, clock offset +5000.0 ms");

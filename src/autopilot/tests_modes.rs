@@ -283,6 +283,9 @@ fn an_output_is_checked_finite_and_within_n_max_to_a_relative_tolerance_of_1e_9(
     let n = 1000.0;
     assert_eq!(check_output(&[0.0, n, 500.0, n * (1.0 + 5e-10)], n), Ok(()));
     assert_eq!(check_output(&[-5e-7, 0.0, 0.0, 0.0], n), Ok(()));
+    // The tolerance is inclusive at both ends (the second sample's `<=` for `<` moved this).
+    let tol = 1e-9 * n;
+    assert_eq!(check_output(&[-tol, 0.0, 0.0, n + tol], n), Ok(()));
     let over = [0.0, 0.0, 0.0, n * (1.0 + 2e-9)];
     assert_eq!(check_output(&over, n), Err(Fault::OutOfRange(over)));
     assert!(matches!(check_output(&[-2e-6, 0.0, 0.0, 0.0], n), Err(Fault::OutOfRange(_))));
