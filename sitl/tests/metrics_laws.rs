@@ -121,3 +121,29 @@ fn the_height_lost_is_the_start_height_less_the_lowest_height() {
     }
     assert!((m.report().height_lost - 0.7).abs() < 1e-12, "{}", m.report().height_lost);
 }
+
+/// A wall contact counts once however many physics steps it lasts: 3 steps in the wall, 2 clear
+/// of it and 3 in again are 2 collisions, each reported at its first step. Seen to fail with the
+/// `!` of `!self.colliding` deleted in `MetricsRecorder::physics_step` (the second mutation
+/// sample's): the contacts' later steps are counted instead.
+#[test]
+fn a_wall_contact_counts_once_however_long_it_lasts() {
+    use ccdrl_sitl::metrics::WorldEvent;
+    use ccdrl_sitl::world::Channel;
+    let world = World { channels: vec![Channel::paper(0.0)] };
+    let mut m = MetricsRecorder::new(RewardParams::default(), world, Footprint { r_prop: 0.05, hub_radius: 0.05 }, 0.0);
+    let mut v = vehicle();
+    m.start_at(&v);
+    let (wall, clear) = (Vector3::new(0.0, 0.2, -0.5), Vector3::new(2.0, 0.0, 1.0));
+    let path = [wall, wall, wall, clear, clear, wall, wall, wall];
+    let mut began = Vec::new();
+    for (k, p) in path.into_iter().enumerate() {
+        v.state.p = p;
+        v.t = (k + 1) as f64 * 0.002;
+        began.push(m.physics_step(&v) == Some(WorldEvent::Collision));
+    }
+    assert_eq!(began, [true, false, false, false, false, true, false, false]);
+    let r = m.report();
+    assert_eq!(r.collisions, 2);
+    assert!(r.min_clearance.is_some_and(|c| c < 0.0), "{:?}", r.min_clearance);
+}

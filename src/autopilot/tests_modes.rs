@@ -55,6 +55,9 @@ fn a_mission_aborts_to_hold_beyond_each_failsafe_limit_and_flies_on_within_it() 
     let spinning = |wy: f64| State { w: Vector3::new(0.0, wy, 0.0), ..State::at_rest(HOVER) };
     let cases = [
         (State::at_rest(HOVER + Vector3::new(0.0, 4.9, 0.0)), None),
+        // At each limit exactly: not beyond it (the second sample's `>=` for `>` aborted here).
+        (State::at_rest(HOVER + Vector3::new(0.0, 5.0, 0.0)), None),
+        (spinning(-4.0), None),
         (State::at_rest(HOVER + Vector3::new(0.0, 5.1, 0.0)), Some("abort: error 5.10 m > 5.00 m, recovery")),
         (tilted(44.0), None),
         (tilted(46.0), Some("abort: tilt 46 deg > 45, recovery")),
