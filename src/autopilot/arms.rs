@@ -1,6 +1,8 @@
 //! The arm setpoints the autopilot sends: the CC_ARM_RATE limiter, and one STATUSTEXT per arm
 //! movement ("arms retracting for channel 1 at t=3.2s"), not one per ramp step.
 use ccdrl_sitl::mission::Mission;
+use ccdrl_sitl::world::Channel;
+use nalgebra::Vector3;
 
 /// The last arm setpoints sent and the movement in progress.
 #[derive(Debug, Clone, Default)]
@@ -56,16 +58,20 @@ pub fn next_channel(mission: &Mission, t: f64) -> Option<usize> {
         .map(|k| t + 0.02 * k as f64)
         .find_map(|tk| {
             let p = mission.reference.sample(tk).p;
-            mission.channels.iter().position(|c| {
-                (p.x - c.center[0]).abs() <= c.length / 2.0 && (p.z - c.center[2]).abs() <= c.height / 2.0
-            })
+            mission.channels.iter().position(|c| in_slot_span(c, &p))
         })
         .map(|i| i + 1)
 }
 
+/// True when `p` is between `c`'s wall faces in x and within its wall height in z (across the
+/// slot in y is not asked: the reference flies through the slot's middle).
+fn in_slot_span(c: &Channel, p: &Vector3<f64>) -> bool {
+    (p.x - c.center[0]).abs() <= c.length / 2.0 && (p.z - c.center[2]).abs() <= c.height / 2.0
+}
+
 #[cfg(test)]
 mod tests {
-    use super::{next_channel, ArmAnnouncer};
+    use super::{in_slot_span, next_channel, ArmAnnouncer};
     use ccdrl_sitl::mission::Mission;
     use ccdrl_sitl::VehicleParams;
 
@@ -99,9 +105,7 @@ mod tests {
         let m = mission("paper_asym");
         let inside = |t: f64| {
             let p = m.reference.sample(t).p;
-            m.channels.iter().position(|c| {
-                (p.x - c.center[0]).abs() <= c.length / 2.0 && (p.z - c.center[2]).abs() <= c.height / 2.0
-            })
+            m.channels.iter().position(|c| in_slot_span(c, &p))
         };
         let entries: Vec<(f64, usize)> = (0..20_000)
             .map(|k| k as f64 * 1e-3)
