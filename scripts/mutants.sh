@@ -17,7 +17,8 @@
 #              tested by the root crate's unit tests and tests/weights_*.rs
 #   autopilot  src/autopilot/*.rs
 #              tested by the root crate's unit tests, tests/faults_controller.rs,
-#              tests/state_age.rs, tests/controller_reuse.rs and tests/scheduler_plans.rs
+#              tests/state_age.rs, tests/controller_reuse.rs, tests/scheduler_plans.rs and
+#              tests/scheduler_laws.rs
 # --file FILE runs the named file(s) only, with the tests of the group that holds them (e.g.
 # `--file sitl/src/reward.rs -j 1` to try the script on one small file). --shard K/N runs the
 # K-th of N slices of each group's mutants (cargo-mutants' own sharding), to split a long run.
@@ -95,7 +96,7 @@ group_tests() {
     physics) echo "--test-package ccdrl-sitl" ;;
     observer) echo "--test-package ccdrl-sitl" ;;
     weights) echo "--test-package ccdrl -- --lib --test weights_properties --test weights_continuity --test weights_global_optimality --test weights_cli" ;;
-    autopilot) echo "--test-package ccdrl -- --lib --test faults_controller --test state_age --test controller_reuse --test scheduler_plans" ;;
+    autopilot) echo "--test-package ccdrl -- --lib --test faults_controller --test state_age --test controller_reuse --test scheduler_plans --test scheduler_laws" ;;
   esac
 }
 group_of() {

@@ -204,4 +204,53 @@ mod tests {
         assert_eq!(f.correct(&predicted, &predicted, &mut a2).p, predicted.p);
         assert_eq!(a2, V::zeros());
     }
+
+    /// `correct` against the Kalman update written as matrices, per world axis: the error state
+    /// (p, v, a) predicted by F with the acceleration carried, then x + K (y - H x). Every input
+    /// nonzero, so no term can hide. The attitude moves k_att of the way along the geodesic to the
+    /// measurement and the rates k_w of the way. An exact attitude sensor with noisy positions is
+    /// no identity. Seen to fail with `yv * k[(0, 1)]` as `yv / k[(0, 1)]`, the carried `0.5 *
+    /// dt * dt` as `0.5 + dt * dt`, and `is_identity`'s first `&&` as `||`.
+    #[test]
+    fn the_correction_is_the_kalman_update_of_each_axis_and_the_attitude_moves_along_the_geodesic() {
+        use nalgebra::Vector3 as V;
+        let dt = 0.1;
+        let noisy = SensorSpec::gaussian(0.01, 0.05, 0.01, 0.02);
+        let f = StateFilter::new(&noisy, &ProcessNoise::default(), dt);
+        let predicted = State {
+            p: V::new(0.3, -0.2, 1.1),
+            v: V::new(0.4, 0.1, -0.3),
+            q: UnitQuaternion::from_euler_angles(0.1, -0.05, 0.3),
+            w: V::new(0.2, -0.1, 0.05),
+        };
+        let measured = State {
+            p: V::new(0.32, -0.17, 1.06),
+            v: V::new(0.35, 0.16, -0.22),
+            q: UnitQuaternion::from_euler_angles(0.13, -0.02, 0.26),
+            w: V::new(0.25, -0.16, 0.1),
+        };
+        let a0 = V::new(0.5, -0.8, 0.3);
+        let mut accel = a0;
+        let est = f.correct(&measured, &predicted, &mut accel);
+        let fm = Matrix3::new(1.0, dt, 0.5 * dt * dt, 0.0, 1.0, dt, 0.0, 0.0, 1.0);
+        let h = Matrix2x3::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0);
+        let (mut got, mut want) = ([0.0; 6], [0.0; 6]);
+        for i in 0..3 {
+            // The believed model's prediction already moved p and v; F adds the carried acceleration.
+            let x = fm * V::new(0.0, 0.0, a0[i]) + V::new(predicted.p[i], predicted.v[i], 0.0);
+            let y = nalgebra::Vector2::new(measured.p[i], measured.v[i]);
+            let post = x + f.k_trans * (y - h * x);
+            (want[i], want[3 + i]) = (post[0], post[1]);
+            (got[i], got[3 + i]) = (est.p[i], est.v[i]);
+            assert!((accel[i] - post[2]).abs() < 1e-12, "axis {i}: a {} vs {}", accel[i], post[2]);
+        }
+        assert!(got.iter().zip(want).all(|(g, w)| (g - w).abs() < 1e-12), "{got:?} vs {want:?}");
+        let (to_meas, to_est) = (predicted.q.angle_to(&measured.q), predicted.q.angle_to(&est.q));
+        assert!((to_est - f.k_att * to_meas).abs() < 1e-12, "{to_est} vs {} of {to_meas}", f.k_att);
+        assert!((est.q.angle_to(&measured.q) - (1.0 - f.k_att) * to_meas).abs() < 1e-12, "on the geodesic");
+        assert!((est.w - (predicted.w + (measured.w - predicted.w) * f.k_w)).amax() < 1e-15);
+        assert!(f.k_att > 0.0 && f.k_att < 1.0 && f.k_w > 0.0 && f.k_w < 1.0);
+        let exact_att = SensorSpec::gaussian(0.01, 0.05, 0.0, 0.0);
+        assert!(!StateFilter::new(&exact_att, &ProcessNoise::default(), dt).is_identity());
+    }
 }

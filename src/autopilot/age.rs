@@ -162,4 +162,22 @@ mod tests {
         w.mission_started();
         assert!(w.news(0.055).is_some(), "a new mission says it again");
     }
+
+    /// A move of exactly a step is not news (0.02 and 0.005 are the steps' own doubles); the
+    /// clock becoming known is. Broken by `>=` for either step's `>`, or `==` for the
+    /// known-or-not `!=`: each of the first three assertions fails once.
+    #[test]
+    fn a_move_of_exactly_a_step_is_not_news_and_a_clock_becoming_known_is() {
+        let mut w = AgeWatch::default();
+        w.set_clock(Some(ClockMap { offset_s: 0.0, one_way_s: 1e-4 }));
+        assert!(w.news(0.0).is_some(), "the first tick with a clock");
+        assert_eq!(w.news(SAY_AGE_STEP), None, "the age moved by exactly its step");
+        w.set_clock(Some(ClockMap { offset_s: SAY_OFFSET_STEP, one_way_s: 1e-4 }));
+        assert_eq!(w.news(SAY_AGE_STEP), None, "the offset moved by exactly its step");
+        let mut late = AgeWatch::default();
+        assert!(late.news(0.04).is_some());
+        assert_eq!(late.news(0.04), None, "no clock before or now: nothing moved");
+        late.set_clock(Some(ClockMap { offset_s: -0.1, one_way_s: 1e-4 }));
+        assert_eq!(late.news(0.04).as_deref(), Some("state age 40 ms, clock offset -100.0 ms"));
+    }
 }

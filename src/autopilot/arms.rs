@@ -96,6 +96,15 @@ mod tests {
         assert_eq!(a.sent(&[0.24, 0.24, 0.25, 0.25], 0.5, &hover), None, "a hold");
         assert!(a.sent(&[0.25, 0.24, 0.25, 0.25], 0.6, &hover).is_some(), "a new movement after a hold");
         assert_eq!(a.last(), Some([0.25, 0.24, 0.25, 0.25]));
+        // With channels ahead a retraction names the next one; an extension never does.
+        // (Broken by the guard's `dir == "retracting"` made `true`: the extension names it.)
+        let paper = mission("paper_asym");
+        let mut a = ArmAnnouncer::default();
+        assert_eq!(a.sent(&[0.25; 4], 2.0, &paper), None);
+        let r = a.sent(&[0.24, 0.25, 0.25, 0.25], 2.1, &paper);
+        assert_eq!(r.as_deref(), Some("arms retracting for channel 1 at t=2.1s"));
+        let e = a.sent(&[0.25; 4], 2.2, &paper);
+        assert_eq!(e.as_deref(), Some("arms extending: 0.25 0.25 0.25 0.25 m t=2.2s"));
     }
 
     /// The channel named is the one whose slot the reference enters first from then on, found

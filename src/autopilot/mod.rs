@@ -390,4 +390,6 @@ impl Autopilot {
 #[cfg(test)]
 mod tests;
 #[cfg(test)]
+mod tests_flight;
+#[cfg(test)]
 mod tests_modes;

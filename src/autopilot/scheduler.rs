@@ -1,7 +1,9 @@
 //! The arm-length scheduler: from a mission (reference, channels, vehicle limits, margins,
-//! stagger) it plans each arm's setpoints over time — take off short, expand for flight,
-//! retract before each channel pass in time under the arm rate limit, expand after it — and
-//! checks its own plan against the predicted footprint before anything flies.
+//! stagger) it plans each arm's setpoints over time — take off short, expand for flight (partly
+//! where the next channel comes too soon), retract before each channel pass in time under the
+//! arm rate limit, expand after it; with no channel, go to cruise from any takeoff length — and
+//! checks its own plan against the predicted footprint before anything flies. Its laws are
+//! tested from outside in `tests/scheduler_laws.rs`.
 //!
 //! The prediction flies the reference exactly: position p_ref(t), body z along a_ref + g e_z,
 //! zero yaw (what a tracking controller converges to). `margin` absorbs the tracking error.
@@ -139,7 +141,16 @@ pub fn plan(mission: &Mission, spec: &ScheduleSpec, prm: &VehicleParams) -> Resu
     pred.check_retracted(&times, &raw)?;
     raw.sort_by(|a, b| a.t_in.total_cmp(&b.t_in));
     // 2. Merge windows too close to expand and retract in between.
-    let cycle = pred.move_time(spec.retract_to, spec.cruise) * 2.0 + 2.0 * spec.lead;
+    let windows = merge(raw, cycle(prm, spec));
+    // 3. Events, 4. the plan's own check.
+    let (plan, notes) = pred.events(&windows)?;
+    let checks = pred.check_plan(&times, &plan, &windows)?;
+    Ok(Schedule { plan, windows, checks, notes })
+}
+
+/// Step 2: windows (sorted by entry) closer than `cycle` s become one: the arms pass them
+/// retracted. At exactly `cycle` apart there is just time to expand and retract in between.
+pub fn merge(raw: Vec<Window>, cycle: f64) -> Vec<Window> {
     let mut windows: Vec<Window> = vec![];
     for w in raw {
         match windows.last_mut() {
@@ -152,16 +163,24 @@ pub fn plan(mission: &Mission, spec: &ScheduleSpec, prm: &VehicleParams) -> Resu
             _ => windows.push(w),
         }
     }
-    // 3. Events, 4. the plan's own check.
-    let (plan, notes) = pred.events(&windows)?;
-    let checks = pred.check_plan(&times, &plan, &windows)?;
-    Ok(Schedule { plan, windows, checks, notes })
+    windows
+}
+
+/// Time to move every arm from `from` to `to` at the rate limit, the last `3 stagger` after
+/// the first, s.
+pub fn move_time(prm: &VehicleParams, spec: &ScheduleSpec, from: f64, to: f64) -> f64 {
+    (from - to).abs() / prm.arm_rate + 3.0 * spec.stagger
+}
+
+/// The shortest gap between two windows that leaves time to expand to cruise after the first
+/// and be retracted again `lead` before the second, s.
+pub fn cycle(prm: &VehicleParams, spec: &ScheduleSpec) -> f64 {
+    move_time(prm, spec, spec.retract_to, spec.cruise) * 2.0 + 2.0 * spec.lead
 }
 
 impl Predictor<'_> {
-    /// Time to move every arm from `from` to `to` at the rate limit, staggered, s.
     fn move_time(&self, from: f64, to: f64) -> f64 {
-        (from - to).abs() / self.prm.arm_rate + 3.0 * self.spec.stagger
+        move_time(self.prm, self.spec, from, to)
     }
 
     /// Step 1: per channel, the spans in which the cruise footprint comes closer than the margin.
@@ -232,12 +251,22 @@ impl Predictor<'_> {
             let ch = w.channels[0];
             // Expand first, as far as there is time to expand and still retract before this
             // window (fully to cruise when the gap allows, else partly; not at all for < 1 cm).
+            // From `length` up to `target` and back to retract_to fill the room exactly when
+            // (target - length) / rate + (target - retract_to) / rate + 6 stagger = room, which
+            // is `full`; capped at cruise the moves take less. Where `full` is below retract_to
+            // (arms taking off shorter, little room) there is no way back: one move up to at
+            // most retract_to, done within the room. So the expansion always ends before the
+            // retraction starts, and the arms are no longer than retract_to `lead` before the
+            // window (`tests/scheduler_laws.rs`).
             if length < spec.cruise {
                 let room = w.t_in - spec.lead - free_from;
-                let target = (spec.retract_to + rate * (room / 2.0 - 3.0 * spec.stagger)).min(spec.cruise);
-                if target >= length + 0.01
-                    && room >= self.move_time(length, target) + self.move_time(target, spec.retract_to) - 1e-9
-                {
+                let full = (rate * (room - 6.0 * spec.stagger) + length + spec.retract_to) / 2.0;
+                let target = if full >= spec.retract_to {
+                    full.min(spec.cruise)
+                } else {
+                    (length + rate * (room - 3.0 * spec.stagger)).min(spec.retract_to)
+                };
+                if target >= length + 0.01 {
                     push_move(&mut events, free_from, target);
                     notes.push(Note { t: free_from, text: format!("arms expanding to {target:.3} m") });
                     length = target;
@@ -268,9 +297,10 @@ impl Predictor<'_> {
                 free_from += self.move_time(spec.retract_to, spec.cruise);
             }
         }
-        if windows.is_empty() && length < spec.cruise {
+        if windows.is_empty() && length != spec.cruise {
             push_move(&mut events, 0.0, spec.cruise);
-            notes.push(Note { t: 0.0, text: "arms expanding for flight".into() });
+            let verb = if length < spec.cruise { "expanding" } else { "retracting" };
+            notes.push(Note { t: 0.0, text: format!("arms {verb} to cruise for flight") });
         }
         events.retain(|e| e.t < duration);
         notes.retain(|n| n.t < duration);
