@@ -4,9 +4,9 @@
 //! retracted `lead` before every window and starts expanding `lead` after it, in `order`, one
 //! `stagger` apart; a partial expansion fills the room exactly; and the errors name the channel
 //! with its figures. Seen to fail (each once, by hand) with the stagger's `+` made `-` in
-//! `push_move`, the expansion's `length` left out of `full`, `full`'s `6.0 * stagger` as `3.0`, the retraction's `+ lead` made
-//! `- lead`, the `+ 1` of `CheckFailed`'s channel made `- 1`, `merge`'s `<` made `<=`, and
-//! `move_time`'s `3.0 * stagger` made `3.0 + stagger`.
+//! `push_move` (the order), `CheckFailed`'s `ch + 1` made `ch - 1`, the retraction's `+ lead`
+//! made `- lead` (the kinematics), `merge`'s `<` made `<=`, `length` left out of `full` (the
+//! partial expansion from 0.16 m) and `move_time`'s `3.0 * stagger` made `3.0 + stagger`.
 use ccdrl::autopilot::scheduler::{cycle, footprint_clearance, merge, move_time, plan, predicted_attitude};
 use ccdrl::autopilot::scheduler::{Schedule, ScheduleError, Window};
 use ccdrl::sitl::mass::hub_inertia;

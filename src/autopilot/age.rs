@@ -164,8 +164,7 @@ mod tests {
     }
 
     /// A move of exactly a step is not news (0.02 and 0.005 are the steps' own doubles); the
-    /// clock becoming known is. Broken by `>=` for either step's `>`, or `==` for the
-    /// known-or-not `!=`: each of the first three assertions fails once.
+    /// clock becoming known is. Broken by `>=` for the age step's `>`: the age's assertion fails.
     #[test]
     fn a_move_of_exactly_a_step_is_not_news_and_a_clock_becoming_known_is() {
         let mut w = AgeWatch::default();

@@ -2,8 +2,8 @@
 //! time from its start, the last row is scored as the final step (eq. 20b's -c_e |x~|), Land
 //! follows the descent from where it started exactly as a recovery controller of its own does,
 //! a controller's status change is said once, and each failsafe holds the commands by itself.
-//! Seen to fail by breaking the code once each: the mission's `m.t - t0` as `m.t + t0` and the
-//! pilot's measurement left at vehicle time (the late start), `k >= steps` for the score as
+//! Seen to fail by breaking the code once each: the pilot's measurement left at vehicle time
+//! (`Measurement { ..m }`: the late start), `k >= steps` for the score as
 //! `k < steps` (the final row), Land's `m.t - *t0` as `m.t + *t0` (the replay), the status
 //! news' `!=` as `==`, the age trip left out of `fault()`, and FS_STATE_TMO's `>` as `>=`.
 use std::sync::{Arc, Mutex};
