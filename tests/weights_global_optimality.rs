@@ -102,7 +102,12 @@ fn maxnorm_is_never_worse_than_the_slsqp_reference() {
             strictly_better += 1;
         }
     }
-    eprintln!("maxnorm strictly better than SLSQP on {strictly_better} of {n} points");
+    // SLSQP is a local method: with its restarts it ends at the global maximum on 521 of these
+    // 2,000 points and at a lower vertex on the rest. The count pins the reference itself (it
+    // is seeded and reproducible): a wrong gradient or a changed restart seed moves it.
+    // (Seen to fail with the gradient's `2.0 * sum` as `2.0 + sum`: 1,903; its `-2.0 * x[k]` as
+    // `-2.0 + x[k]`: SLSQP fails; `mix`'s `^=` as `|=`: 1,510.)
+    assert_eq!(strictly_better, 1479, "maxnorm strictly better than SLSQP on {strictly_better} of {n} points");
 }
 
 #[test]
