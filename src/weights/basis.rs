@@ -203,4 +203,21 @@ mod tests {
         // all with L1 = 0: 0000, 0001, 0010, 0100, 0111
         assert!(Basis::new([0, 1, 2, 4, 7]).is_none());
     }
+
+    /// The pre-check agrees with `offer`: what it turns away `offer` would not take, and a tie
+    /// within TIE_TOL passes it. (Seen to fail with `could_take` always true.)
+    #[test]
+    fn the_pre_check_turns_away_exactly_what_offer_would_not_take() {
+        let mut inc = Incumbent::default();
+        let a = [0.5, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        inc.offer(0.5, &a);
+        for (f, takes) in [(0.4, false), (0.5 - 2.0 * TIE_TOL, false), (0.5 - 0.5 * TIE_TOL, true), (0.6, true)] {
+            assert_eq!(inc.could_take(f), takes, "objective {f}");
+            // Lexicographically greater than `a`, so that a tie goes to it.
+            let mut probe = inc;
+            let b = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+            probe.offer(f, &b);
+            assert_eq!(probe.weights == b, takes, "offer at {f}");
+        }
+    }
 }
