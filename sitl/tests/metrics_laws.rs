@@ -147,3 +147,32 @@ fn a_wall_contact_counts_once_however_long_it_lasts() {
     assert_eq!(r.collisions, 2);
     assert!(r.min_clearance.is_some_and(|c| c < 0.0), "{:?}", r.min_clearance);
 }
+
+/// RMSE and the maximum error are over the position error's Euclidean norm, per control step
+/// (MODEL.md "Flight metrics"), and the reward is the sum of the steps' eq. 20b rewards. Every
+/// axis nonzero, so no term can hide. (Seen to fail with the norm's `obs[0] * obs[0]` as
+/// `obs[0] + obs[0]`, the third sample's survivor.)
+#[test]
+fn rmse_and_the_maximum_error_are_over_the_position_errors_norm() {
+    let mut m = recorder();
+    let rw = RewardParams::default();
+    let mut errs = vec![];
+    let mut total = 0.0;
+    for (k, e) in [[0.03, -0.04, 0.12], [-0.02, 0.06, -0.03], [0.1, 0.02, 0.05]].iter().enumerate() {
+        let mut obs = [0.0; ccdrl_sitl::observation::OBS_DIM];
+        obs[..3].copy_from_slice(e);
+        obs[6] = 0.1;
+        let u = [380.0, 370.0, 375.0, 372.0];
+        let (r, end) = m.control_step(&obs, &u, k == 2, false);
+        assert_eq!(end, if k == 2 { FlightEnd::Completed } else { FlightEnd::Running });
+        let kind = ccdrl_sitl::reward::StepKind::of(false, k == 2);
+        assert_eq!(r, rw.reward(&obs, &u, kind), "step {k}");
+        total += r;
+        errs.push((e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt());
+    }
+    let rep = m.report();
+    let rmse = (errs.iter().map(|e| e * e).sum::<f64>() / 3.0).sqrt();
+    assert!((rep.rmse - rmse).abs() < 1e-15, "{} vs {rmse}", rep.rmse);
+    assert!((rep.max_error - 0.13).abs() < 1e-15, "{}", rep.max_error);
+    assert_eq!((rep.reward, rep.steps), (total, 3));
+}
