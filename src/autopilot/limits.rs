@@ -232,6 +232,18 @@ mod tests {
         }
     }
 
+    /// The two choice parameters are whole numbers (a ground station sends them as INT32 and a
+    /// fraction is refused); the rest are real. (Seen to fail with CC_BLEND's `integer: true`
+    /// left out, the fourth mutation sample's survivor.)
+    #[test]
+    fn the_choice_parameters_take_whole_numbers_only() {
+        let whole: Vec<&str> = PARAMS.iter().filter(|d| d.integer).map(|d| d.id).collect();
+        assert_eq!(whole, ["CC_CTRL", "CC_BLEND"]);
+        let blend = Param::Blend.def();
+        assert!(blend.accepts(2.0) && !blend.accepts(1.5) && !blend.accepts(6.0));
+        assert!(Param::ArmRate.def().accepts(0.05), "a real parameter takes a fraction");
+    }
+
     #[test]
     fn a_failsafe_section_is_checked_against_the_declared_ranges_and_keys() {
         let sec = |k: &str, v: f64| BTreeMap::from([(k.to_string(), v)]);
