@@ -30,6 +30,14 @@ fn spec(m: &Mission) -> ScheduleSpec {
     }
 }
 
+/// A shipped mission, its schedule settings and the plan for them.
+fn planned(name: &str) -> (Mission, ScheduleSpec, Schedule) {
+    let m = mission(name);
+    let sp = spec(&m);
+    let s = plan(&m, &sp, &VehicleParams::paper()).unwrap();
+    (m, sp, s)
+}
+
 fn events(s: &Schedule) -> &[ArmEvent] {
     let ArmPlan::Timeline { events, .. } = &s.plan else { panic!("a timeline") };
     events
@@ -143,9 +151,7 @@ fn the_prediction_is_level_in_hover_tilts_with_the_acceleration_and_clears_a_lev
 #[test]
 fn each_window_is_exactly_where_the_cruise_footprint_breaks_the_margin() {
     for name in ["paper_asym", "paper_sym"] {
-        let m = mission(name);
-        let sp = spec(&m);
-        let s = plan(&m, &sp, &VehicleParams::paper()).unwrap();
+        let (m, sp, s) = planned(name);
         assert_eq!(s.windows.len(), 4, "{name}");
         for w in &s.windows {
             let ch = w.channels[0];
@@ -169,9 +175,7 @@ fn each_window_is_exactly_where_the_cruise_footprint_breaks_the_margin() {
 #[test]
 fn every_arm_moves_in_order_at_the_rate_limit_retracted_a_lead_before_each_window() {
     for name in ["paper_asym", "paper_sym"] {
-        let m = mission(name);
-        let sp = spec(&m);
-        let s = plan(&m, &sp, &VehicleParams::paper()).unwrap();
+        let (m, sp, s) = planned(name);
         assert_kinematics(&s, &sp, m.duration);
         // The first expansion is partial (the first window leaves 0.245 m of room in
         // paper_asym, with its staggers); the rest of the plan is full moves.

@@ -18,9 +18,8 @@ use ccdrl_sitl::{wire, State, VehicleParams};
 use nalgebra::Vector3;
 
 use super::tests::{pid, said, setup};
+use super::tests_modes::HOVER;
 use super::*;
-
-const HOVER: Vector3<f64> = Vector3::new(0.0, 0.0, 1.5);
 
 fn meas(t: f64, state: State, age: f64) -> Measurement {
     Measurement { t, state, arms: [0.15; 4], rotors: [0.0; 4], ages: Ages { state: age, feedback: 0.0 } }

@@ -17,7 +17,8 @@ use super::pilot::{check_output, Fault};
 use super::tests::{pid, said, setup};
 use super::*;
 
-const HOVER: Vector3<f64> = Vector3::new(0.0, 0.0, 1.5);
+/// hover.toml's reference point.
+pub(super) const HOVER: Vector3<f64> = Vector3::new(0.0, 0.0, 1.5);
 
 fn meas(t: f64, state: State) -> Measurement {
     Measurement { t, state, arms: [0.15; 4], rotors: [0.0; 4], ages: Ages::default() }
