@@ -27,6 +27,7 @@ use ccdrl_sitl::compensate::Compensated;
 use ccdrl_sitl::controller::Controller;
 use ccdrl_sitl::error::ConfigError;
 use ccdrl_sitl::geometric::{Geometric, GeometricGains};
+use ccdrl_sitl::oracle::{GustFeedforward, TrueGusts};
 use ccdrl_sitl::pid::{GeometricPid, PidGains};
 use ccdrl_sitl::recovery::{Recovery, RecoveryGains};
 use ccdrl_sitl::scenario::SensorSpec;
@@ -153,11 +154,46 @@ pub const FF: &str = "ff:";
 /// # Errors
 /// An unknown name, or policy files that are missing, corrupt or do not match the vehicle.
 pub fn build(spec: &str, params: &VehicleParams, opts: &ControllerOpts) -> Result<Box<dyn Controller>, CatalogError> {
+    Ok(compensated(spec, build_law(spec, params, opts)?, params, opts, None))
+}
+
+/// `spec` as [`build`] makes it, told the flight's true `gusts`: an oracle (issue 21 item 4). An
+/// error-state policy is told them through its companion, in place of the estimate it is shown
+/// as part of gravity (`ccdrl_sitl::gravity_frame`); any other controller through the reference
+/// acceleration (`ccdrl_sitl::oracle::GustFeedforward`, outside the compensation).
+///
+/// # Errors
+/// As [`build`].
+pub fn build_told_gusts(
+    spec: &str,
+    params: &VehicleParams,
+    opts: &ControllerOpts,
+    gusts: TrueGusts,
+) -> Result<Box<dyn Controller>, CatalogError> {
     let c = build_law(spec, params, opts)?;
-    if opts.compensation && spec != "recovery" {
-        return Ok(Box::new(Compensated::new(c, *params).with_sensor_noise(&opts.sensor_noise)));
+    if c.sees_error_state_only() && opts.compensation {
+        return Ok(compensated(spec, c, params, opts, Some(gusts)));
     }
-    Ok(c)
+    Ok(Box::new(GustFeedforward::told(compensated(spec, c, params, opts, None), gusts)))
+}
+
+/// The law `c` inside the compensation (all but `recovery`, which has its own lag handling),
+/// told `gusts` when an oracle.
+fn compensated(
+    spec: &str,
+    c: Box<dyn Controller>,
+    params: &VehicleParams,
+    opts: &ControllerOpts,
+    gusts: Option<TrueGusts>,
+) -> Box<dyn Controller> {
+    if !opts.compensation || spec == "recovery" {
+        return c;
+    }
+    let comp = Compensated::new(c, *params).with_sensor_noise(&opts.sensor_noise);
+    match gusts {
+        Some(g) => Box::new(comp.with_true_gusts(g)),
+        None => Box::new(comp),
+    }
 }
 
 /// What a built controller depends on: its name, options, vehicle and the files it loaded (size
@@ -378,6 +414,9 @@ impl Controller for Named {
     }
     fn feeds_forward_acceleration(&self) -> bool {
         self.inner.feeds_forward_acceleration()
+    }
+    fn sees_error_state_only(&self) -> bool {
+        self.inner.sees_error_state_only()
     }
 }
 

@@ -60,9 +60,10 @@ fn eval_runs_from_another_directory_with_absolute_policy_and_vehicle_paths() {
     assert!(nominal > 180.0, "nominal reward {nominal}");
     assert_eq!(v["random_starts"]["episodes"], 2);
     // The cells twice: bare on the training environment, and as the companion flies the policy
-    // (the in-process flight, inside the compensation). Where the compensation has nothing to
-    // do, the two are the same episode; it turns the lag and latency crashes into flights, and
-    // its observer, told the sensor noise, flies the noise cells better.
+    // (the in-process flight, inside the compensation). The compensation turns the lag and
+    // latency crashes into flights, its observer, told the sensor noise, flies the noise cells
+    // better, and in the plant and gust cells the disturbance it estimates, shown to the policy
+    // as part of gravity (issue 21), flies them better too.
     let (bare, served) =
         (v["robustness_cells"].as_array().unwrap(), v["robustness_cells_compensated"].as_array().unwrap());
     assert_eq!(bare.len(), served.len());
@@ -72,11 +73,8 @@ fn eval_runs_from_another_directory_with_absolute_policy_and_vehicle_paths() {
         if cell.starts_with("motor_tau") || cell.starts_with("latency") {
             assert!(b["crashed"].as_bool().unwrap() && !s["crashed"].as_bool().unwrap(), "{b} {s}");
             assert!(s["reward"].as_f64().unwrap() > 180.0, "{s}");
-        } else if cell.starts_with("noise") {
-            // The companion is told the cell's sensor noise, and its observer flies it better.
-            assert!(s["reward"].as_f64().unwrap() > b["reward"].as_f64().unwrap(), "{cell}: {b} {s}");
         } else {
-            assert_eq!(b["reward"].as_f64().unwrap(), s["reward"].as_f64().unwrap(), "{cell}: {b} {s}");
+            assert!(s["reward"].as_f64().unwrap() > b["reward"].as_f64().unwrap(), "{cell}: {b} {s}");
         }
     }
     // A named profile of the same file.

@@ -51,16 +51,24 @@
 //! **Disturbance feedforward** (issue 21, [`Companion::with_disturbance_feedforward`], for a
 //! controller that flies the reference acceleration: an `ff15` policy). The unmodelled
 //! acceleration (gusts, mass and thrust errors) is the observer's estimate when it is told a
-//! noise, else the velocity the believed vehicle's one-step prediction missed, over the step,
-//! smoothed by [`DIST_GAIN`]; it is taken from the reference acceleration handed over
+//! noise, else the velocity the believed vehicle's one-step prediction missed, over the step
+//! ([`DIST_GAIN`]); it is taken from the reference acceleration handed over
 //! (a_ref - d), so the controller cancels it as the gust-feedforward oracle
 //! ([`crate::oracle`]) does with the true force.
 //!
+//! **Disturbance as gravity** (issue 21, [`Companion::with_gravity_frame`], for a controller whose
+//! input is the error state alone: the paper's eq.-6 policies). The same estimate, shown as part
+//! of gravity ([`crate::gravity_frame`]): the errors and the attitude rotated into the frame whose
+//! vertical is g e3 - d, the rotor speeds scaled by sqrt(|g e3 - d| / g). Levelling what it sees
+//! tilts the vehicle against the gust.
+//!
 //! With no latency and no lag estimated (the nominal world) and no noise told, the wrapper is the
-//! inner controller, tick for tick.
+//! inner controller, tick for tick (the estimate is then exactly zero).
 use crate::controller::Measurement;
+use crate::gravity_frame::GravityFrame;
 use crate::lag_select::LagSelect;
 use crate::mass::{hub_inertia, mass_props};
+use crate::oracle::TrueGusts;
 use crate::params::VehicleParams;
 use crate::predict::History;
 use crate::rotor_lag::{lead, HoldResponse};
@@ -73,9 +81,17 @@ use nalgebra::{Matrix3, Vector3};
 
 pub use crate::lag_select::MAX_LATENCY;
 
-/// The smoothing of the exact-sensor disturbance estimate per control step (gusts change over
-/// tau_g = 1 s, ten steps).
-pub const DIST_GAIN: f64 = 0.5;
+/// The smoothing of the exact-sensor disturbance estimate per control step. 1: none, the
+/// last step's miss as it is; with an exact sensor the miss is exact, and smoothing only adds lag
+/// (issue 21's gust cell, 20 seeds, cc-DRL shown the estimate as gravity: 14, 8, 1 and 1 wall
+/// contacts at 0.35, 0.5, 0.7 and 1; it was 0.5 until then).
+pub const DIST_GAIN: f64 = 1.0;
+
+/// The same smoothing when the rotor telemetry is noisy ([`LagSelect::noisy`]): with lagging
+/// motors the one-step prediction starts from rotor speeds known only to the telemetry's noise
+/// (2 % noise, 60 ms lag, `config/scenarios/outside/noise2_lag60.toml`: cc-DRL shown the
+/// unsmoothed estimate as gravity is aborted at 4.3 rad/s; 181.04 at 0.2, 181.18 at 0.05).
+pub const DIST_GAIN_NOISY: f64 = 0.05;
 
 /// How far (s) the lag estimate moves before [`crate::controller::Controller::status`] reports it again.
 pub const REPORT_TAU_STEP: f64 = 0.005;
@@ -104,6 +120,11 @@ pub struct Companion {
     /// from `prev`, which the observer does not use without a noise).
     feedforward: bool,
     dist: Vector3<f64>,
+    /// The disturbance shown as part of gravity ([`crate::gravity_frame`]) to a controller that
+    /// does not fly the reference acceleration.
+    gravity_frame: bool,
+    /// An oracle's true gusts in place of the estimate ([`Companion::with_true_gusts`]).
+    told: Option<TrueGusts>,
 }
 
 /// One tick between [`Companion::front`] and [`Companion::back`].
@@ -119,6 +140,8 @@ struct Pending {
     rotors: [f64; 4],
     /// A stamped late state: the command goes into the history at this time.
     aged: Option<f64>,
+    /// The frame the controller was shown the tick in.
+    frame: GravityFrame,
 }
 
 /// The reference `tau` seconds ahead, to second order.
@@ -143,12 +166,29 @@ impl Companion {
             pending: None,
             feedforward: false,
             dist: Vector3::zeros(),
+            gravity_frame: false,
+            told: None,
         }
     }
 
     /// With `on`, the disturbance feedforward (see the module docs).
     pub fn with_disturbance_feedforward(mut self, on: bool) -> Self {
         self.feedforward = on;
+        self
+    }
+
+    /// With `on`, the disturbance estimate shown to an error-state controller as part of gravity
+    /// (see the module docs); ignored with the feedforward on.
+    pub fn with_gravity_frame(mut self, on: bool) -> Self {
+        self.gravity_frame = on;
+        self
+    }
+
+    /// An oracle (issue 21 item 4): the flight's true gust acceleration over the coming control
+    /// interval in place of the estimate, wherever the estimate would act (the feedforward or
+    /// the gravity frame).
+    pub fn with_true_gusts(mut self, gusts: TrueGusts) -> Self {
+        self.told = Some(gusts);
         self
     }
 
@@ -165,9 +205,39 @@ impl Companion {
     /// The exact sensor's disturbance estimate: the velocity the believed vehicle's prediction
     /// from the last measurement (with the command that moved it, latency `d`) missed.
     fn track_disturbance(&mut self, m: &Measurement, d: usize, tau: f64) {
-        if let Some(predicted) = self.one_step(m, d, tau) {
-            let a = (m.state.v - predicted.v) / self.params.control_dt;
-            self.dist += (a - self.dist) * DIST_GAIN;
+        match self.one_step(m, d, tau) {
+            Some(predicted) => {
+                let a = (m.state.v - predicted.v) / self.params.control_dt;
+                let gain = if self.lag.noisy() { DIST_GAIN_NOISY } else { DIST_GAIN };
+                self.dist += (a - self.dist) * gain;
+            }
+            // No measurement one control step before: no estimate, rather than a stale one.
+            None => self.dist = Vector3::zeros(),
+        }
+        self.prev = Some(*m);
+    }
+
+    /// [`Companion::track_disturbance`] for a stamped late state: the velocity the believed
+    /// vehicle, predicted from the last stamped state to the time this one was taken with the
+    /// commands that acted meanwhile ([`crate::predict::predict`]), missed, over that span; none
+    /// unless the two were taken one control interval apart (to half of one).
+    fn track_disturbance_aged(&mut self, m: &Measurement, tau: f64) {
+        let dt = self.params.control_dt;
+        let taken = m.t - m.ages.state;
+        let miss = self.prev.as_ref().and_then(|prev| {
+            let span = taken - (prev.t - prev.ages.state);
+            ((span - dt).abs() <= 0.5 * dt).then(|| {
+                let tau = if tau >= MIN_MOTOR_TAU { tau } else { 0.0 };
+                let v = crate::predict::predict(&self.params, prev, taken, &self.history, tau);
+                (m.state.v - v.state.v) / span
+            })
+        });
+        match miss {
+            Some(a) => {
+                let gain = if self.lag.noisy() { DIST_GAIN_NOISY } else { DIST_GAIN };
+                self.dist += (a - self.dist) * gain;
+            }
+            None => self.dist = Vector3::zeros(),
         }
         self.prev = Some(*m);
     }
@@ -192,6 +262,9 @@ impl Companion {
         self.accel = Vector3::zeros();
         self.pending = None;
         self.dist = Vector3::zeros();
+        if let Some(g) = &mut self.told {
+            g.reset();
+        }
     }
 
     /// The first half of a tick: what the controller is given for measurement `m` and reference
@@ -210,8 +283,12 @@ impl Companion {
             self.history.reported(m.t - fb_age, m.rotors);
         }
         let est = if aged { m } else { self.estimate(&m, d, tau) };
-        if self.feedforward && self.filter.is_none() && !aged {
-            self.track_disturbance(&m, d, tau);
+        if (self.feedforward || self.gravity_frame) && self.filter.is_none() {
+            if aged {
+                self.track_disturbance_aged(&m, tau);
+            } else {
+                self.track_disturbance(&m, d, tau);
+            }
         }
         let now = if aged {
             self.predict_aged(&est, tau, fb_age > 0.0)
@@ -220,14 +297,24 @@ impl Companion {
         } else {
             est
         };
-        self.pending = Some(Pending { raw, d, tau, decay, rotors: now.rotors, aged: aged.then_some(m.t) });
-        let r = if self.feedforward { RefPoint { a: r.a - self.disturbance(), ..*r } } else { *r };
-        if tau > 0.0 {
+        // A stamped late state skips the observer (`predict_aged`), so its estimate would be
+        // stale: none then.
+        let dist = match &mut self.told {
+            Some(g) => g.accel_from(m.t),
+            None if aged && self.filter.is_some() => Vector3::zeros(),
+            None => self.disturbance(),
+        };
+        let shown = if self.gravity_frame && !self.feedforward { dist } else { Vector3::zeros() };
+        let frame = GravityFrame::new(&shown, self.params.gravity);
+        self.pending = Some(Pending { raw, d, tau, decay, rotors: now.rotors, aged: aged.then_some(m.t), frame });
+        let r = if self.feedforward { RefPoint { a: r.a - dist, ..*r } } else { *r };
+        let (m, r) = if tau > 0.0 {
             let props = mass_props(&self.params, &self.j_hub, &now.arms);
             (lead(&self.params, &props, &now, tau), advance(&r, tau))
         } else {
             (now, r)
-        }
+        };
+        (Measurement { state: frame.state(&m.state, &r), ..m }, r)
     }
 
     /// The second half of a tick: the rotor command for the controller's rotor speeds `n_a`
@@ -236,8 +323,9 @@ impl Companion {
     /// # Panics
     /// If [`Companion::front`] did not begin the tick.
     pub fn back(&mut self, n_a: [f64; 4]) -> [f64; 4] {
-        let Pending { raw, d, tau, decay, rotors, aged } =
+        let Pending { raw, d, tau, decay, rotors, aged, frame } =
             self.pending.take().expect("Companion::back follows Companion::front");
+        let n_a = frame.rotors(n_a);
         let cmd = if tau > 0.0 {
             let h = HoldResponse::new(decay);
             std::array::from_fn(|i| h.command(rotors[i], n_a[i] * n_a[i], self.params.n_max))
@@ -286,9 +374,15 @@ impl Companion {
     }
 
     /// The believed vehicle's state one step on from the last estimate `prev`, moved by the
-    /// command c_{k-1-d} (latency `d`) toward `m`'s arm setpoints; none before the first.
+    /// command c_{k-1-d} (latency `d`) toward `m`'s arm setpoints; none before the first, or when
+    /// `prev` is not one control interval before `m`.
     fn one_step(&self, m: &Measurement, d: usize, tau: f64) -> Option<crate::state::State> {
         let (prev, c) = (self.prev.as_ref()?, self.sent.get(d)?);
+        // The model steps one control interval: the last estimate must be that old (to half a
+        // physics step; a real-time link's first ticks, or a stamped state, are not).
+        if (m.t - prev.t - self.params.control_dt).abs() > 0.5 * self.params.physics_dt {
+            return None;
+        }
         Some(self.on_model(prev, std::iter::once(c), m.arms, tau).state)
     }
 

@@ -8,6 +8,7 @@
 //! it is the inner controller, tick for tick.
 use crate::companion::Companion;
 use crate::controller::{Controller, Measurement};
+use crate::oracle::TrueGusts;
 use crate::params::VehicleParams;
 use crate::scenario::SensorSpec;
 use crate::trajectory::RefPoint;
@@ -24,12 +25,30 @@ impl<C: Controller> Compensated<C> {
     /// `inner` flying the vehicle it believes in, `params` (its motor_tau is the lag prior).
     pub fn new(inner: C, params: VehicleParams) -> Self {
         let ff = inner.feeds_forward_acceleration();
-        Compensated { inner, front: Companion::new(params).with_disturbance_feedforward(ff) }
+        let gravity = inner.sees_error_state_only();
+        Compensated {
+            inner,
+            front: Companion::new(params).with_disturbance_feedforward(ff).with_gravity_frame(gravity),
+        }
     }
 
     /// Told the sensor's `noise`: the observer on the measurement ([`Companion::with_sensor_noise`]).
     pub fn with_sensor_noise(mut self, noise: &SensorSpec) -> Self {
         self.front = self.front.with_sensor_noise(noise);
+        self
+    }
+
+    /// With `on`, the disturbance estimate shown as part of gravity
+    /// ([`Companion::with_gravity_frame`]; on by default for an error-state controller).
+    pub fn with_gravity_frame(mut self, on: bool) -> Self {
+        self.front = self.front.with_gravity_frame(on);
+        self
+    }
+
+    /// An oracle: the flight's true gusts in place of the disturbance estimate
+    /// ([`Companion::with_true_gusts`]).
+    pub fn with_true_gusts(mut self, gusts: TrueGusts) -> Self {
+        self.front = self.front.with_true_gusts(gusts);
         self
     }
 

@@ -49,6 +49,12 @@ pub trait Controller: Send {
     fn feeds_forward_acceleration(&self) -> bool {
         false
     }
+    /// True when the controller's input is the error state alone (the paper's eq. 6: a
+    /// `paper12` or `rotors20` policy), so the companion shows it the disturbance estimate as
+    /// part of gravity ([`crate::gravity_frame`]; issue 21).
+    fn sees_error_state_only(&self) -> bool {
+        false
+    }
 }
 
 impl Controller for Box<dyn Controller> {
@@ -63,6 +69,9 @@ impl Controller for Box<dyn Controller> {
     }
     fn feeds_forward_acceleration(&self) -> bool {
         (**self).feeds_forward_acceleration()
+    }
+    fn sees_error_state_only(&self) -> bool {
+        (**self).sees_error_state_only()
     }
     fn status(&self) -> Option<String> {
         (**self).status()

@@ -210,7 +210,11 @@ impl Env {
         self.sensor = Sensor::new(self.scenario.sensor, self.scenario.seed);
         let ff = self.input.feeds_forward_acceleration();
         self.front = self.cfg.companion.then(|| {
-            Companion::new(self.cfg.params).with_sensor_noise(&self.scenario.sensor).with_disturbance_feedforward(ff)
+            // As `Compensated` sets the front end up for a policy of this input (the same flags).
+            Companion::new(self.cfg.params)
+                .with_sensor_noise(&self.scenario.sensor)
+                .with_disturbance_feedforward(ff)
+                .with_gravity_frame(!ff)
         });
         self.input.reset();
         self.stepper = Self::stepper(&self.cfg, s, &self.scenario);

@@ -21,6 +21,7 @@
 //!   stepped by the training environment too; [`compensate`]: it wrapped around any controller;
 //!   [`oracle`]: a controller told what a cell hides (the true gust force), to bound the cell;
 //!   [`feedforward`]: a classical controller told to fly the companion's disturbance estimate
+//!   (and [`gravity_frame`]: the estimate shown as part of gravity to an eq.-6 controller)
 //! - [`predict`], [`timesync`], [`lag_robust`]: a late state predicted to its actuation time, the
 //!   vehicle clock from TIMESYNC, the rotor-lag fit for noisy telemetry (issue 20); [`lag_select`]:
 //!   the candidate latencies' fits and the choice among them
@@ -50,6 +51,7 @@ pub mod error;
 pub mod feedforward;
 pub mod frames;
 pub mod geometric;
+pub mod gravity_frame;
 pub mod hover_thrust;
 pub mod lag_estimate;
 pub mod lag_robust;

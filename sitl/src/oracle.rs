@@ -6,8 +6,10 @@
 //! at the measurement's time whichever ticks the controller is called on) and adds the mean force of the coming control interval, divided by the vehicle's mass, to the
 //! reference acceleration with the opposite sign (a = a_ref - F / m). A controller that flies
 //! the reference acceleration as a feedforward (the cascade, the geometric controller) then
-//! cancels the gust as it acts; a learned policy, whose input carries no reference acceleration,
-//! does not see it.
+//! cancels the gust as it acts. An eq.-6 policy, whose input carries no reference acceleration,
+//! is told the same [`TrueGusts`] through the companion instead
+//! ([`crate::compensate::Compensated::with_true_gusts`]): the true acceleration in place of the
+//! estimate the companion shows it as part of gravity ([`crate::gravity_frame`]).
 use crate::controller::{Controller, Measurement};
 use crate::params::VehicleParams;
 use crate::scenario::Scenario;
@@ -15,9 +17,10 @@ use crate::trajectory::RefPoint;
 use crate::wind::Wind;
 use nalgebra::Vector3;
 
-/// `inner` told the flight's true gust force (see the module docs).
-pub struct GustFeedforward<C> {
-    inner: C,
+/// The flight's true gust acceleration, replayed: the same [`Wind`], seed and physics steps as
+/// the [`crate::stepper::Stepper`]'s, so the same draws.
+#[derive(Debug, Clone)]
+pub struct TrueGusts {
     wind: Wind,
     start: Wind,
     /// Physics steps the replayed wind has taken.
@@ -27,29 +30,29 @@ pub struct GustFeedforward<C> {
     substeps: usize,
 }
 
-impl<C: Controller> GustFeedforward<C> {
-    /// `inner` flying `params`' vehicle in the wind of `scenario`.
-    pub fn new(inner: C, params: &VehicleParams, scenario: &Scenario) -> Self {
+impl TrueGusts {
+    /// The gusts of `scenario` acting on `params`' vehicle (its mass as the scenario's plant has it).
+    pub fn new(params: &VehicleParams, scenario: &Scenario) -> Self {
         let wind = Wind::new(scenario.wind, scenario.seed);
-        let mass = scenario.plant_params(params).mass;
-        GustFeedforward {
-            inner,
+        TrueGusts {
             start: wind.clone(),
             wind,
             k: 0,
-            mass,
+            mass: scenario.plant_params(params).mass,
             h: params.physics_dt,
             substeps: params.substeps(),
         }
     }
 
-    /// The controller inside.
-    pub fn into_inner(self) -> C {
-        self.inner
+    /// Back to the flight's start.
+    pub fn reset(&mut self) {
+        self.wind = self.start.clone();
+        self.k = 0;
     }
 
-    /// The mean force over the control interval that starts at `t`.
-    fn force_from(&mut self, t: f64) -> Vector3<f64> {
+    /// The mean gust acceleration (force / mass, world, m/s^2) over the control interval that
+    /// starts at `t` (times never go back within a flight).
+    pub fn accel_from(&mut self, t: f64) -> Vector3<f64> {
         let target = (t / self.h).round().max(0.0) as u64;
         while self.k < target {
             self.wind.advance(self.h);
@@ -61,7 +64,30 @@ impl<C: Controller> GustFeedforward<C> {
             sum += ahead.force();
             ahead.advance(self.h);
         }
-        sum / self.substeps as f64
+        sum / self.substeps as f64 / self.mass
+    }
+}
+
+/// `inner` told the flight's true gust force (see the module docs).
+pub struct GustFeedforward<C> {
+    inner: C,
+    gusts: TrueGusts,
+}
+
+impl<C: Controller> GustFeedforward<C> {
+    /// `inner` flying `params`' vehicle in the wind of `scenario`.
+    pub fn new(inner: C, params: &VehicleParams, scenario: &Scenario) -> Self {
+        Self::told(inner, TrueGusts::new(params, scenario))
+    }
+
+    /// `inner` told `gusts`.
+    pub fn told(inner: C, gusts: TrueGusts) -> Self {
+        GustFeedforward { inner, gusts }
+    }
+
+    /// The controller inside.
+    pub fn into_inner(self) -> C {
+        self.inner
     }
 }
 
@@ -72,13 +98,11 @@ impl<C: Controller> Controller for GustFeedforward<C> {
 
     fn reset(&mut self) {
         self.inner.reset();
-        self.wind = self.start.clone();
-        self.k = 0;
+        self.gusts.reset();
     }
 
     fn update(&mut self, m: &Measurement, r: &RefPoint) -> [f64; 4] {
-        let f = self.force_from(m.t);
-        let r = RefPoint { a: r.a - f / self.mass, ..*r };
+        let r = RefPoint { a: r.a - self.gusts.accel_from(m.t), ..*r };
         self.inner.update(m, &r)
     }
 

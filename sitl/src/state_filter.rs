@@ -32,9 +32,12 @@ pub struct ProcessNoise {
 impl Default for ProcessNoise {
     /// Chosen on the noise cells of `config/scenarios/robustness.toml` and those cells combined
     /// with a mass, k_f, gust, lag or latency error (README, "Sensor noise"): the unmodelled
-    /// acceleration carries the plant's errors, so the rest can be small.
+    /// acceleration carries the plant's errors, so the rest can be small. `a` was 0.1 until the
+    /// companion showed eq.-6 policies the estimate as gravity (issue 21, docs/training.md):
+    /// issue 21's noise cell on 6 seeds, cc-DRL 7 contacts at 0.1 and 3 at 0.03, the tuned
+    /// cascade and geometric controllers 6 -> 7 and 7 -> 6, all three rewards higher.
     fn default() -> Self {
-        ProcessNoise { p: 0.0005, v: 0.005, att: 0.001, w: 0.005, a: 0.1 }
+        ProcessNoise { p: 0.0005, v: 0.005, att: 0.001, w: 0.005, a: 0.03 }
     }
 }
 

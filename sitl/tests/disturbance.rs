@@ -1,7 +1,8 @@
 //! Issue 21: the companion's disturbance estimate and the gust oracle, by their laws.
 //!
-//! Seen to fail once each: with the sign of the residual flipped in `track_disturbance` the
-//! estimate converges to -F/m; with the oracle's wind replay started one physics step late the
+//! Seen to fail once each: with the sign of the residual flipped in `track_disturbance` (and in
+//! `track_disturbance_aged`) the estimate converges to -F/m; without the one-interval check of
+//! `Companion::one_step` a measurement 10 ms early still gives an estimate; with the oracle's wind replay started one physics step late the
 //! replayed force no longer equals the plant's.
 use ccdrl_sitl::companion::Companion;
 use ccdrl_sitl::controller::{Controller, Measurement};
@@ -60,6 +61,37 @@ fn a_constant_force_is_estimated_as_its_acceleration_and_taken_from_the_referenc
     let r = reference.sample(st.t());
     assert_eq!(off.front(&m, &r).1, r);
     assert_eq!(off.disturbance(), Vector3::zeros());
+}
+
+#[test]
+fn a_stamped_late_state_gives_the_same_estimate_and_an_irregular_interval_none() {
+    let p = VehicleParams::paper();
+    let f = Vector3::new(-0.4, 0.3, -0.2);
+    let wind = Wind::new(WindSpec { force: f.into(), ..WindSpec::default() }, 1);
+    let mut st = stepper(&p, wind);
+    let spec = ccdrl_sitl::scenario::SensorSpec { state_latency: 0.03, ..Default::default() };
+    st.keep_history(spec.history_span());
+    let mut sensor = Sensor::new(spec, 1);
+    let mut front = Companion::new(p).with_disturbance_feedforward(true);
+    let mut pid = GeometricPid::new(p, PidGains::default());
+    let reference = Reference::figure8();
+    for _ in 0..40 {
+        let t = st.t();
+        let m = sensor.read(&st, t);
+        assert!(t == 0.0 || m.ages.state > 0.0, "the state is stamped late");
+        let (mm, rr) = front.front(&m, &reference.sample(t));
+        let u = pid.update(&mm, &rr);
+        st.step(&Command { rotors: front.back(u), arm_setpoints: [0.2; 4] });
+    }
+    let (want, got) = (f / p.mass, front.disturbance());
+    assert!((got - want).norm() < 0.01 * want.norm(), "late state: estimate {got} vs F/m {want}");
+    // A measurement that is not one control interval after the last one (a real-time link's
+    // first ticks) gives no estimate rather than a wrong one.
+    let mut early = Sensor::ideal().read(&st, st.t());
+    early.t -= 0.01;
+    front.front(&early, &reference.sample(early.t));
+    front.back([400.0; 4]);
+    assert_eq!(front.disturbance(), Vector3::zeros());
 }
 
 /// A controller that records the reference acceleration it is handed and commands hover.

@@ -162,6 +162,10 @@ impl Controller for CcDrl {
         self.input.feeds_forward_acceleration()
     }
 
+    fn sees_error_state_only(&self) -> bool {
+        !self.input.feeds_forward_acceleration()
+    }
+
     fn reset(&mut self) {
         self.last_l = [f64::NAN; 4];
         self.chi = [0.0; N_MODES];

@@ -78,4 +78,8 @@ impl Controller for Policy {
     fn feeds_forward_acceleration(&self) -> bool {
         self.input.feeds_forward_acceleration()
     }
+
+    fn sees_error_state_only(&self) -> bool {
+        !self.input.feeds_forward_acceleration()
+    }
 }

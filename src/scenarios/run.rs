@@ -41,8 +41,8 @@ impl Sweep {
         let name = &self.controllers[f.controller];
         // The companion is told the cell's sensor noise (as an EKF is told its sensors'), not its plant errors.
         let (inner, oracle) = super::oracle::split(name);
-        let c = crate::catalog::build(inner, &self.params, &self.controller_opts.told(&f.scenario.sensor))?;
-        let c = super::oracle::wrap(c, oracle, &self.params, &f.scenario);
+        let opts = self.controller_opts.told(&f.scenario.sensor);
+        let c = super::oracle::build(inner, oracle, &self.params, &opts, &f.scenario)?;
         let opts = FlyOptions { quantise: false, scenario: f.scenario, tunables: self.tunables };
         let r = fly(&m.mission, &self.params, &m.plan, c, &opts);
         let line = LineOut {
