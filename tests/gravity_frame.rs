@@ -9,7 +9,7 @@ use ccdrl::flight::{fly, FlyOptions};
 use ccdrl::mission_setup::{load_mission, plan_arms};
 use ccdrl::sitl::compensate::Compensated;
 use ccdrl::sitl::oracle::TrueGusts;
-use ccdrl::sitl::scenario::Scenario;
+use ccdrl::sitl::scenario::{Scenario, SensorSpec};
 use ccdrl::sitl::VehicleParams;
 use std::path::Path;
 
@@ -59,4 +59,30 @@ fn cc_drl_shown_the_gusts_as_gravity_clears_the_slot_walls() {
     assert!(c1 * 10 <= c0, "shown the estimate as gravity it touches them at least 10x less: {c1} vs {c0}");
     assert_eq!(c2, 0, "told the true gusts it clears them");
     assert!(r2 > r1 && r1 > r0, "rewards {r0} / {r1} / {r2}");
+}
+
+#[test]
+fn a_noisy_state_read_as_exact_is_not_shown_as_gravity() {
+    // The service's `[controller] sensor_noise` left unset on a noisy vehicle: the companion
+    // takes the state as exact, its one-step misses are mostly noise, and the estimate is withheld
+    // (`ccdrl_sitl::disturbance`). Seen to fail once at a roughness of 10 (every flight aborted
+    // at 4.5-7.9 rad/s).
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let p = VehicleParams::paper();
+    let mission = load_mission(&root.join("config/missions/paper_asym.toml"), &p).unwrap();
+    let plan = plan_arms(&mission, &p).unwrap();
+    let opts = ControllerOpts { policies: root.join("config/policies"), ..ControllerOpts::default() };
+    for seed in 1..=3u64 {
+        let sc = Scenario { seed, sensor: SensorSpec::gaussian(0.01, 0.05, 0.01, 0.02), ..Scenario::default() };
+        let r = fly(
+            &mission,
+            &p,
+            &plan,
+            catalog::build("ccdrl", &p, &opts).unwrap(),
+            &FlyOptions { scenario: sc, ..FlyOptions::default() },
+        );
+        let aborts: Vec<_> = r.companion.events.iter().filter(|e| e.starts_with("abort")).collect();
+        assert!(aborts.is_empty() && r.report.channel_passes == 4, "seed {seed}: {aborts:?} {:?}", r.report);
+        assert!(r.report.reward > 170.0, "seed {seed}: {:?}", r.report);
+    }
 }

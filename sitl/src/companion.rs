@@ -52,7 +52,8 @@
 //! controller that flies the reference acceleration: an `ff15` policy). The unmodelled
 //! acceleration (gusts, mass and thrust errors) is the observer's estimate when it is told a
 //! noise, else the velocity the believed vehicle's one-step prediction missed, over the step
-//! ([`DIST_GAIN`]); it is taken from the reference acceleration handed over
+//! ([`crate::disturbance`]: withheld while the misses look like noise); it is taken from the
+//! reference acceleration handed over
 //! (a_ref - d), so the controller cancels it as the gust-feedforward oracle
 //! ([`crate::oracle`]) does with the true force.
 //!
@@ -65,6 +66,7 @@
 //! With no latency and no lag estimated (the nominal world) and no noise told, the wrapper is the
 //! inner controller, tick for tick (the estimate is then exactly zero).
 use crate::controller::Measurement;
+use crate::disturbance::DisturbanceEstimate;
 use crate::gravity_frame::GravityFrame;
 use crate::lag_select::LagSelect;
 use crate::mass::{hub_inertia, mass_props};
@@ -80,18 +82,6 @@ use crate::vehicle::{Command, Vehicle};
 use nalgebra::{Matrix3, Vector3};
 
 pub use crate::lag_select::MAX_LATENCY;
-
-/// The smoothing of the exact-sensor disturbance estimate per control step. 1: none, the
-/// last step's miss as it is; with an exact sensor the miss is exact, and smoothing only adds lag
-/// (issue 21's gust cell, 20 seeds, cc-DRL shown the estimate as gravity: 14, 8, 1 and 1 wall
-/// contacts at 0.35, 0.5, 0.7 and 1; it was 0.5 until then).
-pub const DIST_GAIN: f64 = 1.0;
-
-/// The same smoothing when the rotor telemetry is noisy ([`LagSelect::noisy`]): with lagging
-/// motors the one-step prediction starts from rotor speeds known only to the telemetry's noise
-/// (2 % noise, 60 ms lag, `config/scenarios/outside/noise2_lag60.toml`: cc-DRL shown the
-/// unsmoothed estimate as gravity is aborted at 4.3 rad/s; 181.04 at 0.2, 181.18 at 0.05).
-pub const DIST_GAIN_NOISY: f64 = 0.05;
 
 /// How far (s) the lag estimate moves before [`crate::controller::Controller::status`] reports it again.
 pub const REPORT_TAU_STEP: f64 = 0.005;
@@ -119,7 +109,7 @@ pub struct Companion {
     /// The disturbance feedforward is on, and its exact-sensor estimate (m/s^2, world; predicted
     /// from `prev`, which the observer does not use without a noise).
     feedforward: bool,
-    dist: Vector3<f64>,
+    estimate: DisturbanceEstimate,
     /// The disturbance shown as part of gravity ([`crate::gravity_frame`]) to a controller that
     /// does not fly the reference acceleration.
     gravity_frame: bool,
@@ -165,7 +155,7 @@ impl Companion {
             accel: Vector3::zeros(),
             pending: None,
             feedforward: false,
-            dist: Vector3::zeros(),
+            estimate: DisturbanceEstimate::new(),
             gravity_frame: false,
             told: None,
         }
@@ -198,22 +188,16 @@ impl Companion {
         if self.filter.is_some() {
             self.accel
         } else {
-            self.dist
+            self.estimate.value()
         }
     }
 
-    /// The exact sensor's disturbance estimate: the velocity the believed vehicle's prediction
-    /// from the last measurement (with the command that moved it, latency `d`) missed.
+    /// The exact sensor's disturbance estimate ([`crate::disturbance`]): the velocity the believed
+    /// vehicle's prediction from the last measurement (with the command that moved it, latency
+    /// `d`) missed.
     fn track_disturbance(&mut self, m: &Measurement, d: usize, tau: f64) {
-        match self.one_step(m, d, tau) {
-            Some(predicted) => {
-                let a = (m.state.v - predicted.v) / self.params.control_dt;
-                let gain = if self.lag.noisy() { DIST_GAIN_NOISY } else { DIST_GAIN };
-                self.dist += (a - self.dist) * gain;
-            }
-            // No measurement one control step before: no estimate, rather than a stale one.
-            None => self.dist = Vector3::zeros(),
-        }
+        let miss = self.one_step(m, d, tau).map(|predicted| (m.state.v - predicted.v) / self.params.control_dt);
+        self.estimate.take(miss, self.lag.noisy());
         self.prev = Some(*m);
     }
 
@@ -232,13 +216,7 @@ impl Companion {
                 (m.state.v - v.state.v) / span
             })
         });
-        match miss {
-            Some(a) => {
-                let gain = if self.lag.noisy() { DIST_GAIN_NOISY } else { DIST_GAIN };
-                self.dist += (a - self.dist) * gain;
-            }
-            None => self.dist = Vector3::zeros(),
-        }
+        self.estimate.take(miss, self.lag.noisy());
         self.prev = Some(*m);
     }
 
@@ -261,7 +239,7 @@ impl Companion {
         self.prev = None;
         self.accel = Vector3::zeros();
         self.pending = None;
-        self.dist = Vector3::zeros();
+        self.estimate = DisturbanceEstimate::new();
         if let Some(g) = &mut self.told {
             g.reset();
         }

@@ -21,7 +21,8 @@
 //!   stepped by the training environment too; [`compensate`]: it wrapped around any controller;
 //!   [`oracle`]: a controller told what a cell hides (the true gust force), to bound the cell;
 //!   [`feedforward`]: a classical controller told to fly the companion's disturbance estimate
-//!   (and [`gravity_frame`]: the estimate shown as part of gravity to an eq.-6 controller)
+//!   (and [`gravity_frame`]: the estimate shown as part of gravity to an eq.-6 controller;
+//!   [`disturbance`]: the exact-sensor estimate, withheld while it looks like noise)
 //! - [`predict`], [`timesync`], [`lag_robust`]: a late state predicted to its actuation time, the
 //!   vehicle clock from TIMESYNC, the rotor-lag fit for noisy telemetry (issue 20); [`lag_select`]:
 //!   the candidate latencies' fits and the choice among them
@@ -45,6 +46,7 @@ pub mod companion;
 pub mod compensate;
 pub mod config_file;
 pub mod controller;
+pub mod disturbance;
 pub mod dynamics;
 pub mod env;
 pub mod error;
