@@ -23,11 +23,9 @@
 use crate::policy::blend::{load_mode, BlendError, CcDrl};
 use crate::weights::BlendMethod;
 use ccdrl_sitl::cascade::{Cascade, CascadeGains};
-use ccdrl_sitl::compensate::Compensated;
 use ccdrl_sitl::controller::Controller;
 use ccdrl_sitl::error::ConfigError;
 use ccdrl_sitl::geometric::{Geometric, GeometricGains};
-use ccdrl_sitl::oracle::{GustFeedforward, TrueGusts};
 use ccdrl_sitl::pid::{GeometricPid, PidGains};
 use ccdrl_sitl::recovery::{Recovery, RecoveryGains};
 use ccdrl_sitl::scenario::SensorSpec;
@@ -157,45 +155,6 @@ pub fn build(spec: &str, params: &VehicleParams, opts: &ControllerOpts) -> Resul
     Ok(compensated(spec, build_law(spec, params, opts)?, params, opts, None))
 }
 
-/// `spec` as [`build`] makes it, told the flight's true `gusts`: an oracle (issue 21 item 4). An
-/// error-state policy is told them through its companion, in place of the estimate it is shown
-/// as part of gravity (`ccdrl_sitl::gravity_frame`); any other controller through the reference
-/// acceleration (`ccdrl_sitl::oracle::GustFeedforward`, outside the compensation).
-///
-/// # Errors
-/// As [`build`].
-pub fn build_told_gusts(
-    spec: &str,
-    params: &VehicleParams,
-    opts: &ControllerOpts,
-    gusts: TrueGusts,
-) -> Result<Box<dyn Controller>, CatalogError> {
-    let c = build_law(spec, params, opts)?;
-    if c.sees_error_state_only() && opts.compensation {
-        return Ok(compensated(spec, c, params, opts, Some(gusts)));
-    }
-    Ok(Box::new(GustFeedforward::told(compensated(spec, c, params, opts, None), gusts)))
-}
-
-/// The law `c` inside the compensation (all but `recovery`, which has its own lag handling),
-/// told `gusts` when an oracle.
-fn compensated(
-    spec: &str,
-    c: Box<dyn Controller>,
-    params: &VehicleParams,
-    opts: &ControllerOpts,
-    gusts: Option<TrueGusts>,
-) -> Box<dyn Controller> {
-    if !opts.compensation || spec == "recovery" {
-        return c;
-    }
-    let comp = Compensated::new(c, *params).with_sensor_noise(&opts.sensor_noise);
-    match gusts {
-        Some(g) => Box::new(comp.with_true_gusts(g)),
-        None => Box::new(comp),
-    }
-}
-
 /// What a built controller depends on: its name, options, vehicle and the files it loaded (size
 /// and modification time). Equal keys build equal controllers, so a service that flies mission
 /// after mission builds its controller once and reloads it only when a policy file changes.
@@ -320,11 +279,7 @@ pub fn build_tuned(
     opts: &ControllerOpts,
     gains: &Gains,
 ) -> Result<Box<dyn Controller>, CatalogError> {
-    let c = classical_law(spec, params, gains)?;
-    if opts.compensation {
-        return Ok(Box::new(Compensated::new(c, *params).with_sensor_noise(&opts.sensor_noise)));
-    }
-    Ok(c)
+    Ok(compensated(spec, classical_law(spec, params, gains)?, params, opts, None))
 }
 
 /// True for the controllers that load no policy files.
@@ -419,6 +374,10 @@ impl Controller for Named {
         self.inner.sees_error_state_only()
     }
 }
+
+mod compensated;
+pub use compensated::build_told_gusts;
+use compensated::compensated;
 
 #[cfg(test)]
 mod tests;

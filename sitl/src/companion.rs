@@ -53,15 +53,11 @@
 //! acceleration (gusts, mass and thrust errors) is the observer's estimate when it is told a
 //! noise, else the velocity the believed vehicle's one-step prediction missed, over the step
 //! ([`crate::disturbance`]: withheld while the misses look like noise); it is taken from the
-//! reference acceleration handed over
-//! (a_ref - d), so the controller cancels it as the gust-feedforward oracle
-//! ([`crate::oracle`]) does with the true force.
+//! reference acceleration (a_ref - d), as the oracle ([`crate::oracle`]) takes the true force.
 //!
-//! **Disturbance as gravity** (issue 21, [`Companion::with_gravity_frame`], for a controller whose
-//! input is the error state alone: the paper's eq.-6 policies). The same estimate, shown as part
-//! of gravity ([`crate::gravity_frame`]): the errors and the attitude rotated into the frame whose
-//! vertical is g e3 - d, the rotor speeds scaled by sqrt(|g e3 - d| / g). Levelling what it sees
-//! tilts the vehicle against the gust.
+//! **Disturbance as gravity** (issue 21, [`Companion::with_gravity_frame`], for the eq.-6
+//! policies, whose input is the error state alone): the same estimate shown as part of gravity
+//! ([`crate::gravity_frame`]).
 //!
 //! With no latency and no lag estimated (the nominal world) and no noise told, the wrapper is the
 //! inner controller, tick for tick (the estimate is then exactly zero).
