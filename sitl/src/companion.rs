@@ -299,7 +299,11 @@ impl Companion {
     pub fn back(&mut self, n_a: [f64; 4]) -> [f64; 4] {
         let Pending { raw, d, tau, decay, rotors, aged, frame } =
             self.pending.take().expect("Companion::back follows Companion::front");
-        let n_a = frame.rotors(n_a);
+        let n_a = if frame.is_identity() {
+            n_a
+        } else {
+            frame.rotors(&self.params, &mass_props(&self.params, &self.j_hub, &raw.arms), n_a)
+        };
         let cmd = if tau > 0.0 {
             let h = HoldResponse::new(decay);
             std::array::from_fn(|i| h.command(rotors[i], n_a[i] * n_a[i], self.params.n_max))

@@ -8,9 +8,15 @@
 //! (Q e)'' = (Q R) e3 T/m - g_e e3 - Q a_ref: the vehicle of attitude Q R in a world whose gravity
 //! is g_e, straight down, tracking the reference acceleration Q a_ref (= a_ref to first order in
 //! |d|/g). So the controller is handed the errors rotated by Q (about the reference point) and
-//! the attitude Q R (body rates unchanged), and its rotor speeds are scaled by sqrt(g_e / g)
-//! (thrust and torques go as n^2): levelling what it sees tilts the vehicle against d, and its
-//! hover thrust carries g_e. With d = 0 (below [`ROUNDING`]) this is the identity, to the bit.
+//! the attitude Q R (body rates unchanged), and its collective thrust is scaled by g_e / g with
+//! its body torques kept (the rotor speeds re-mixed, [`crate::mixer`]): levelling what it sees
+//! tilts the vehicle against d, and its hover thrust carries g_e. (Scaling the rotor speeds
+//! alone would scale the torques too, a stiffer attitude loop on the same inertia: single:1
+//! under +20 % mass then lost 3.1 reward in the robustness sweep.) With d = 0 (below [`ROUNDING`]) this is the identity, to the bit.
+use crate::dynamics::rotor_wrench;
+use crate::mass::MassProps;
+use crate::mixer::Mixer;
+use crate::params::VehicleParams;
 use crate::state::State;
 use crate::trajectory::RefPoint;
 use nalgebra::{UnitQuaternion, Vector3};
@@ -25,6 +31,7 @@ pub const ROUNDING: f64 = 1e-9;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GravityFrame {
     q: UnitQuaternion<f64>,
+    /// g_e / g: the collective thrust's scale.
     scale: f64,
 }
 
@@ -41,7 +48,7 @@ impl GravityFrame {
             up.z = 0.5 * g;
         }
         let q = UnitQuaternion::rotation_between(&up, &Vector3::z()).unwrap_or_else(UnitQuaternion::identity);
-        GravityFrame { q, scale: (up.norm() / g).sqrt() }
+        GravityFrame { q, scale: up.norm() / g }
     }
 
     /// True when the frame changes nothing (d = 0).
@@ -57,9 +64,14 @@ impl GravityFrame {
         State { p: r.p + self.q * (s.p - r.p), v: r.v + self.q * (s.v - r.v), q: self.q * s.q, w: s.w }
     }
 
-    /// The rotor speeds (rad/s) that fly the controller's `n` in the real world.
-    pub fn rotors(&self, n: [f64; 4]) -> [f64; 4] {
-        n.map(|x| x * self.scale)
+    /// The rotor speeds (rad/s) that fly the controller's `n` in the real world: its collective
+    /// thrust times g_e / g, its body torques as they are, on `params`' vehicle with `props`.
+    pub fn rotors(&self, params: &VehicleParams, props: &MassProps, n: [f64; 4]) -> [f64; 4] {
+        if self.is_identity() {
+            return n;
+        }
+        let (t, tau) = rotor_wrench(params, props, &n);
+        Mixer::new(params, props).speeds(t * self.scale, &tau)
     }
 }
 
@@ -67,8 +79,15 @@ impl GravityFrame {
 mod tests {
     use super::*;
 
+    fn props() -> (VehicleParams, MassProps) {
+        let p = VehicleParams::paper();
+        let props = crate::mass::mass_props(&p, &crate::mass::hub_inertia(&p), &[0.15, 0.25, 0.2, 0.15]);
+        (p, props)
+    }
+
     #[test]
     fn zero_disturbance_is_the_identity_and_a_sideways_one_tilts_the_seen_vertical() {
+        let (p, props) = props();
         let r = RefPoint::new(Vector3::new(1.0, 2.0, 3.0), Vector3::zeros(), Vector3::zeros());
         let mut s = State::at_rest(Vector3::new(1.1, 2.0, 3.0));
         s.v = Vector3::new(0.3, -0.1, 0.2);
@@ -76,7 +95,7 @@ mod tests {
         assert!(none.is_identity());
         assert!(!GravityFrame::new(&Vector3::new(0.0, 1e-6, 0.0), 9.81).is_identity());
         assert_eq!(none.state(&s, &r), s);
-        assert_eq!(none.rotors([1.0, 2.0, 3.0, 4.0]), [1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(none.rotors(&p, &props, [1.0, 2.0, 3.0, 4.0]), [1.0, 2.0, 3.0, 4.0]);
 
         // A push toward +y: the rotors must lean toward -y, so the vehicle held level is shown
         // rolled toward +y (its body z seen with a +y component), and told to level.
@@ -86,23 +105,30 @@ mod tests {
         let bz = seen.q * Vector3::z();
         assert!(bz.y > 0.0 && (bz.y - 0.5 / (9.81f64.powi(2) + 0.25).sqrt()).abs() < 1e-12, "{bz}");
         // The attitude the controller levels is the one whose thrust cancels d.
-        let level_seen = f.q.inverse();
-        let thrust_dir = level_seen * Vector3::z();
+        let thrust_dir = f.q.inverse() * Vector3::z();
         let needed = (Vector3::new(0.0, 0.0, 9.81) - d).normalize();
         assert!((thrust_dir - needed).norm() < 1e-12);
         // Errors rotate about the reference point; their length is kept.
         assert!(((seen.p - r.p).norm() - (s.p - r.p).norm()).abs() < 1e-12);
         assert_eq!(seen.w, s.w);
-        // Thrust (n^2) scales with the effective gravity.
-        let n = f.rotors([100.0; 4])[0];
-        assert!((n * n / 1e4 - (9.81f64.powi(2) + 0.25).sqrt() / 9.81).abs() < 1e-12);
     }
 
     #[test]
-    fn an_updraft_lightens_the_thrust_and_a_huge_one_is_clipped() {
-        let f = GravityFrame::new(&Vector3::new(0.0, 0.0, 0.981), 9.81);
-        assert!((f.rotors([1.0; 4])[0].powi(2) - 0.9).abs() < 1e-12);
+    fn the_collective_carries_the_effective_gravity_and_the_torques_are_kept() {
+        let (p, props) = props();
+        let n = [420.0, 455.0, 438.0, 401.0];
+        let (t0, tau0) = rotor_wrench(&p, &props, &n);
+        for (d, scale) in [
+            (Vector3::new(0.0, 0.0, 0.981), 0.9),
+            (Vector3::new(0.0, 0.0, -0.981), 1.1),
+            (Vector3::new(0.4, -0.3, 0.0), (9.81f64.powi(2) + 0.25).sqrt() / 9.81),
+        ] {
+            let out = GravityFrame::new(&d, 9.81).rotors(&p, &props, n);
+            let (t, tau) = rotor_wrench(&p, &props, &out);
+            assert!((t - t0 * scale).abs() < 1e-9 * t0, "{d}: thrust {t} vs {}", t0 * scale);
+            assert!((tau - tau0).norm() < 1e-9, "{d}: torque {tau} vs {tau0}");
+        }
         let clipped = GravityFrame::new(&Vector3::new(0.0, 0.0, 50.0), 9.81);
-        assert!((clipped.rotors([1.0; 4])[0].powi(2) - 0.5).abs() < 1e-12);
+        assert!((rotor_wrench(&p, &props, &clipped.rotors(&p, &props, n)).0 - 0.5 * t0).abs() < 1e-9 * t0);
     }
 }
