@@ -70,8 +70,8 @@ use crate::oracle::TrueGusts;
 use crate::params::VehicleParams;
 use crate::predict::History;
 use crate::rotor_lag::{lead, HoldResponse};
+use crate::scenario::steppable_tau;
 use crate::scenario::SensorSpec;
-use crate::scenario::MIN_MOTOR_TAU;
 use crate::state_filter::{ProcessNoise, StateFilter};
 use crate::trajectory::RefPoint;
 use crate::vehicle::{Command, Vehicle};
@@ -207,8 +207,7 @@ impl Companion {
         let miss = self.prev.as_ref().and_then(|prev| {
             let span = taken - (prev.t - prev.ages.state);
             ((span - dt).abs() <= 0.5 * dt).then(|| {
-                let tau = if tau >= MIN_MOTOR_TAU { tau } else { 0.0 };
-                let v = crate::predict::predict(&self.params, prev, taken, &self.history, tau);
+                let v = crate::predict::predict(&self.params, prev, taken, &self.history, steppable_tau(tau));
                 (m.state.v - v.state.v) / span
             })
         });
@@ -299,11 +298,7 @@ impl Companion {
     pub fn back(&mut self, n_a: [f64; 4]) -> [f64; 4] {
         let Pending { raw, d, tau, decay, rotors, aged, frame } =
             self.pending.take().expect("Companion::back follows Companion::front");
-        let n_a = if frame.is_identity() {
-            n_a
-        } else {
-            frame.rotors(&self.params, &mass_props(&self.params, &self.j_hub, &raw.arms), n_a)
-        };
+        let n_a = frame.rotors(&self.params, || mass_props(&self.params, &self.j_hub, &raw.arms), n_a);
         let cmd = if tau > 0.0 {
             let h = HoldResponse::new(decay);
             std::array::from_fn(|i| h.command(rotors[i], n_a[i] * n_a[i], self.params.n_max))
@@ -342,7 +337,7 @@ impl Companion {
         arms: [f64; 4],
         tau: f64,
     ) -> Vehicle {
-        let params = VehicleParams { motor_tau: if tau >= MIN_MOTOR_TAU { tau } else { 0.0 }, ..self.params };
+        let params = VehicleParams { motor_tau: steppable_tau(tau), ..self.params };
         let mut v = Vehicle::new(params, from.state, from.arms);
         v.rotors = from.rotors;
         for c in cmds {
@@ -389,8 +384,7 @@ impl Companion {
     /// The stamped late state of `m` predicted to `m.t` (see the module docs); the rotor speeds
     /// predicted too when the feedback is `late`.
     fn predict_aged(&self, m: &Measurement, tau: f64, late: bool) -> Measurement {
-        let tau = if tau >= MIN_MOTOR_TAU { tau } else { 0.0 };
-        let v = crate::predict::predict(&self.params, m, m.t, &self.history, tau);
+        let v = crate::predict::predict(&self.params, m, m.t, &self.history, steppable_tau(tau));
         let rotors = if late { v.rotors } else { m.rotors };
         Measurement { t: m.t, state: v.state, arms: m.arms, rotors, ages: Default::default() }
     }

@@ -65,13 +65,15 @@ impl GravityFrame {
     }
 
     /// The rotor speeds (rad/s) that fly the controller's `n` in the real world: its collective
-    /// thrust times g_e / g, its body torques as they are, on `params`' vehicle with `props`.
-    pub fn rotors(&self, params: &VehicleParams, props: &MassProps, n: [f64; 4]) -> [f64; 4] {
+    /// thrust times g_e / g, its body torques as they are, on `params`' vehicle with the mass
+    /// properties `props` gives (asked for only when the frame is not the identity).
+    pub fn rotors(&self, params: &VehicleParams, props: impl FnOnce() -> MassProps, n: [f64; 4]) -> [f64; 4] {
         if self.is_identity() {
             return n;
         }
-        let (t, tau) = rotor_wrench(params, props, &n);
-        Mixer::new(params, props).speeds(t * self.scale, &tau)
+        let props = props();
+        let (t, tau) = rotor_wrench(params, &props, &n);
+        Mixer::new(params, &props).speeds(t * self.scale, &tau)
     }
 }
 
@@ -95,7 +97,7 @@ mod tests {
         assert!(none.is_identity());
         assert!(!GravityFrame::new(&Vector3::new(0.0, 1e-6, 0.0), 9.81).is_identity());
         assert_eq!(none.state(&s, &r), s);
-        assert_eq!(none.rotors(&p, &props, [1.0, 2.0, 3.0, 4.0]), [1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(none.rotors(&p, || props, [1.0, 2.0, 3.0, 4.0]), [1.0, 2.0, 3.0, 4.0]);
 
         // A push toward +y: the rotors must lean toward -y, so the vehicle held level is shown
         // rolled toward +y (its body z seen with a +y component), and told to level.
@@ -123,12 +125,12 @@ mod tests {
             (Vector3::new(0.0, 0.0, -0.981), 1.1),
             (Vector3::new(0.4, -0.3, 0.0), (9.81f64.powi(2) + 0.25).sqrt() / 9.81),
         ] {
-            let out = GravityFrame::new(&d, 9.81).rotors(&p, &props, n);
+            let out = GravityFrame::new(&d, 9.81).rotors(&p, || props, n);
             let (t, tau) = rotor_wrench(&p, &props, &out);
             assert!((t - t0 * scale).abs() < 1e-9 * t0, "{d}: thrust {t} vs {}", t0 * scale);
             assert!((tau - tau0).norm() < 1e-9, "{d}: torque {tau} vs {tau0}");
         }
         let clipped = GravityFrame::new(&Vector3::new(0.0, 0.0, 50.0), 9.81);
-        assert!((rotor_wrench(&p, &props, &clipped.rotors(&p, &props, n)).0 - 0.5 * t0).abs() < 1e-9 * t0);
+        assert!((rotor_wrench(&p, &props, &clipped.rotors(&p, || props, n)).0 - 0.5 * t0).abs() < 1e-9 * t0);
     }
 }

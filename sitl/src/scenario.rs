@@ -13,6 +13,15 @@ use std::path::Path;
 /// (h/tau <= 0.4; RK4 diverges beyond h/tau = 2.79, which made a 0.5 ms lag blow up).
 pub const MIN_MOTOR_TAU: f64 = 0.005;
 
+/// The motor lag a model is stepped with for an estimate `tau` (s): none below [`MIN_MOTOR_TAU`].
+pub fn steppable_tau(tau: f64) -> f64 {
+    if tau >= MIN_MOTOR_TAU {
+        tau
+    } else {
+        0.0
+    }
+}
+
 /// The plant's deviation from the nominal profile. Factors multiply the nominal value; the
 /// absolute values replace it when set.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
