@@ -1,48 +1,70 @@
-//! Issue 21's gust cell is within reach: the tuned cascade told the true gust force
-//! (`oracle-gusts:`, `ccdrl_sitl::oracle`) flies paper_asym under 0.5 N gusts (3 seeds, the
-//! seeds of `config/scenarios/sensing.toml`) with 4 of 4 passes and no wall contact, where the
-//! same controller without it touches the walls. Seen to fail once: with the oracle's force
-//! added with the wrong sign (a_ref + F/m) it touches the walls more than without.
+//! Issue 21's gust cell and its oracles (`ccdrl_sitl::oracle`), on paper_asym under 0.5 N gusts
+//! (3 seeds, the seeds of `config/scenarios/sensing.toml`).
+//! - The tuned cascade told the true gust force of the coming interval (`oracle-gusts:`) flies
+//!   4 of 4 passes with no wall contact, where the same controller without it touches the walls;
+//!   told only the force now (`oracle-gusts-now:`, the bound of every causal estimate) it scores
+//!   between the two. Seen to fail once: with the oracle's force added with the wrong sign
+//!   (a_ref + F/m) it touches the walls more than without.
+//! - cc-DRL with the shipped set: its estimate scores no more than the causal oracle, which stays
+//!   below the bar's 180 (docs/training.md: the cell is out of reach of the shipped policies
+//!   whatever the companion knows of the gust up to now), while the acausal oracle is above it.
 use ccdrl::catalog::ControllerOpts;
 use ccdrl::scenarios::{Record, Sweep};
 use ccdrl::sitl::VehicleParams;
+use std::collections::BTreeMap;
 use std::path::Path;
 
-#[test]
-fn the_cascade_told_the_true_gusts_flies_the_gust_cell_without_a_contact() {
+/// Mean reward, contacts, fewest passes and crashes of each controller over the 3 seeds.
+fn fly(tag: &str, controllers: &[&str]) -> BTreeMap<String, (f64, usize, usize, bool)> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let dir = std::env::temp_dir().join(format!("ccdrl-oracle-{}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!("ccdrl-oracle-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    let gains = root.join("config/gains/cascade.toml").display().to_string();
+    let list: Vec<String> = controllers.iter().map(|c| format!("{c:?}")).collect();
     let sweep = format!(
-        r#"
-name = "sensing"
-missions = ["{}"]
-controllers = ["cascade@{gains}", "oracle-gusts:cascade@{gains}"]
-seeds = 3
-seed = 21
-[[cell]]
-name = "gusts 0.5 N"
-wind.sigma_g = 0.5
-"#,
-        root.join("config/missions/paper_asym.toml").display()
+        "name = \"sensing\"\nmissions = [{:?}]\ncontrollers = [{}]\nseeds = 3\nseed = 21\n\
+         [[cell]]\nname = \"gusts 0.5 N\"\nwind.sigma_g = 0.5\n",
+        root.join("config/missions/paper_asym.toml").display().to_string(),
+        list.join(", ")
     );
     std::fs::write(dir.join("sweep.toml"), sweep).unwrap();
     let s = Sweep::load(&dir.join("sweep.toml"), &VehicleParams::paper(), &ControllerOpts::default()).unwrap();
-    let (mut plain, mut oracle) = (Vec::new(), Vec::new());
+    let mut out: BTreeMap<String, (f64, usize, usize, bool)> = BTreeMap::new();
     for f in s.flights(|_| true) {
         let r: Record = serde_json::from_str(&s.fly_line(&f, &s.info()).unwrap()).unwrap();
-        let v = if r.controller.starts_with("oracle-gusts:") { &mut oracle } else { &mut plain };
-        v.push((r.report.reward.unwrap(), r.report.collisions, r.report.channel_passes, r.report.crashed));
+        let e = out.entry(r.controller.clone()).or_insert((0.0, 0, usize::MAX, false));
+        e.0 += r.report.reward.unwrap() / 3.0;
+        e.1 += r.report.collisions;
+        e.2 = e.2.min(r.report.channel_passes);
+        e.3 |= r.report.crashed;
     }
-    assert_eq!((plain.len(), oracle.len()), (3, 3));
-    let sum = |v: &[(f64, usize, usize, bool)]| {
-        (v.iter().map(|x| x.0).sum::<f64>() / 3.0, v.iter().map(|x| x.1).sum::<usize>())
-    };
-    let ((rp, cp), (ro, co)) = (sum(&plain), sum(&oracle));
-    eprintln!("gusts 0.5 N, tuned cascade: {rp:.2}, {cp} contacts; told the true gusts: {ro:.2}, {co} contacts");
-    assert!(oracle.iter().all(|x| x.1 == 0 && x.2 == 4 && !x.3), "{oracle:?}");
-    assert!(cp > 0, "without the oracle the cascade touches the walls: {plain:?}");
-    assert!(ro > rp + 2.0, "told the gusts {ro} vs {rp}");
+    let _ = std::fs::remove_dir_all(&dir);
+    eprintln!("{out:#?}");
+    assert_eq!(out.len(), controllers.len());
+    out
+}
+
+#[test]
+fn the_cascade_told_the_true_gusts_flies_the_gust_cell_without_a_contact() {
+    let gains = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/gains/cascade.toml").display().to_string();
+    let (plain, ahead, now) = (
+        format!("cascade@{gains}"),
+        format!("oracle-gusts:cascade@{gains}"),
+        format!("oracle-gusts-now:cascade@{gains}"),
+    );
+    let out = fly("cascade", &[&plain, &ahead, &now]);
+    let (p, a, n) = (out[&plain], out[&ahead], out[&now]);
+    assert!(a.1 == 0 && a.2 == 4 && !a.3, "{a:?}");
+    assert!(p.1 > 0, "without the oracle the cascade touches the walls: {p:?}");
+    assert!(a.0 > p.0 + 2.0, "told the gusts {a:?} vs {p:?}");
+    assert!(n.0 > p.0 + 2.0 && n.0 < a.0, "the force now is worth less than the interval's: {n:?} vs {a:?}");
+}
+
+#[test]
+fn the_shipped_set_stays_below_the_bar_even_told_the_gust_force_now() {
+    let out = fly("ccdrl", &["ccdrl", "oracle-gusts:ccdrl", "oracle-gusts-now:ccdrl"]);
+    let (est, ahead, now) = (out["ccdrl"], out["oracle-gusts:ccdrl"], out["oracle-gusts-now:ccdrl"]);
+    assert!(est.0 <= now.0, "the estimate knows no more than the causal oracle: {est:?} vs {now:?}");
+    assert!(now.0 < 180.0 && now.1 == 0, "{now:?}");
+    assert!(ahead.0 >= 180.0 && ahead.1 == 0, "{ahead:?}");
 }

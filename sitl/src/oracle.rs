@@ -28,6 +28,8 @@ pub struct TrueGusts {
     mass: f64,
     h: f64,
     substeps: usize,
+    /// Told the force at the measurement's time only, not the coming interval's draws.
+    causal: bool,
 }
 
 impl TrueGusts {
@@ -41,7 +43,15 @@ impl TrueGusts {
             mass: scenario.plant_params(params).mass,
             h: params.physics_dt,
             substeps: params.substeps(),
+            causal: false,
         }
+    }
+
+    /// The causal oracle: told the true gust force at the measurement's time, and so the best
+    /// prediction of the coming interval any estimate could make ([`Wind::expected_mean_force`]),
+    /// not the draws to come.
+    pub fn causal(params: &VehicleParams, scenario: &Scenario) -> Self {
+        TrueGusts { causal: true, ..Self::new(params, scenario) }
     }
 
     /// Back to the flight's start.
@@ -57,6 +67,9 @@ impl TrueGusts {
         while self.k < target {
             self.wind.advance(self.h);
             self.k += 1;
+        }
+        if self.causal {
+            return self.wind.expected_mean_force(self.h * self.substeps as f64) / self.mass;
         }
         let mut ahead = self.wind.clone();
         let mut sum = Vector3::zeros();

@@ -8,7 +8,7 @@
 //! description = "..."
 //! missions = ["../missions/paper_asym.toml"]   # relative to this file
 //! controllers = ["pid", "ccdrl", "single:1"]   # names of `ccdrl::catalog::build`, or
-//!                                # `oracle-gusts:NAME` ([`oracle`]: told the true gusts)
+//!                                # `oracle-gusts:NAME`, `oracle-gusts-now:NAME` ([`oracle`]: told the true gusts)
 //! seeds = 5                      # flights of a random cell (noise or gusts); others fly once
 //! seed = 1                       # master seed: each (cell, run) derives its own
 //!
