@@ -66,13 +66,13 @@ use crate::disturbance::DisturbanceEstimate;
 use crate::gravity_frame::GravityFrame;
 use crate::lag_select::LagSelect;
 use crate::mass::{hub_inertia, mass_props};
+use crate::observer::Observer;
 use crate::oracle::TrueGusts;
 use crate::params::VehicleParams;
 use crate::predict::History;
 use crate::rotor_lag::{lead, HoldResponse};
 use crate::scenario::steppable_tau;
 use crate::scenario::SensorSpec;
-use crate::state_filter::{ProcessNoise, StateFilter};
 use crate::trajectory::RefPoint;
 use crate::vehicle::{Command, Vehicle};
 use nalgebra::{Matrix3, Vector3};
@@ -96,7 +96,7 @@ pub struct Companion {
     /// The estimates last reported by [`Companion::status`] (latency, tau).
     reported: (usize, f64),
     /// The observer for a noisy sensor ([`Companion::with_sensor_noise`]), and its last estimate.
-    filter: Option<StateFilter>,
+    filter: Option<Observer>,
     prev: Option<Measurement>,
     /// The observer's estimate of the unmodelled acceleration, world frame, m/s^2.
     accel: Vector3<f64>,
@@ -220,7 +220,7 @@ impl Companion {
     /// measurement corrected toward the believed vehicle's prediction from the last estimate and
     /// the command that moved it. An exact sensor gives no observer.
     pub fn with_sensor_noise(mut self, noise: &SensorSpec) -> Self {
-        let f = StateFilter::new(noise, &ProcessNoise::default(), self.params.control_dt);
+        let f = Observer::new(noise, self.params.control_dt, self.params.gravity);
         self.filter = (!f.is_identity()).then_some(f);
         self
     }
@@ -233,6 +233,9 @@ impl Companion {
         self.reported = (0, 0.0);
         self.prev = None;
         self.accel = Vector3::zeros();
+        if let Some(f) = &mut self.filter {
+            f.reset();
+        }
         self.pending = None;
         self.estimate = DisturbanceEstimate::new();
         if let Some(g) = &mut self.told {
@@ -362,10 +365,13 @@ impl Companion {
     /// The measurement `m` as the observer estimates it (`m` itself without one). With latency
     /// `d`, the command that moved the vehicle since the last measurement is c_{k-1-d}.
     fn estimate(&mut self, m: &Measurement, d: usize, tau: f64) -> Measurement {
-        let Some(f) = self.filter else { return *m };
-        let est = match self.one_step(m, d, tau) {
-            Some(predicted) => Measurement { state: f.correct(&m.state, &predicted, &mut self.accel), ..*m },
-            None => *m,
+        if self.filter.is_none() {
+            return *m;
+        }
+        let predicted = self.one_step(m, d, tau);
+        let est = match (predicted, &mut self.filter) {
+            (Some(predicted), Some(f)) => Measurement { state: f.correct(&m.state, &predicted, &mut self.accel), ..*m },
+            _ => *m,
         };
         self.prev = Some(est);
         est
