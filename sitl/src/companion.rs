@@ -34,7 +34,7 @@
 //! rotor can reach. What is left of the lag is each rotor's own decay e, a stable pole.
 //!
 //! **Sensor noise.** Told the sensor's noise ([`Companion::with_sensor_noise`]), the wrapper first
-//! replaces the measured state by an observer's estimate ([`crate::state_filter`]): the believed
+//! replaces the measured state by an observer's estimate ([`crate::observer`]): the believed
 //! vehicle's one-step prediction from the last estimate, with the command that moved it, corrected
 //! toward the measurement.
 //!
@@ -216,7 +216,7 @@ impl Companion {
     }
 
     /// Told the sensor's `noise` (its `latency` is not used: it is estimated): the observer
-    /// ([`crate::state_filter`], the default process noise) on the measurement, each tick's
+    /// ([`crate::observer`]: two coupled filters, calm and gusty) on the measurement, each tick's
     /// measurement corrected toward the believed vehicle's prediction from the last estimate and
     /// the command that moved it. An exact sensor gives no observer.
     pub fn with_sensor_noise(mut self, noise: &SensorSpec) -> Self {
@@ -233,9 +233,7 @@ impl Companion {
         self.reported = (0, 0.0);
         self.prev = None;
         self.accel = Vector3::zeros();
-        if let Some(f) = &mut self.filter {
-            f.reset();
-        }
+        self.filter.iter_mut().for_each(Observer::reset);
         self.pending = None;
         self.estimate = DisturbanceEstimate::new();
         if let Some(g) = &mut self.told {
@@ -365,14 +363,12 @@ impl Companion {
     /// The measurement `m` as the observer estimates it (`m` itself without one). With latency
     /// `d`, the command that moved the vehicle since the last measurement is c_{k-1-d}.
     fn estimate(&mut self, m: &Measurement, d: usize, tau: f64) -> Measurement {
-        if self.filter.is_none() {
-            return *m;
-        }
-        let predicted = self.one_step(m, d, tau);
-        let est = match (predicted, &mut self.filter) {
-            (Some(predicted), Some(f)) => Measurement { state: f.correct(&m.state, &predicted, &mut self.accel), ..*m },
-            _ => *m,
+        let Some(mut f) = self.filter.take() else { return *m };
+        let est = match self.one_step(m, d, tau) {
+            Some(predicted) => Measurement { state: f.correct(&m.state, &predicted, &mut self.accel), ..*m },
+            None => *m,
         };
+        self.filter = Some(f);
         self.prev = Some(est);
         est
     }

@@ -33,8 +33,8 @@
 //!   resolve relative paths) and the crate's one error type (configuration and input files)
 //! - [`lag_estimate`]: the online estimate of the rotors' time constant; [`rotor_lag`]: the
 //!   rotors under motor lag as the recovery controller and the compensation see them (lead state,
-//!   lag-free commands, torque-first mix); [`state_filter`]: the
-//!   observer for a noisy sensor
+//!   lag-free commands, torque-first mix); [`observer`]: the observer for a noisy sensor, two
+//!   [`state_filter`]s (calm and gusty, each horizontal axis's tilt coupled in by [`tilt_gain`])
 #![deny(rustdoc::broken_intra_doc_links)]
 // Index loops over the four rotors read like the equations they implement.
 #![allow(clippy::needless_range_loop)]
