@@ -12,7 +12,7 @@
 use crate::scenario::SensorSpec;
 use crate::state::State;
 use crate::state_filter::{shift, ProcessNoise, StateFilter};
-use crate::tilt_gain::{measured, tilt_filter, transition, N};
+use crate::tilt_gain::{measured, transition, N};
 use nalgebra::{SMatrix, SVector, Vector3};
 
 /// The averaging of each filter's log-likelihood, control intervals (2 s at the paper's 10 Hz).
@@ -38,13 +38,11 @@ struct Level {
 
 impl Level {
     fn new(noise: &SensorSpec, process: &ProcessNoise, dt: f64, g: f64) -> Self {
-        let sq = |x: f64| x * x;
-        let q = [sq(process.p), sq(process.v), sq(process.att), sq(process.w), sq(process.a)];
-        let r = [sq(noise.sigma_p), sq(noise.sigma_v), sq(noise.sigma_att), sq(noise.sigma_w)];
-        let (k, s) = tilt_filter(q, r, dt, g);
+        let filter = StateFilter::new(noise, process, dt, g);
+        let (k, s) = (*filter.k_tilt(), *filter.s_tilt());
         let s_inv = s.try_inverse().unwrap_or_else(SMatrix::zeros);
         let ln_det = s.determinant().max(f64::MIN_POSITIVE).ln();
-        Level { filter: StateFilter::new(noise, process, dt, g), k, s_inv, ln_det }
+        Level { filter, k, s_inv, ln_det }
     }
 
     /// The log-likelihood of one axis's surprise `y` (up to a constant).

@@ -15,7 +15,7 @@
 //! world without noise.
 use crate::scenario::SensorSpec;
 use crate::state::State;
-use crate::tilt_gain::tilt_gain;
+use crate::tilt_gain::tilt_filter;
 use nalgebra::{Matrix2, Matrix2x3, Matrix3, Matrix3x2, SMatrix, SVector, UnitQuaternion, Vector2, Vector3, Vector4};
 
 /// How far (1 sigma, per control step) the believed model's one-step prediction may be off.
@@ -105,6 +105,7 @@ pub fn translational_gain(q: [f64; 3], r: [f64; 2], dt: f64) -> Matrix3x2<f64> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StateFilter {
     k_tilt: SMatrix<f64, 5, 4>,
+    s_tilt: SMatrix<f64, 4, 4>,
     k_vert: Matrix3x2<f64>,
     k_yaw: f64,
     k_yaw_rate: f64,
@@ -119,8 +120,10 @@ impl StateFilter {
         let [zp, zv, za] = process.vertical;
         let q = [sq(process.p), sq(process.v), sq(process.att), sq(process.w), sq(process.a)];
         let r = [sq(noise.sigma_p), sq(noise.sigma_v), sq(noise.sigma_att), sq(noise.sigma_w)];
+        let (k_tilt, s_tilt) = tilt_filter(q, r, dt, g);
         StateFilter {
-            k_tilt: tilt_gain(q, r, dt, g),
+            k_tilt,
+            s_tilt,
             k_vert: translational_gain([sq(zp), sq(zv), sq(za)], [r[0], r[1]], dt),
             k_yaw: steady_gain(process.att, noise.sigma_att),
             k_yaw_rate: steady_gain(process.w, noise.sigma_w),
@@ -180,6 +183,11 @@ impl StateFilter {
     /// The horizontal gain (5 x 4, [`crate::tilt_gain`]).
     pub fn k_tilt(&self) -> &SMatrix<f64, 5, 4> {
         &self.k_tilt
+    }
+
+    /// The horizontal surprises' covariance in the steady state (4 x 4, per axis).
+    pub fn s_tilt(&self) -> &SMatrix<f64, 4, 4> {
+        &self.s_tilt
     }
 }
 
