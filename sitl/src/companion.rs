@@ -77,6 +77,8 @@ use crate::trajectory::RefPoint;
 use crate::vehicle::{Command, Vehicle};
 use nalgebra::{Matrix3, Vector3};
 
+mod aged;
+
 pub use crate::lag_select::MAX_LATENCY;
 
 /// How far (s) the lag estimate moves before [`crate::controller::Controller::status`] reports it again.
@@ -197,24 +199,6 @@ impl Companion {
         self.prev = Some(*m);
     }
 
-    /// [`Companion::track_disturbance`] for a stamped late state: the velocity the believed
-    /// vehicle, predicted from the last stamped state to the time this one was taken with the
-    /// commands that acted meanwhile ([`crate::predict::predict`]), missed, over that span; none
-    /// unless the two were taken one control interval apart (to half of one).
-    fn track_disturbance_aged(&mut self, m: &Measurement, tau: f64) {
-        let dt = self.params.control_dt;
-        let taken = m.t - m.ages.state;
-        let miss = self.prev.as_ref().and_then(|prev| {
-            let span = taken - (prev.t - prev.ages.state);
-            ((span - dt).abs() <= 0.5 * dt).then(|| {
-                let v = crate::predict::predict(&self.params, prev, taken, &self.history, steppable_tau(tau));
-                (m.state.v - v.state.v) / span
-            })
-        });
-        self.estimate.take(miss, self.lag.noisy());
-        self.prev = Some(*m);
-    }
-
     /// Told the sensor's `noise` (its `latency` is not used: it is estimated): the observer
     /// ([`crate::observer`]: two coupled filters, calm and gusty) on the measurement, each tick's
     /// measurement corrected toward the believed vehicle's prediction from the last estimate and
@@ -256,7 +240,7 @@ impl Companion {
         if aged {
             self.history.reported(m.t - fb_age, m.rotors);
         }
-        let est = if aged { m } else { self.estimate(&m, d, tau) };
+        let est = if aged { self.estimate_aged(&m, tau) } else { self.estimate(&m, d, tau) };
         if (self.feedforward || self.gravity_frame) && self.filter.is_none() {
             if aged {
                 self.track_disturbance_aged(&m, tau);
@@ -271,11 +255,8 @@ impl Companion {
         } else {
             est
         };
-        // A stamped late state skips the observer (`predict_aged`), so its estimate would be
-        // stale: none then.
         let dist = match &mut self.told {
             Some(g) => g.accel_from(m.t),
-            None if aged && self.filter.is_some() => Vector3::zeros(),
             None => self.disturbance(),
         };
         let shown = if self.gravity_frame && !self.feedforward { dist } else { Vector3::zeros() };
@@ -381,14 +362,6 @@ impl Companion {
     /// The motor time constant estimated so far, s (0: ideal motors).
     pub fn motor_tau_estimate(&self) -> f64 {
         self.lag.lag().1
-    }
-
-    /// The stamped late state of `m` predicted to `m.t` (see the module docs); the rotor speeds
-    /// predicted too when the feedback is `late`.
-    fn predict_aged(&self, m: &Measurement, tau: f64, late: bool) -> Measurement {
-        let v = crate::predict::predict(&self.params, m, m.t, &self.history, steppable_tau(tau));
-        let rotors = if late { v.rotors } else { m.rotors };
-        Measurement { t: m.t, state: v.state, arms: m.arms, rotors, ages: Default::default() }
     }
 
     /// The measurement `m` (taken `d` steps ago) advanced by the `d` commands sent since, on the
