@@ -42,7 +42,8 @@
 //! measurement carries ([`crate::controller::Ages`]: its time stamp, on the vehicle's clock) is
 //! predicted from the time it was taken to the tick's time, one physics step at a time with the
 //! commands that acted meanwhile, on the believed vehicle; the rotor feedback's own latency is
-//! still the estimated d.
+//! still the estimated d. With a noise told, the observer corrects it first, at the time it was
+//! taken, from the last stamped estimate predicted to that time (`aged.rs`).
 //!
 //! **Noisy rotor telemetry** ([`crate::lag_robust`]). When the exact fits have rejected rotor
 //! movement and none has explained more than it rejected (noise or rounding on the reported
