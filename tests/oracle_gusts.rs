@@ -8,6 +8,8 @@
 //! - cc-DRL with the shipped set: its estimate scores no more than the causal oracle, which stays
 //!   below the bar's 180 (docs/training.md: the cell is out of reach of the shipped policies
 //!   whatever the companion knows of the gust up to now), while the acausal oracle is above it.
+//!   Both tests were seen to fail with the causal oracle told no force (`expected_mean_force`
+//!   times 0): the cascade then scores no better than alone, and the estimate beats the oracle.
 use ccdrl::catalog::ControllerOpts;
 use ccdrl::scenarios::{Record, Sweep};
 use ccdrl::sitl::VehicleParams;
