@@ -34,7 +34,8 @@
 //! - [`lag_estimate`]: the online estimate of the rotors' time constant; [`rotor_lag`]: the
 //!   rotors under motor lag as the recovery controller and the compensation see them (lead state,
 //!   lag-free commands, torque-first mix); [`observer`]: the observer for a noisy sensor, two
-//!   [`state_filter`]s (calm and gusty, each horizontal axis's tilt coupled in by [`tilt_gain`])
+//!   [`state_filter`]s (calm and gusty, each horizontal axis's tilt coupled in by [`tilt_gain`];
+//!   their gains from [`kalman`])
 #![deny(rustdoc::broken_intra_doc_links)]
 // Index loops over the four rotors read like the equations they implement.
 #![allow(clippy::needless_range_loop)]
@@ -55,6 +56,7 @@ pub mod frames;
 pub mod geometric;
 pub mod gravity_frame;
 pub mod hover_thrust;
+pub mod kalman;
 pub mod lag_estimate;
 pub mod lag_robust;
 pub mod lag_select;

@@ -31,7 +31,6 @@ pub const MARGIN: [f64; 2] = [0.05, 0.5];
 #[derive(Debug, Clone, PartialEq)]
 struct Level {
     filter: StateFilter,
-    k: SMatrix<f64, N, 4>,
     s_inv: SMatrix<f64, 4, 4>,
     ln_det: f64,
 }
@@ -39,10 +38,10 @@ struct Level {
 impl Level {
     fn new(noise: &SensorSpec, process: &ProcessNoise, dt: f64, g: f64) -> Self {
         let filter = StateFilter::new(noise, process, dt, g);
-        let (k, s) = (*filter.k_tilt(), *filter.s_tilt());
+        let s = filter.s_tilt();
         let s_inv = s.try_inverse().unwrap_or_else(SMatrix::zeros);
         let ln_det = s.determinant().max(f64::MIN_POSITIVE).ln();
-        Level { filter, k, s_inv, ln_det }
+        Level { filter, s_inv, ln_det }
     }
 
     /// The log-likelihood of one axis's surprise `y` (up to a constant).
@@ -109,20 +108,19 @@ impl Observer {
             let y_other = y - h * prior;
             lik[a] += self.levels[a].ll(&y);
             lik[b] += self.levels[b].ll(&y_other);
-            *shadow = prior + self.levels[b].k * y_other - self.levels[a].k * y;
+            *shadow = prior + self.levels[b].filter.k_tilt() * y_other - self.levels[a].filter.k_tilt() * y;
         }
         for (mean, now) in self.lik.iter_mut().zip(lik) {
             *mean += (now - *mean) / WINDOW;
         }
         self.seen = self.seen.saturating_add(1);
         let est = self.levels[a].filter.apply(&s, predicted, accel);
-        let margin = MARGIN[b];
-        if self.seen >= WARM_UP && self.lik[b] > self.lik[a] + margin {
-            let est = shift(&est, accel, &self.shadow[0], &self.shadow[1]);
-            self.shadow = [-self.shadow[0], -self.shadow[1]];
-            self.level = b;
+        if self.seen < WARM_UP || self.lik[b] <= self.lik[a] + MARGIN[b] {
             return est;
         }
+        let est = shift(&est, accel, &self.shadow[0], &self.shadow[1]);
+        self.shadow = self.shadow.map(|d| -d);
+        self.level = b;
         est
     }
 }

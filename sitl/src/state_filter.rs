@@ -16,7 +16,7 @@
 use crate::scenario::SensorSpec;
 use crate::state::State;
 use crate::tilt_gain::tilt_filter;
-use nalgebra::{Matrix2, Matrix2x3, Matrix3, Matrix3x2, SMatrix, SVector, UnitQuaternion, Vector2, Vector3, Vector4};
+use nalgebra::{Matrix2x3, Matrix3, Matrix3x2, SMatrix, SVector, UnitQuaternion, Vector3, Vector4};
 
 /// How far (1 sigma, per control step) the believed model's one-step prediction may be off.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -71,31 +71,12 @@ pub fn steady_gain(s: f64, sigma: f64) -> f64 {
 /// The steady-state Kalman gain (3 x 2) of one axis's position, velocity and unmodelled
 /// acceleration, measured in position and velocity: the error state e = (p, v, a) moves by
 /// F = [[1, T, T^2/2], [0, 1, T], [0, 0, 1]] with process variances `q` per step, and is
-/// seen through H = [I 0] with variances `r`. The Riccati recursion is iterated to its fixed
-/// point. An exact sensor (r = 0) gives K = [I; 0].
+/// seen through H = [I 0] with variances `r` ([`crate::kalman::steady_state`]). An exact sensor
+/// (r = 0) gives K = [I; 0].
 pub fn translational_gain(q: [f64; 3], r: [f64; 2], dt: f64) -> Matrix3x2<f64> {
-    if r == [0.0, 0.0] {
-        return Matrix3x2::new(1.0, 0.0, 0.0, 1.0, 0.0, 0.0);
-    }
     let f = Matrix3::new(1.0, dt, 0.5 * dt * dt, 0.0, 1.0, dt, 0.0, 0.0, 1.0);
     let h = Matrix2x3::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0);
-    let qm = Matrix3::from_diagonal(&Vector3::new(q[0], q[1], q[2]));
-    let rm = Matrix2::from_diagonal(&Vector2::new(r[0], r[1]));
-    let mut p = qm;
-    let mut k = Matrix3x2::zeros();
-    for _ in 0..10_000 {
-        let prior = f * p * f.transpose() + qm;
-        let s = h * prior * h.transpose() + rm;
-        let Some(s_inv) = s.try_inverse() else { break };
-        let next_k = prior * h.transpose() * s_inv;
-        p = (Matrix3::identity() - next_k * h) * prior;
-        let done = (next_k - k).abs().max() < 1e-13;
-        k = next_k;
-        if done {
-            break;
-        }
-    }
-    k
+    crate::kalman::steady_state(&f, &h, q, r).0
 }
 
 /// The observer's gains: a coupled filter per horizontal axis ([`crate::tilt_gain`]), the
@@ -221,6 +202,7 @@ pub fn shift(e: &State, accel: &mut Vector3<f64>, dx: &SVector<f64, 5>, dy: &SVe
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::{Matrix2, Vector2};
 
     #[test]
     fn the_gain_solves_the_riccati_equation_and_is_one_for_an_exact_sensor() {

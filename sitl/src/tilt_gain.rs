@@ -13,44 +13,25 @@
 //! ```
 //!
 //! seen through H = [I 0] (all but a measured). The steady-state Kalman gain is the fixed point
-//! of the Riccati recursion, as [`crate::state_filter::translational_gain`] is for the vertical
-//! (p, v, a). Without the coupling the attitude filter's own error, through g, is a process noise
+//! of the Riccati recursion ([`crate::kalman`]), as [`crate::state_filter::translational_gain`]
+//! is for the vertical (p, v, a). Without the coupling the attitude filter's own error, through g, is a process noise
 //! the translational filter cannot tell from a disturbance; with a small acceleration process
 //! noise the position estimate then drifts (docs/training.md, the observer's levers).
-use nalgebra::{SMatrix, SVector};
+use nalgebra::SMatrix;
 
 /// The error state's size: p, v, theta, omega, a.
 pub const N: usize = 5;
 
 /// The horizontal error model's transition over `dt` at gravity `g` (the module docs).
+#[rustfmt::skip]
 pub fn transition(dt: f64, g: f64) -> SMatrix<f64, N, N> {
     let (t2, t3) = (dt * dt / 2.0, dt * dt * dt / 6.0);
     SMatrix::<f64, N, N>::from_row_slice(&[
-        1.0,
-        dt,
-        g * t2,
-        g * t3,
-        t2, //
-        0.0,
-        1.0,
-        g * dt,
-        g * t2,
-        dt, //
-        0.0,
-        0.0,
-        1.0,
-        dt,
-        0.0, //
-        0.0,
-        0.0,
-        0.0,
-        1.0,
-        0.0, //
-        0.0,
-        0.0,
-        0.0,
-        0.0,
-        1.0,
+        1.0, dt,  g * t2, g * t3, t2,
+        0.0, 1.0, g * dt, g * t2, dt,
+        0.0, 0.0, 1.0,    dt,     0.0,
+        0.0, 0.0, 0.0,    1.0,    0.0,
+        0.0, 0.0, 0.0,    0.0,    1.0,
     ])
 }
 
@@ -63,43 +44,19 @@ pub fn measured() -> SMatrix<f64, 4, N> {
     h
 }
 
-/// The steady-state gain (5 x 4) for process variances `q` (p, v, theta, omega, a, per control
-/// step) and measurement variances `r` (p, v, theta, omega) at interval `dt`. An exact sensor
-/// (r = 0) gives [I; 0]: the estimate is the measurement.
-pub fn tilt_gain(q: [f64; N], r: [f64; 4], dt: f64, g: f64) -> SMatrix<f64, N, 4> {
-    tilt_filter(q, r, dt, g).0
-}
-
-/// [`tilt_gain`] and the steady state's innovation covariance S = H P H' + R (4 x 4, P the
-/// prior), which says how large the surprises of a filter whose model is right are.
+/// The steady-state gain K (5 x 4) for process variances `q` (p, v, theta, omega, a, per
+/// control step) and measurement variances `r` (p, v, theta, omega) at interval `dt`, and the
+/// steady state's innovation covariance S = H P H' + R (4 x 4, P the prior), which says how large
+/// the surprises of a filter whose model is right are ([`crate::kalman::steady_state`]). An exact
+/// sensor (r = 0) gives K = [I; 0]: the estimate is the measurement.
 pub fn tilt_filter(q: [f64; N], r: [f64; 4], dt: f64, g: f64) -> (SMatrix<f64, N, 4>, SMatrix<f64, 4, 4>) {
-    let rm = SMatrix::<f64, 4, 4>::from_diagonal(&SVector::from(r));
-    if r == [0.0; 4] {
-        return (SMatrix::<f64, N, 4>::identity(), rm);
-    }
-    let (f, h) = (transition(dt, g), measured());
-    let qm = SMatrix::<f64, N, N>::from_diagonal(&SVector::from(q));
-    let mut p = qm;
-    let mut k = SMatrix::<f64, N, 4>::zeros();
-    let mut s = rm;
-    for _ in 0..20_000 {
-        let prior = f * p * f.transpose() + qm;
-        s = h * prior * h.transpose() + rm;
-        let Some(s_inv) = s.try_inverse() else { break };
-        let next = prior * h.transpose() * s_inv;
-        p = (SMatrix::<f64, N, N>::identity() - next * h) * prior;
-        let done = (next - k).abs().max() < 1e-13;
-        k = next;
-        if done {
-            break;
-        }
-    }
-    (k, s)
+    crate::kalman::steady_state(&transition(dt, g), &measured(), q, r)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::SVector;
 
     /// The gain is the Kalman recursion's fixed point (one more step from the posterior it
     /// implies gives it back), couples the tilt to the velocity (a velocity surprise moves the
@@ -110,7 +67,7 @@ mod tests {
         let (dt, g) = (0.1, 9.81);
         let q = [0.0002f64.powi(2), 0.001f64.powi(2), 0.0003f64.powi(2), 0.005f64.powi(2), 0.001f64.powi(2)];
         let r = [0.01f64.powi(2), 0.05f64.powi(2), 0.01f64.powi(2), 0.02f64.powi(2)];
-        let k = tilt_gain(q, r, dt, g);
+        let k = tilt_filter(q, r, dt, g).0;
         let (f, h) = (transition(dt, g), measured());
         let (qm, rm) = (
             SMatrix::<f64, N, N>::from_diagonal(&SVector::from(q)),
@@ -131,6 +88,6 @@ mod tests {
         // And it is read as an acceleration too, and trusted less than the sensor in every state.
         assert!(k[(4, 1)] > 0.0, "{k}");
         assert!((0..4).all(|i| k[(i, i)] > 0.0 && k[(i, i)] < 1.0), "{k}");
-        assert_eq!(tilt_gain(q, [0.0; 4], dt, g), SMatrix::<f64, N, 4>::identity());
+        assert_eq!(tilt_filter(q, [0.0; 4], dt, g).0, SMatrix::<f64, N, 4>::identity());
     }
 }
