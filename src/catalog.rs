@@ -370,8 +370,8 @@ impl Controller for Named {
     fn feeds_forward_acceleration(&self) -> bool {
         self.inner.feeds_forward_acceleration()
     }
-    fn sees_error_state_only(&self) -> bool {
-        self.inner.sees_error_state_only()
+    fn sees_disturbance_as_gravity(&self) -> bool {
+        self.inner.sees_disturbance_as_gravity()
     }
 }
 

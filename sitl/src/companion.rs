@@ -50,15 +50,15 @@
 //! speeds), the latency and tau come from the pooled robust fits instead.
 //!
 //! **Disturbance feedforward** (issue 21, [`Companion::with_disturbance_feedforward`], for a
-//! controller that flies the reference acceleration: an `ff15` policy). The unmodelled
+//! classical controller that flies the reference acceleration: `ff:cascade`). The unmodelled
 //! acceleration (gusts, mass and thrust errors) is the observer's estimate when it is told a
 //! noise, else the velocity the believed vehicle's one-step prediction missed, over the step
 //! ([`crate::disturbance`]: withheld while the misses look like noise); it is taken from the
 //! reference acceleration (a_ref - d), as the oracle ([`crate::oracle`]) takes the true force.
 //!
-//! **Disturbance as gravity** (issue 21, [`Companion::with_gravity_frame`], for the eq.-6
-//! policies, whose input is the error state alone): the same estimate shown as part of gravity
-//! ([`crate::gravity_frame`]).
+//! **Disturbance as gravity** (issue 21, [`Companion::with_gravity_frame`], for the policies of
+//! every observation variant): the same estimate shown as part of gravity
+//! ([`crate::gravity_frame`]); an `ff15` policy's reference acceleration is shown in that frame too.
 //!
 //! With no latency and no lag estimated (the nominal world) and no noise told, the wrapper is the
 //! inner controller, tick for tick (the estimate is then exactly zero).
@@ -270,7 +270,7 @@ impl Companion {
         } else {
             (now, r)
         };
-        (Measurement { state: frame.state(&m.state, &r), ..m }, r)
+        (Measurement { state: frame.state(&m.state, &r), ..m }, frame.reference(&r))
     }
 
     /// The second half of a tick: the rotor command for the controller's rotor speeds `n_a`

@@ -25,7 +25,7 @@ impl<C: Controller> Compensated<C> {
     /// `inner` flying the vehicle it believes in, `params` (its motor_tau is the lag prior).
     pub fn new(inner: C, params: VehicleParams) -> Self {
         let ff = inner.feeds_forward_acceleration();
-        let gravity = inner.sees_error_state_only();
+        let gravity = inner.sees_disturbance_as_gravity();
         Compensated {
             inner,
             front: Companion::new(params).with_disturbance_feedforward(ff).with_gravity_frame(gravity),

@@ -45,14 +45,14 @@ pub trait Controller: Send {
         None
     }
     /// True when the controller flies the reference acceleration as a feedforward and wants the
-    /// companion's disturbance estimate folded into it (issue 21; an `ff15` policy).
+    /// companion's disturbance estimate folded into it (issue 21; the `ff:` classical laws).
     fn feeds_forward_acceleration(&self) -> bool {
         false
     }
-    /// True when the controller's input is the error state alone (the paper's eq. 6: a
-    /// `paper12` or `rotors20` policy), so the companion shows it the disturbance estimate as
-    /// part of gravity ([`crate::gravity_frame`]; issue 21).
-    fn sees_error_state_only(&self) -> bool {
+    /// True for a learned policy (any observation variant): the companion shows it the
+    /// disturbance estimate as part of gravity ([`crate::gravity_frame`]; issue 21), its errors,
+    /// attitude and (`ff15`) reference acceleration in that frame.
+    fn sees_disturbance_as_gravity(&self) -> bool {
         false
     }
 }
@@ -70,8 +70,8 @@ impl Controller for Box<dyn Controller> {
     fn feeds_forward_acceleration(&self) -> bool {
         (**self).feeds_forward_acceleration()
     }
-    fn sees_error_state_only(&self) -> bool {
-        (**self).sees_error_state_only()
+    fn sees_disturbance_as_gravity(&self) -> bool {
+        (**self).sees_disturbance_as_gravity()
     }
     fn status(&self) -> Option<String> {
         (**self).status()

@@ -208,13 +208,9 @@ impl Env {
             (None, None) => Scenario::default(),
         };
         self.sensor = Sensor::new(self.scenario.sensor, self.scenario.seed);
-        let ff = self.input.feeds_forward_acceleration();
         self.front = self.cfg.companion.then(|| {
-            // As `Compensated` sets the front end up for a policy of this input (the same flags).
-            Companion::new(self.cfg.params)
-                .with_sensor_noise(&self.scenario.sensor)
-                .with_disturbance_feedforward(ff)
-                .with_gravity_frame(!ff)
+            // As `Compensated` sets the front end up for a policy (any variant).
+            Companion::new(self.cfg.params).with_sensor_noise(&self.scenario.sensor).with_gravity_frame(true)
         });
         self.input.reset();
         self.stepper = Self::stepper(&self.cfg, s, &self.scenario);

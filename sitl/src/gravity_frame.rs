@@ -64,6 +64,17 @@ impl GravityFrame {
         State { p: r.p + self.q * (s.p - r.p), v: r.v + self.q * (s.v - r.v), q: self.q * s.q, w: s.w }
     }
 
+    /// The reference point `r` as the controller is shown it: its acceleration rotated by Q and
+    /// divided by g_e / g (the controller's thrust is scaled by g_e / g, so Q a_ref in the real
+    /// world is (g / g_e) Q a_ref in the one it sees); position and velocity, the centre of the
+    /// rotation, as they are.
+    pub fn reference(&self, r: &RefPoint) -> RefPoint {
+        if self.is_identity() {
+            return *r;
+        }
+        RefPoint { a: self.q * r.a / self.scale, ..*r }
+    }
+
     /// The rotor speeds (rad/s) that fly the controller's `n` in the real world: its collective
     /// thrust times g_e / g, its body torques as they are, on `params`' vehicle with the mass
     /// properties `props` gives (asked for only when the frame is not the identity).
@@ -132,5 +143,22 @@ mod tests {
         }
         let clipped = GravityFrame::new(&Vector3::new(0.0, 0.0, 50.0), 9.81);
         assert!((rotor_wrench(&p, &props, &clipped.rotors(&p, || props, n)).0 - 0.5 * t0).abs() < 1e-9 * t0);
+    }
+
+    /// A controller that flies the reference acceleration it is shown, as a specific force
+    /// a' + g e3 in its world, gets a_ref in the real one: the frame's thrust scale and rotation
+    /// undo the shown acceleration's. Seen to fail with the division by the scale left out.
+    #[test]
+    fn the_reference_acceleration_shown_is_flown_as_the_true_one() {
+        let g = 9.81;
+        let r = RefPoint::new(Vector3::new(1.0, 2.0, 3.0), Vector3::new(0.5, 0.0, -0.2), Vector3::new(1.2, -0.4, 0.7));
+        assert_eq!(GravityFrame::new(&Vector3::zeros(), g).reference(&r), r);
+        for d in [Vector3::new(0.0, 0.5, 0.0), Vector3::new(0.4, -0.3, 0.9), Vector3::new(-0.2, 0.1, -1.1)] {
+            let f = GravityFrame::new(&d, g);
+            let shown = f.reference(&r);
+            assert_eq!((shown.p, shown.v), (r.p, r.v));
+            let real = f.q.inverse() * (shown.a + Vector3::new(0.0, 0.0, g)) * f.scale - Vector3::new(0.0, 0.0, g) + d;
+            assert!((real - r.a).norm() < 1e-12, "{d}: {real} vs {}", r.a);
+        }
     }
 }

@@ -36,9 +36,9 @@ pub enum ObsVariant {
     /// and the action history that a lagging or delayed plant hides from eq. 6 (Learning to Fly).
     Rotors20,
     /// eq. 6, then the reference acceleration the companion hands over (3, world ENU, m/s^2):
-    /// the trajectory's, less the disturbance acceleration the companion's front end estimates
-    /// (issue 21, [`crate::companion::Companion::with_disturbance_feedforward`]): the feedforward
-    /// the classical controllers get, and the gust they cannot see coming.
+    /// the trajectory's, in the frame where the companion's disturbance estimate is part of
+    /// gravity, as the errors are (issue 21, [`crate::gravity_frame::GravityFrame::reference`]):
+    /// the feedforward the classical controllers get.
     Ff15,
 }
 
@@ -87,12 +87,6 @@ impl PolicyInput {
     /// The variant built.
     pub fn variant(&self) -> ObsVariant {
         self.variant
-    }
-
-    /// True when the input carries the reference acceleration, so the companion's front end
-    /// should fold its disturbance estimate into it.
-    pub fn feeds_forward_acceleration(&self) -> bool {
-        self.variant == ObsVariant::Ff15
     }
 
     /// Forgets the previous command (a new flight or episode).

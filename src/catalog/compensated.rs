@@ -20,7 +20,7 @@ pub fn build_told_gusts(
     gusts: TrueGusts,
 ) -> Result<Box<dyn Controller>, CatalogError> {
     let c = build_law(spec, params, opts)?;
-    if c.sees_error_state_only() && opts.compensation {
+    if c.sees_disturbance_as_gravity() && opts.compensation {
         return Ok(compensated(spec, c, params, opts, Some(gusts)));
     }
     Ok(Box::new(GustFeedforward::told(compensated(spec, c, params, opts, None), gusts)))

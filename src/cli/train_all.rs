@@ -29,6 +29,7 @@ fn stage(name: &str, modes: Vec<usize>, init: StageInit, steps: u64, from: BTree
         randomise: true,
         curriculum: None,
         select_missions: Vec::new(),
+        ppo: None,
     }
 }
 

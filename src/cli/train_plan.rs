@@ -248,7 +248,7 @@ fn worker(r: &PlanRun<'_>, board: &Mutex<Board>, cv: &Condvar, log: &(dyn Fn(Str
 
 fn train_unit(r: &PlanRun<'_>, u: &Unit) -> anyhow::Result<UnitResult> {
     let plan = r.plan;
-    let mut cfg = plan.ppo.clone();
+    let mut cfg = plan.unit_ppo(u).clone();
     let init = match u.init {
         UnitInit::Scratch => {
             cfg.lr_actor = u.lr;

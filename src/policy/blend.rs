@@ -158,12 +158,10 @@ impl Controller for CcDrl {
         self.name.clone()
     }
 
-    fn feeds_forward_acceleration(&self) -> bool {
-        self.input.feeds_forward_acceleration()
-    }
-
-    fn sees_error_state_only(&self) -> bool {
-        !self.input.feeds_forward_acceleration()
+    /// Every policy variant: the eq.-6 errors (and an `ff15` policy's reference acceleration)
+    /// shown in the frame where the disturbance estimate is part of gravity.
+    fn sees_disturbance_as_gravity(&self) -> bool {
+        true
     }
 
     fn reset(&mut self) {

@@ -24,6 +24,9 @@ use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+mod layout;
+use layout::{check_stage, stage_from, stage_modes, Layout};
+
 /// How a stage's modes begin.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -79,6 +82,10 @@ pub struct StageSpec {
     /// ([`Unit::blend_set`]). Crashes still rank first. Empty: the mode's own nominal reward.
     #[serde(default)]
     pub select_missions: Vec<PathBuf>,
+    /// A PPO config for this stage alone (relative to the plan file; default: the plan's), e.g.
+    /// another observation variant or world. A unit may warm-start from a narrower input
+    /// ([`crate::ppo::run`] widens it with zero weights), never from a wider one.
+    pub ppo: Option<PathBuf>,
 }
 
 /// A plan file.
@@ -109,6 +116,9 @@ impl ConfigFile for PlanSpec {
         resolve(dir, &mut self.ppo);
         for st in &mut self.stages {
             st.select_missions.iter_mut().for_each(|m| resolve(dir, m));
+            if let Some(p) = &mut st.ppo {
+                resolve(dir, p);
+            }
         }
     }
 }
@@ -167,6 +177,8 @@ pub struct Plan {
     pub spec: PlanSpec,
     /// The PPO config it names.
     pub ppo: PpoConfig,
+    /// Each stage's PPO config (the plan's, or the stage's own `ppo`).
+    pub stage_ppo: Vec<PpoConfig>,
     /// Units in plan order.
     pub units: Vec<Unit>,
     /// For each mode, the unit whose policy is the set's (the last unit that trained it); `None`
@@ -188,17 +200,43 @@ impl Plan {
     pub fn load(path: &Path) -> Result<Self, PpoError> {
         let spec: PlanSpec = load(path).map_err(PpoError::Plan)?;
         let ppo = PpoConfig::load(&spec.ppo)?;
-        Self::new(spec, ppo).map_err(|reason| PpoError::Plan(ConfigError::invalid(path, "stage", reason)))
+        let own = spec
+            .stages
+            .iter()
+            .map(|st| st.ppo.as_deref().map(PpoConfig::load).transpose())
+            .collect::<Result<_, _>>()?;
+        Self::with_stage_configs(spec, ppo, own)
+            .map_err(|reason| PpoError::Plan(ConfigError::invalid(path, "stage", reason)))
     }
 
-    /// Checks a plan and resolves every unit's source.
+    /// Checks a plan whose stages all train with `ppo` and resolves every unit's source.
+    ///
+    /// # Errors
+    /// A message naming the stage and the problem (also for a stage that names its own `ppo`
+    /// file: only [`Plan::load`] reads those).
+    pub fn new(spec: PlanSpec, ppo: PpoConfig) -> Result<Self, String> {
+        let own = vec![None; spec.stages.len()];
+        Self::with_stage_configs(spec, ppo, own)
+    }
+
+    /// [`Plan::new`] with the stages' own PPO configs `own` (one entry per stage, `None` for the
+    /// plan's). Refuses a stage whose warm start would narrow a policy's input, and a plan whose
+    /// set would mix observation variants (the blend needs one).
     ///
     /// # Errors
     /// A message naming the stage and the problem.
-    pub fn new(spec: PlanSpec, ppo: PpoConfig) -> Result<Self, String> {
+    pub fn with_stage_configs(spec: PlanSpec, ppo: PpoConfig, own: Vec<Option<PpoConfig>>) -> Result<Self, String> {
         if spec.stages.is_empty() {
             return Err("a plan needs at least one [[stage]]".into());
         }
+        if let Some(st) = spec.stages.iter().zip(&own).find(|(st, o)| st.ppo.is_some() && o.is_none()) {
+            return Err(format!(
+                "stage `{}`: its own ppo config {} was not loaded",
+                st.0.name,
+                st.0.ppo.as_ref().map(|p| p.display().to_string()).unwrap_or_default()
+            ));
+        }
+        let stage_ppo: Vec<PpoConfig> = own.into_iter().map(|o| o.unwrap_or_else(|| ppo.clone())).collect();
         let mut lay = Layout { units: Vec::new(), latest: [None; 16] };
         let mut names = std::collections::HashSet::new();
         for (si, st) in spec.stages.iter().enumerate() {
@@ -206,7 +244,8 @@ impl Plan {
             check_stage(st, &mut names).map_err(at)?;
             let modes = stage_modes(st, &lay.latest).map_err(at)?;
             let explicit = stage_from(st).map_err(at)?;
-            let lr = st.lr.unwrap_or(if st.init == StageInit::Scratch { ppo.lr_actor } else { ppo.warm_start.lr });
+            let cfg = &stage_ppo[si];
+            let lr = st.lr.unwrap_or(if st.init == StageInit::Scratch { cfg.lr_actor } else { cfg.warm_start.lr });
             let blend_set =
                 match (st.select_missions.is_empty(), lay.latest.iter().copied().collect::<Option<Vec<usize>>>()) {
                     (true, _) => None,
@@ -249,12 +288,45 @@ impl Plan {
                 }
             }
         }
-        Ok(Plan { spec, ppo, units: lay.units, final_unit: lay.latest })
+        let plan = Plan { spec, ppo, stage_ppo, units: lay.units, final_unit: lay.latest };
+        plan.check_variants()?;
+        Ok(plan)
     }
 
     /// The units of shard `i` of `n` (`--shard I/N`): every n-th unit in plan order, from i.
     pub fn shard(&self, i: usize, n: usize) -> Vec<usize> {
         (0..self.units.len()).filter(|u| u % n.max(1) == i).collect()
+    }
+
+    /// The PPO config unit `u` trains with.
+    pub fn unit_ppo(&self, u: &Unit) -> &PpoConfig {
+        &self.stage_ppo[u.stage]
+    }
+
+    /// No unit starts from a wider input than its own, and the set is one variant.
+    fn check_variants(&self) -> Result<(), String> {
+        for u in &self.units {
+            let to = self.unit_ppo(u).obs_variant;
+            if let UnitInit::From { unit, .. } = u.init {
+                let from = self.unit_ppo(&self.units[unit]).obs_variant;
+                if from.dim() > to.dim() {
+                    return Err(format!(
+                        "stage `{}`: mode {} would start a `{}` policy from a `{}` one (wider input)",
+                        u.stage_name,
+                        u.mode,
+                        to.name(),
+                        from.name()
+                    ));
+                }
+            }
+        }
+        let mut set = self.final_unit.iter().flatten().map(|&i| self.unit_ppo(&self.units[i]).obs_variant);
+        match set.next() {
+            Some(v) if set.any(|w| w != v) => {
+                Err("the set would mix observation variants (the blend needs one)".into())
+            }
+            _ => Ok(()),
+        }
     }
 
     /// True if the plan trains all 16 modes (a complete set).
@@ -266,110 +338,6 @@ impl Plan {
     pub fn total_steps(&self) -> u64 {
         self.units.iter().map(|u| u.steps).sum()
     }
-}
-
-/// A plan's units as [`Plan::new`] lays them out, and per mode the latest unit that trained it.
-struct Layout {
-    units: Vec<Unit>,
-    latest: [Option<usize>; 16],
-}
-
-impl Layout {
-    /// Appends `u`; it is now its mode's latest unit.
-    fn push(&mut self, u: Unit) {
-        let k = u.mode;
-        self.units.push(u);
-        self.latest[k - 1] = Some(self.units.len() - 1);
-    }
-
-    /// A `neighbour` stage's units, breadth first: each round takes the pending modes that have a
-    /// trained neighbour now, in mode order, each from its explicit or lowest neighbour.
-    fn neighbours(
-        &mut self,
-        modes: &[usize],
-        explicit: &BTreeMap<usize, usize>,
-        unit: &dyn Fn(usize, UnitInit) -> Unit,
-    ) -> Result<(), String> {
-        let mut pending = modes.to_vec();
-        pending.sort_unstable();
-        while !pending.is_empty() {
-            let latest = &self.latest;
-            let ready: Vec<(usize, usize)> = pending
-                .iter()
-                .filter_map(|&k| {
-                    let src = match explicit.get(&k) {
-                        Some(&f) => latest[f.checked_sub(1)?].map(|_| f),
-                        None => (1..=16).find(|&f| hamming(f, k) == 1 && latest[f - 1].is_some()),
-                    };
-                    src.map(|f| (k, f))
-                })
-                .collect();
-            if ready.is_empty() {
-                return Err(format!("modes {pending:?} have no trained neighbour to start from"));
-            }
-            for &(k, f) in &ready {
-                if let Some(&e) = explicit.get(&k) {
-                    if hamming(e, k) != 1 {
-                        return Err(format!("from: mode {e} is not a neighbour of mode {k}"));
-                    }
-                }
-                let src = self.latest[f - 1].unwrap_or(0);
-                self.push(unit(k, UnitInit::From { unit: src, mode: f }));
-            }
-            pending.retain(|k| !ready.iter().any(|(r, _)| r == k));
-        }
-        Ok(())
-    }
-}
-
-/// A stage's name (unique, non-empty, no slash), curriculum, steps and learning rate.
-fn check_stage(st: &StageSpec, names: &mut std::collections::HashSet<String>) -> Result<(), String> {
-    if !names.insert(st.name.clone()) || st.name.is_empty() || st.name.contains(['/', '\\']) {
-        return Err("stage names must be unique, non-empty and without slashes".into());
-    }
-    if let Some(c) = st.curriculum.filter(|c| !(0.0..=1.0).contains(c)) {
-        return Err(format!("curriculum must be in [0, 1], got {c}"));
-    }
-    if st.steps == 0 {
-        return Err("steps must be >= 1".into());
-    }
-    if let Some(lr) = st.lr.filter(|lr| !(lr.is_finite() && *lr > 0.0)) {
-        return Err(format!("lr must be a positive number, got {lr}"));
-    }
-    Ok(())
-}
-
-/// The modes a stage trains (`rest`: those no earlier stage trained), each in 1..=16 once.
-fn stage_modes(st: &StageSpec, latest: &[Option<usize>; 16]) -> Result<Vec<usize>, String> {
-    let modes: Vec<usize> = match &st.modes {
-        ModeSet::List(v) => v.clone(),
-        ModeSet::Named(n) if n == "all" => (1..=16).collect(),
-        ModeSet::Named(n) if n == "rest" => (1..=16).filter(|k| latest[k - 1].is_none()).collect(),
-        ModeSet::Named(n) => return Err(format!("modes must be a list, \"all\" or \"rest\", got \"{n}\"")),
-    };
-    if modes.is_empty() {
-        return Err("trains no mode".into());
-    }
-    let mut seen = [false; 16];
-    for &k in &modes {
-        if !(1..=16).contains(&k) || std::mem::replace(&mut seen[k - 1], true) {
-            return Err(format!("mode {k} is out of 1..=16 or listed twice"));
-        }
-    }
-    Ok(modes)
-}
-
-/// A `neighbour` stage's explicit sources (`from`: mode -> neighbour); only that init has them.
-fn stage_from(st: &StageSpec) -> Result<BTreeMap<usize, usize>, String> {
-    let explicit: BTreeMap<usize, usize> = st
-        .from
-        .iter()
-        .map(|(k, v)| k.parse::<usize>().map(|k| (k, *v)).map_err(|_| format!("from: `{k}` is not a mode")))
-        .collect::<Result<_, _>>()?;
-    if !matches!(st.init, StageInit::Neighbour | StageInit::File) && !explicit.is_empty() {
-        return Err("`from` is only for init = \"neighbour\" or \"file\"".into());
-    }
-    Ok(explicit)
 }
 
 /// Where a unit's outputs go: `<out>/stages/<stage>/`.

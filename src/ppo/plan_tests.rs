@@ -1,5 +1,6 @@
 //! Tests of training plans ([`super`]).
 use super::*;
+use ccdrl_sitl::observation::ObsVariant;
 
 fn spec(stages: &str) -> PlanSpec {
     toml::from_str(&format!("name = \"t\"\nppo = \"ppo.toml\"\nseed = 1\n{stages}")).unwrap()
@@ -112,4 +113,32 @@ fn a_file_stage_starts_each_mode_from_its_own_file_or_the_named_one() {
     assert_eq!(inits, [(3, UnitInit::File { mode: 3 }), (8, UnitInit::File { mode: 1 })]);
     let bad = spec("[[stage]]\nname = \"s\"\nmodes = [3]\ninit = \"scratch\"\nsteps = 10\nfrom = { \"3\" = 1 }\n");
     assert!(Plan::new(bad, PpoConfig::default()).unwrap_err().contains("only for init"));
+}
+
+/// A stage with its own PPO config (another observation variant) trains with it; a stage that
+/// would narrow a policy's input, or a set of mixed variants, is refused before any training.
+#[test]
+fn a_stage_trains_with_its_own_config_and_a_narrowing_or_mixed_plan_is_refused() {
+    let ff15 = PpoConfig { obs_variant: ObsVariant::Ff15, ..PpoConfig::default() };
+    let stages = |last: &str| {
+        spec(&format!(
+            "[[stage]]\nname = \"a\"\nmodes = \"all\"\ninit = \"scratch\"\nsteps = 10\n\
+             [[stage]]\nname = \"b\"\nmodes = {last}\ninit = \"self\"\nsteps = 10\nppo = \"ff15.toml\"\n"
+        ))
+    };
+    let p = Plan::with_stage_configs(stages("\"all\""), PpoConfig::default(), vec![None, Some(ff15.clone())]).unwrap();
+    assert_eq!(p.units.len(), 32);
+    assert!(p
+        .units
+        .iter()
+        .all(|u| p.unit_ppo(u).obs_variant == if u.stage == 1 { ObsVariant::Ff15 } else { ObsVariant::Paper12 }));
+    // Stage b retrains only mode 3: the set would be 15 paper12 policies and one ff15.
+    let e = Plan::with_stage_configs(stages("[3]"), PpoConfig::default(), vec![None, Some(ff15.clone())]).unwrap_err();
+    assert!(e.contains("mix observation variants"), "{e}");
+    // ff15 first, then paper12: a narrower input than the source's.
+    let e = Plan::with_stage_configs(stages("\"all\""), ff15, vec![None, Some(PpoConfig::default())]).unwrap_err();
+    assert!(e.contains("stage `b`") && e.contains("wider input"), "{e}");
+    // A stage's own file is read by Plan::load only.
+    let e = Plan::new(stages("\"all\""), PpoConfig::default()).unwrap_err();
+    assert!(e.contains("stage `b`") && e.contains("not loaded"), "{e}");
 }
