@@ -185,7 +185,8 @@ def sensing(name="sensing"):
     ls = flights(name)
     names = list(dict.fromkeys(l["controller"] for l in ls))
     cells = list(dict.fromkeys(l["cell"] for l in ls))
-    short = lambda n: n.split("@")[0] + (", tuned" if "@config/gains/" in n else "")
+    short = lambda n: n.split("@")[0] + (", tuned" if "@config/gains/" in n else "") + (
+        ", " + n.rsplit("/", 1)[1] + " set" if "@config/policies/" in n else "")
     lines = ["| cell | " + " | ".join(f"`{short(n)}`" for n in names) + " | cc-DRL meets the bar |",
              "|---|" + "---|" * len(names) + "---|"]
     for c in cells:

@@ -5,9 +5,11 @@
 //!   told only the force now (`oracle-gusts-now:`, the bound of every causal estimate) it scores
 //!   between the two. Seen to fail once: with the oracle's force added with the wrong sign
 //!   (a_ref + F/m) it touches the walls more than without.
-//! - cc-DRL with the shipped set: its estimate scores no more than the causal oracle, which stays
-//!   below the bar's 180 (docs/training.md: the cell is out of reach of the shipped policies
-//!   whatever the companion knows of the gust up to now), while the acausal oracle is above it.
+//! - cc-DRL with the paper12 set (`config/policies/paper12`, the default until 2026-12-25): its
+//!   estimate scores no more than the causal oracle, which stays below the bar's 180
+//!   (docs/training.md: the cell is out of reach of those policies whatever the companion knows
+//!   of the gust up to now), while the acausal oracle is above it. With the default set the
+//!   estimate itself meets the bar (180.58, 0 contacts) and the causal oracle scores more.
 //!   Both tests were seen to fail with the causal oracle told no force (`expected_mean_force`
 //!   times 0): the cascade then scores no better than alone, and the estimate beats the oracle.
 use ccdrl::catalog::ControllerOpts;
@@ -63,10 +65,15 @@ fn the_cascade_told_the_true_gusts_flies_the_gust_cell_without_a_contact() {
 }
 
 #[test]
-fn the_shipped_set_stays_below_the_bar_even_told_the_gust_force_now() {
-    let out = fly("ccdrl", &["ccdrl", "oracle-gusts:ccdrl", "oracle-gusts-now:ccdrl"]);
-    let (est, ahead, now) = (out["ccdrl"], out["oracle-gusts:ccdrl"], out["oracle-gusts-now:ccdrl"]);
+fn the_paper12_set_stays_below_the_bar_even_told_the_gust_force_now_and_the_default_set_meets_it() {
+    let old = format!("ccdrl@{}", Path::new(env!("CARGO_MANIFEST_DIR")).join("config/policies/paper12").display());
+    let names = [old.clone(), format!("oracle-gusts:{old}"), format!("oracle-gusts-now:{old}")];
+    let out = fly("ccdrl", &[&names[0], &names[1], &names[2], "ccdrl", "oracle-gusts-now:ccdrl"]);
+    let (est, ahead, now) = (out[&names[0]], out[&names[1]], out[&names[2]]);
     assert!(est.0 <= now.0, "the estimate knows no more than the causal oracle: {est:?} vs {now:?}");
     assert!(now.0 < 180.0 && now.1 == 0, "{now:?}");
     assert!(ahead.0 >= 180.0 && ahead.1 == 0, "{ahead:?}");
+    let (est, now) = (out["ccdrl"], out["oracle-gusts-now:ccdrl"]);
+    assert!(est.0 >= 180.0 && est.1 == 0 && est.2 == 4 && !est.3, "the default set: {est:?}");
+    assert!(est.0 <= now.0, "the estimate knows no more than the causal oracle: {est:?} vs {now:?}");
 }

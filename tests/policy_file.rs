@@ -171,7 +171,7 @@ fn a_blend_of_mixed_variants_is_refused_naming_the_file() {
     let d = std::env::temp_dir().join(format!("ccdrl-mixed-variants-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     for k in 1..=16 {
-        let src = ccdrl::policy::blend::mode_file(std::path::Path::new("config/policies"), k);
+        let src = ccdrl::policy::blend::mode_file(std::path::Path::new("config/policies/paper12"), k);
         let mut f = PolicyFile::load(&src).unwrap();
         if k == 7 {
             let r = rotors20();

@@ -18,7 +18,7 @@ SHAPES = {
 }
 
 
-WIDTH = {"paper12": 12, "rotors20": 20}
+WIDTH = {"paper12": 12, "rotors20": 20, "ff15": 15}
 
 
 def shape(name, variant):
@@ -34,13 +34,15 @@ def shape(name, variant):
 
 def test_every_shipped_policy_loads_with_the_documented_tensors_and_metadata():
     files = sorted((ROOT / "config" / "policies").glob("mode*.safetensors"))
+    files += sorted((ROOT / "config" / "policies" / "paper12").glob("mode*.safetensors"))
     files += sorted((ROOT / "config" / "policies" / "robust").glob("mode*.safetensors"))
     assert files, "no shipped policies"
     for f in files:
         with safe_open(str(f), framework="numpy") as st:
             assert set(SHAPES) <= set(st.keys())
             variant = st.metadata().get("obs_variant", "paper12")
-            assert variant == ("rotors20" if f.parent.name == "robust" else "paper12"), f
+            # The default set `ff15`, the paper's set `paper12`, the robust set `rotors20`.
+            assert variant == {"robust": "rotors20", "paper12": "paper12"}.get(f.parent.name, "ff15"), f
             for name in SHAPES:
                 t = st.get_tensor(name)
                 assert list(t.shape) == shape(name, variant), (f, name)
