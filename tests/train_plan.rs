@@ -160,3 +160,37 @@ fn train_all_runs_a_plan_of_its_flags_on_the_plan_runner() {
     assert!(text.contains("scratch mode  1 (scratch)") && !text.contains("already done"), "{text}");
     std::fs::remove_dir_all(&d).ok();
 }
+
+/// The shipped sensing plan's shape in miniature: a paper12 stage, then a stage with its own PPO
+/// config (`ppo = ...`: the `ff15` input, trained in the companion's loop) refining it. Two runs
+/// of one seed give equal files, and the set's policy is the widened `ff15` one. Seen to fail with
+/// the stage's config ignored (`plan.ppo` for every unit).
+#[test]
+fn a_stage_with_its_own_ppo_config_widens_the_input_and_stays_deterministic() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let d = std::env::temp_dir().join(format!("ccdrl-train-plan-own-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    for f in ["ppo.toml", "ppo_sensing_ff15.toml"] {
+        std::fs::copy(root.join("config").join(f), d.join(f)).unwrap();
+    }
+    let plan = d.join("plan.toml");
+    std::fs::write(
+        &plan,
+        "name = \"own\"\nppo = \"ppo.toml\"\nseed = 9\n\
+         [[stage]]\nname = \"a\"\nmodes = [1]\ninit = \"scratch\"\nsteps = 8192\n\
+         [[stage]]\nname = \"b\"\nmodes = [1]\ninit = \"self\"\nsteps = 8192\nppo = \"ppo_sensing_ff15.toml\"\n",
+    )
+    .unwrap();
+    let (a, b) = (d.join("a"), d.join("b"));
+    for out in [&a, &b] {
+        let o = ccdrl(&["train", "--plan", plan.to_str().unwrap(), "--out", out.to_str().unwrap(), "--jobs", "2"]);
+        let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+        assert!(o.status.success(), "{text}");
+    }
+    assert_eq!(sha(&a.join("mode01.safetensors")), sha(&b.join("mode01.safetensors")));
+    let f = ccdrl::policy::file::PolicyFile::load(&a.join("mode01.safetensors")).unwrap();
+    assert_eq!(f.meta.variant, ccdrl_sitl::observation::ObsVariant::Ff15);
+    let g = ccdrl::policy::file::PolicyFile::load(&a.join("stages/a/mode01.safetensors")).unwrap();
+    assert_eq!(g.meta.variant, ccdrl_sitl::observation::ObsVariant::Paper12);
+    std::fs::remove_dir_all(&d).ok();
+}

@@ -116,7 +116,7 @@ fn a_file_stage_starts_each_mode_from_its_own_file_or_the_named_one() {
 }
 
 /// A stage with its own PPO config (another observation variant) trains with it; a stage that
-/// would narrow a policy's input, or a set of mixed variants, is refused before any training.
+/// would narrow a policy's input, or a set of mixed variants, is refused before any training. Seen to fail with `check_variants` skipped.
 #[test]
 fn a_stage_trains_with_its_own_config_and_a_narrowing_or_mixed_plan_is_refused() {
     let ff15 = PpoConfig { obs_variant: ObsVariant::Ff15, ..PpoConfig::default() };
