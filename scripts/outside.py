@@ -6,7 +6,9 @@ with MAV_CMD_MISSION_START and waits for its end.
 
     .venv-test/bin/python scripts/outside.py MISSION SCENARIO CONTROLLER [--realtime]
 
-SCENARIO is a single-scenario file (config/scenarios/outside/*.toml) or `none`; `--serve-bin`
+SCENARIO is a single-scenario file (config/scenarios/outside/*.toml) or `none`; `--tell-noise`
+tells the companion the scenario's sensor sigmas (`[controller] sensor_noise`, as a user of a
+noisy sensor does; issue 21's bar); `--serve-bin`
 runs another build's `ccdrl serve` against this build's SITL (an older companion). Prints one JSON
 line: reward, passes, contacts, crash (from the SITL's report), and the companion's
 STATUSTEXTs on the state's age and clock offset.
@@ -65,6 +67,7 @@ def main():
     ap.add_argument("scenario")
     ap.add_argument("controller")
     ap.add_argument("--realtime", action="store_true")
+    ap.add_argument("--tell-noise", action="store_true", help="tell the companion the scenario's sensor sigmas")
     ap.add_argument("--clock-offset-ms", type=int, default=0)
     ap.add_argument("--bin", default=os.path.join(ROOT, "target", "release"))
     ap.add_argument("--serve-bin", help="another `ccdrl` binary for the companion (an older build)")
@@ -88,6 +91,14 @@ def main():
     conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{gcs_port}", source_system=255, source_component=190)
     path = os.path.join(tmp, "service.toml")
     toml = service_toml(addr, gcs_port, a.controller, not a.realtime, os.path.join(tmp, "flights"))
+    if a.tell_noise and a.scenario != "none":
+        import tomllib
+        sensor = tomllib.load(open(a.scenario, "rb")).get("sensor", {})
+        sig = {k: float(sensor.get(k, 0.0)) for k in ("sigma_p", "sigma_v", "sigma_att", "sigma_w")}
+        line = "sensor_noise = { " + ", ".join(f"{k} = {v}" for k, v in sig.items()) + " }"
+        toml, n = re.subn(r"^# sensor_noise = .*$", line, toml, count=1, flags=re.M)
+        if n != 1:
+            sys.exit("outside: config/service.toml has no `# sensor_noise = ...` line to replace")
     if a.serve_bin:  # an older build does not know FS_STATE_AGE
         toml = re.sub(r"^state_age_ms = .*\n", "", toml, flags=re.M)
     open(path, "w").write(toml)
