@@ -16,15 +16,14 @@ use std::process::Command;
 /// One flight of `scripts/outside.py`: its JSON line.
 fn outside(scenario: &Path, tell: bool) -> serde_json::Value {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let bin = Path::new(env!("CARGO_BIN_EXE_ccdrl")).parent().unwrap();
-    assert!(bin.join("ccdrl-sitl").exists(), "build the SITL first: cargo build --release --workspace --bins");
+    let bin = gcs_support::bin_dir_with_sitl();
     let mut cmd = Command::new(gcs_support::python());
     cmd.arg(root.join("scripts/outside.py"))
         .arg(root.join("config/missions/paper_asym.toml"))
         .arg(scenario)
         .arg("ccdrl")
         .arg("--bin")
-        .arg(bin);
+        .arg(&bin);
     if tell {
         cmd.arg("--tell-noise");
     }

@@ -16,16 +16,7 @@ use std::process::Command;
 fn a_one_minute_soak_passes() {
     gcs_support::require("pymavlink");
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let bin_dir = Path::new(env!("CARGO_BIN_EXE_ccdrl")).parent().unwrap().to_path_buf();
-    if !bin_dir.join("ccdrl-sitl").exists() {
-        let ok = Command::new(env!("CARGO"))
-            .args(["build", "--release", "-p", "ccdrl-mav", "--bin", "ccdrl-sitl"])
-            .current_dir(root)
-            .status()
-            .unwrap()
-            .success();
-        assert!(ok, "building ccdrl-sitl");
-    }
+    let bin_dir = gcs_support::bin_dir_with_sitl();
     let out = std::env::temp_dir().join(format!("ccdrl-soak-{}", std::process::id()));
     let status = Command::new(root.join("scripts/soak.sh"))
         .args(["--minutes", "1", "--p99-max-us", "20000"])

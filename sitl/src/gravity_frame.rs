@@ -1,6 +1,8 @@
-//! Disturbance feedforward for a controller that sees only the error state (issue 21 item 3): the
-//! paper's eq.-6 policies take no reference acceleration, so `a_ref - d` cannot reach them. The
-//! companion instead shows them the world in which the disturbance is part of gravity.
+//! Disturbance feedforward for the learned policies (issue 21 item 3): the paper's eq.-6 policies
+//! take no reference acceleration, so `a_ref - d` cannot reach them, and the `ff15` ones fly
+//! better shown the same frame (docs/training.md). The companion shows them the world in which
+//! the disturbance is part of gravity, and an `ff15` policy its reference acceleration in it
+//! ([`GravityFrame::reference`]).
 //!
 //! MODEL.md's translational dynamics with an unmodelled acceleration d (world, m/s^2):
 //! v' = R e3 T/m - g e3 + d = R e3 T/m - g_e u, with u = (g e3 - d) / g_e and g_e = |g e3 - d|.

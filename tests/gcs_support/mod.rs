@@ -22,6 +22,23 @@ pub fn python() -> PathBuf {
     }
 }
 
+/// The folder of this build's binaries, with `ccdrl-sitl` (package `ccdrl-mav`) built into it if
+/// `cargo test` has not built it (a clean clone's test run builds only the tested packages').
+pub fn bin_dir_with_sitl() -> PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let bin_dir = Path::new(env!("CARGO_BIN_EXE_ccdrl")).parent().unwrap().to_path_buf();
+    if !bin_dir.join("ccdrl-sitl").exists() {
+        let ok = std::process::Command::new(env!("CARGO"))
+            .args(["build", "--release", "-p", "ccdrl-mav", "--bin", "ccdrl-sitl"])
+            .current_dir(root)
+            .status()
+            .unwrap()
+            .success();
+        assert!(ok, "building ccdrl-sitl");
+    }
+    bin_dir
+}
+
 /// Panics, with the install advice, unless `module` imports in the test Python.
 pub fn require(module: &str) {
     let py = python();
