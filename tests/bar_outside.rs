@@ -43,12 +43,12 @@ fn the_bar_noise_and_gust_cells_over_mavlink_as_two_processes_hold_the_bar() {
     std::fs::create_dir_all(&dir).unwrap();
     let mut flown = 0;
     let mut untold_done = false;
-    for f in s.flights(|_| true) {
+    let wanted = |f: &ccdrl::scenarios::Flight| {
+        s.controllers[f.controller] == "ccdrl" && ["noise 1 cm", "gusts 0.5 N"].contains(&s.cells[f.cell].name.as_str())
+    };
+    for f in s.flights(|_| true).into_iter().filter(wanted) {
         let r: Record = serde_json::from_str(&s.fly_line(&f, &s.info()).unwrap()).unwrap();
         let noise = r.cell == "noise 1 cm";
-        if r.controller != "ccdrl" || !(noise || r.cell == "gusts 0.5 N") {
-            continue;
-        }
         let (sc, se, w) = (&r.scenario, &r.scenario.sensor, &r.scenario.wind);
         let text = format!(
             "seed = {}\n[sensor]\nsigma_p = {}\nsigma_v = {}\nsigma_att = {}\nsigma_w = {}\n[wind]\nsigma_g = {}\ntau_g = {}\n",

@@ -164,7 +164,7 @@ fn train_all_runs_a_plan_of_its_flags_on_the_plan_runner() {
 /// The shipped sensing plan's shape in miniature: a paper12 stage, then a stage with its own PPO
 /// config (`ppo = ...`: the `ff15` input, trained in the companion's loop) refining it. Two runs
 /// of one seed give equal files, and the set's policy is the widened `ff15` one. Seen to fail with
-/// the stage's config ignored (`plan.ppo` for every unit).
+/// the stage's config ignored (the plan's config for every unit).
 #[test]
 fn a_stage_with_its_own_ppo_config_widens_the_input_and_stays_deterministic() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));

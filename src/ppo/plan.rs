@@ -175,9 +175,7 @@ pub enum UnitInit {
 pub struct Plan {
     /// The file's contents.
     pub spec: PlanSpec,
-    /// The PPO config it names.
-    pub ppo: PpoConfig,
-    /// Each stage's PPO config (the plan's, or the stage's own `ppo`).
+    /// Each stage's PPO config (the one the plan names, or the stage's own `ppo`).
     pub stage_ppo: Vec<PpoConfig>,
     /// Units in plan order.
     pub units: Vec<Unit>,
@@ -229,12 +227,10 @@ impl Plan {
         if spec.stages.is_empty() {
             return Err("a plan needs at least one [[stage]]".into());
         }
-        if let Some(st) = spec.stages.iter().zip(&own).find(|(st, o)| st.ppo.is_some() && o.is_none()) {
-            return Err(format!(
-                "stage `{}`: its own ppo config {} was not loaded",
-                st.0.name,
-                st.0.ppo.as_ref().map(|p| p.display().to_string()).unwrap_or_default()
-            ));
+        for (st, o) in spec.stages.iter().zip(&own) {
+            if let (Some(file), None) = (&st.ppo, o) {
+                return Err(format!("stage `{}`: its own ppo config {} was not loaded", st.name, file.display()));
+            }
         }
         let stage_ppo: Vec<PpoConfig> = own.into_iter().map(|o| o.unwrap_or_else(|| ppo.clone())).collect();
         let mut lay = Layout { units: Vec::new(), latest: [None; 16] };
@@ -288,7 +284,7 @@ impl Plan {
                 }
             }
         }
-        let plan = Plan { spec, ppo, stage_ppo, units: lay.units, final_unit: lay.latest };
+        let plan = Plan { spec, stage_ppo, units: lay.units, final_unit: lay.latest };
         plan.check_variants()?;
         Ok(plan)
     }
